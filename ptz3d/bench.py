@@ -1,0 +1,90 @@
+"""Benchmark of the core: visibility precomputation and one metric evaluation.
+
+Run as ``ptz3d bench``. On a protocol scene (100 m x 100 m, interval 1,
+20 cameras, 3 buildings) it times, as medians over repeats:
+
+* the visibility precomputation (raycasting scene built, every camera's line
+  of sight to every sample within ``R(L_max)``);
+* one evaluation: all cameras' covered sets, coverage and overlap, with the
+  footprint-window culling of :func:`~ptz3d.coverage.covered_samples`, and
+  the same without culling (every camera tests every sample) as the
+  straightforward reference, both measured in this run; their ratio is the
+  number to compare across machines.
+
+Two camera configurations are timed: the protocol's nadir start, and every
+camera aimed at a random ground point (tilted views with large footprints,
+like a solved network).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from ptz3d.coverage import covered_samples
+from ptz3d.experiments.protocol import protocol_scene
+from ptz3d.grid import make_grid
+from ptz3d.mesh import scene_mesh
+from ptz3d.metrics import coverage_rate, overlap_rate
+from ptz3d.visibility import Visibility
+
+
+def _median_ms(fn: Callable[[], Any], repeat: int) -> float:
+    fn()  # warm-up: imports, caches, allocator
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1000.0 * statistics.median(times)
+
+
+def aimed_cameras(scene, seed: int = 0, reach: float = 30.0):
+    """Every camera aimed at a random ground point within ``reach`` metres (seeded)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for cam in scene.cameras:
+        angle = rng.uniform(0, 2 * np.pi)
+        dist = rng.uniform(5.0, reach)
+        aim = np.array([cam.position[0] + dist * np.cos(angle), cam.position[1] + dist * np.sin(angle), 0.0])
+        out.append(cam.aimed_at(aim))
+    return out
+
+
+def run_benchmark(repeat: int = 50, seed: int = 0, interval: float = 1.0) -> dict[str, Any]:
+    """Time the core on one protocol scene; returns a JSON-ready dict (milliseconds)."""
+    scene = protocol_scene("buildings", seed, interval=interval)
+    grid = make_grid(scene)
+    mesh = scene_mesh(scene)
+
+    def visibility():
+        v = Visibility(grid, mesh)
+        v.precompute(scene.cameras)
+        return v
+
+    vis = visibility()
+    out: dict[str, Any] = {
+        "scene": scene.name,
+        "samples": grid.n_samples,
+        "cameras": len(scene.cameras),
+        "repeat": repeat,
+        "visibility_ms": _median_ms(visibility, max(5, repeat // 5)),
+        "configurations": {},
+    }
+    for label, cams in (("nadir", list(scene.cameras)), ("aimed", aimed_cameras(scene, seed))):
+        def evaluate(cull: bool, cams=cams):
+            cov = covered_samples(cams, grid, vis, cull=cull)
+            return coverage_rate(cov), overlap_rate(cov)
+
+        culled = _median_ms(lambda: evaluate(True), repeat)
+        full = _median_ms(lambda: evaluate(False), repeat)
+        out["configurations"][label] = {
+            "evaluation_ms": culled,
+            "unculled_ms": full,
+            "speedup": full / culled,
+            "coverage": evaluate(True)[0],
+        }
+    return out

@@ -1,0 +1,259 @@
+"""The ``ptz3d`` command line: a thin layer over the public functions.
+
+Exit codes: 0 success, 2 bad input (one line on stderr naming the file, the
+field and the fix; nothing written). Angles on the command line and in every
+output are degrees.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from ptz3d import __version__, defaults
+
+
+class UsageError(Exception):
+    """A bad command-line value; its text is the one line shown to the user."""
+
+
+def _load(path: str):
+    from ptz3d.io import read_scene
+
+    return read_scene(path)
+
+
+def _prepare(scene, rho_min: float):
+    from ptz3d.grid import make_grid
+    from ptz3d.mesh import scene_mesh
+    from ptz3d.visibility import Visibility
+
+    grid = make_grid(scene)
+    return grid, Visibility(grid, scene_mesh(scene), rho_min)
+
+
+def _print_json(obj) -> None:
+    from ptz3d.io import to_jsonable
+
+    print(json.dumps(to_jsonable(obj), indent=2))
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+# --------------------------------------------------------------------------
+# commands
+# --------------------------------------------------------------------------
+
+def cmd_scene_generate(args: argparse.Namespace) -> int:
+    from ptz3d.experiments.protocol import protocol_scene
+    from ptz3d.io import write_scene
+
+    if args.cameras < 0:
+        raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
+    if not args.interval > 0:
+        raise UsageError(f"--interval: {args.interval} is not positive; give a sampling step in metres > 0")
+    scene = protocol_scene(args.kind, args.seed, n_cameras=args.cameras, interval=args.interval)
+    write_scene(scene, args.output)
+    print(f"wrote {args.output} ({scene.name}: {len(scene.cameras)} cameras, {len(scene.buildings)} buildings, {len(scene.targets)} targets)")
+    return 0
+
+
+def scene_summary(scene) -> dict:
+    """What ``ptz3d scene check`` reports: the scene's contents, without any raycasting."""
+    from ptz3d.grid import make_grid
+
+    grid = make_grid(scene)
+    cells = grid.shape[0] * grid.shape[1]
+    return {
+        "file": str(scene.source) if scene.source else None,
+        "name": scene.name,
+        "size": list(scene.size),
+        "interval": scene.interval,
+        "grid": [grid.shape[1], grid.shape[0]],
+        "samples": grid.n_samples,
+        "building_fraction": float(grid.building.sum() / cells),
+        "buildings": len(scene.buildings),
+        "targets": len(scene.targets),
+        "pedestrians": len(scene.pedestrians),
+        "cameras": len(scene.cameras),
+        "mesh": str(scene.mesh) if scene.mesh else None,
+    }
+
+
+def cmd_scene_check(args: argparse.Namespace) -> int:
+    scene = _load(args.file)
+    summary = scene_summary(scene)
+    if args.json:
+        _print_json(summary | {"valid": True})
+        return 0
+    print(f"{args.file}: valid scene '{summary['name']}'")
+    print(f"  ROI {summary['size'][0]:g} m x {summary['size'][1]:g} m, interval {summary['interval']:g} m: "
+          f"{summary['grid'][0]} x {summary['grid'][1]} cells, {summary['samples']} ground samples")
+    print(f"  {summary['buildings']} buildings ({100 * summary['building_fraction']:.1f} % of the ROI), "
+          f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
+    if summary["mesh"]:
+        print(f"  mesh {summary['mesh']}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from ptz3d.coverage import covered_samples
+    from ptz3d.metrics import evaluate_coverage
+
+    scene = _load(args.file)
+    grid, vis = _prepare(scene, args.rho_min)
+    ev = evaluate_coverage(scene, grid, covered_samples(scene.cameras, grid, vis))
+    if args.json:
+        _print_json(ev.to_dict())
+        return 0
+    from rich.table import Table
+
+    con = _console()
+    con.print(f"[bold]{scene.name}[/bold]: {ev.samples} ground samples, {len(scene.cameras)} cameras")
+    con.print(f"  coverage   {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}")
+    if ev.targets:
+        con.print(f"  targets    {100 * ev.target_coverage:6.2f} % covered, {ev.target_successes}/{ev.targets} succeed (>= {100 * defaults.TARGET_SUCCESS:.0f} % of a disk)")
+    if ev.pedestrians:
+        con.print(f"  pedestrians {100 * ev.pedestrian_coverage:5.1f} % of {ev.pedestrians} covered")
+    table = Table("camera", "pan", "tilt", "zoom", "covered", "g", box=None, padding=(0, 2))
+    for c in ev.cameras:
+        table.add_row(c["name"], f"{c['pan']:.1f}", f"{c['tilt']:.1f}", f"{c['zoom']:.2f}", str(c["covered"]), f"{c['effectiveness']:.4f}")
+    con.print(table)
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ptz3d.coverage import covered_samples
+    from ptz3d import viz
+
+    scene = _load(args.file)
+    if args.layer == "potential":
+        if not scene.cameras:
+            raise UsageError(f"{args.file}: cameras: the potential layer needs a camera; add one or use --layer coverage")
+        names = [c.name for c in scene.cameras]
+        if args.camera is not None and args.camera not in names:
+            raise UsageError(f"--camera: no camera named {args.camera!r} in {args.file}; use one of: {', '.join(names)}")
+    grid, vis = _prepare(scene, args.rho_min)
+    cov = covered_samples(scene.cameras, grid, vis)
+    if args.layer == "coverage":
+        fig = viz.coverage_figure(scene, grid, cov)
+    elif args.layer == "quality":
+        fig = viz.quality_figure(scene, grid, cov)
+    else:
+        cam = next(c for c in scene.cameras if args.camera in (None, c.name))
+        fig = viz.potential_figure(scene, grid, vis, cam)
+    viz.save_figure(fig, args.output)
+    print(f"wrote {args.output} ({args.layer} layer)")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from ptz3d.bench import run_benchmark
+
+    if args.repeat < 1:
+        raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
+    con = _console()
+    with con.status("benchmarking (visibility, evaluations)...", spinner="dots") if not args.json else _null():
+        res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
+    if args.json:
+        _print_json(res)
+        return 0
+    con.print(f"{res['scene']}: {res['samples']} samples, {res['cameras']} cameras, medians of {res['repeat']} runs")
+    con.print(f"  visibility precomputation   {res['visibility_ms']:8.2f} ms   (goal <= 100 ms)")
+    for label, r in res["configurations"].items():
+        con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
+                  f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
+    return 0
+
+
+class _null:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+# --------------------------------------------------------------------------
+# the parser
+# --------------------------------------------------------------------------
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive finite number")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from ptz3d.experiments.protocol import KINDS
+    from ptz3d.viz import LAYERS
+
+    p = argparse.ArgumentParser(prog="ptz3d", description="Point a network of PTZ cameras so it sees what matters.")
+    p.add_argument("--version", action="version", version=f"ptz3d {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    scene = sub.add_parser("scene", help="generate or check scene files")
+    ssub = scene.add_subparsers(dest="scene_command", required=True, metavar="SUBCOMMAND")
+    gen = ssub.add_parser("generate", help="a protocol scene of the papers' simulations (2026 Table 1)")
+    gen.add_argument("--kind", choices=KINDS, required=True)
+    gen.add_argument("--seed", type=int, required=True)
+    gen.add_argument("--cameras", type=int, default=20, help="number of cameras (default 20)")
+    gen.add_argument("--interval", type=float, default=1.0, help="sampling step in metres (default 1)")
+    gen.add_argument("-o", "--output", required=True, help="scene file to write (.toml or .json)")
+    gen.set_defaults(func=cmd_scene_generate)
+    chk = ssub.add_parser("check", help="validate a scene file and summarise it")
+    chk.add_argument("file")
+    chk.add_argument("--json", action="store_true", help="print one JSON object")
+    chk.set_defaults(func=cmd_scene_check)
+
+    ev = sub.add_parser("evaluate", help="coverage metrics for the cameras as the file sets them")
+    ev.add_argument("file")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.add_argument("--rho-min", type=_positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    ev.set_defaults(func=cmd_evaluate)
+
+    pl = sub.add_parser("plot", help="top-down figure of a scene and its coverage")
+    pl.add_argument("file")
+    pl.add_argument("-o", "--output", required=True, help="image to write (.png, .pdf, .svg)")
+    pl.add_argument("--layer", choices=LAYERS, default="coverage")
+    pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
+    pl.add_argument("--rho-min", type=_positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    pl.set_defaults(func=cmd_plot)
+
+    be = sub.add_parser("bench", help="time visibility and one evaluation on a protocol scene")
+    be.add_argument("--repeat", type=int, default=50, help="runs per median (default 50)")
+    be.add_argument("--seed", type=int, default=0)
+    be.add_argument("--interval", type=_positive_float, default=1.0)
+    be.add_argument("--json", action="store_true", help="print one JSON object")
+    be.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from ptz3d.io import SceneError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (SceneError, UsageError) as err:
+        print(f"ptz3d: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        where = err.filename or "output"
+        print(f"ptz3d: error: {where}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""The coverage model: which ground samples each camera covers.
+
+A ground sample X_j is covered by camera i (X_j in X_ci) when all three hold,
+each inclusive at its border (DESIGN.md section 3):
+
+1. X_j projects inside the image (``0 <= u <= W``, ``0 <= v <= H``, in front);
+2. the line of sight from the camera centre to X_j is not blocked by the mesh;
+3. the pixel density ``f_px(L) / d`` at X_j is at least ``rho_min``, i.e.
+   ``d <= R(L) = f_px(L) / rho_min``.
+
+:func:`covered_samples` is the one function every metric, controller and plot
+calls. It is range-culled: per camera it only looks at the grid cells inside
+the bounding box of its ground footprint (the frustum's ground section clipped
+by the range sphere), so its cost grows with the samples in view, not with the
+size of the scene.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera, corner_rays, in_view
+from ptz3d.grid import GroundGrid
+from ptz3d.visibility import CameraVisibility, Visibility
+
+
+class Coverage(NamedTuple):
+    """Which samples each camera covers.
+
+    indices : tuple of (k_i,) int64
+        For camera i, the sorted sample numbers of X_ci.
+    counts : (N,) int64
+        For each sample, how many cameras cover it.
+    """
+
+    indices: tuple[np.ndarray, ...]
+    counts: np.ndarray
+
+    @property
+    def covered(self) -> np.ndarray:
+        """(N,) bool, samples covered by at least one camera."""
+        return self.counts > 0
+
+    @property
+    def overlapped(self) -> np.ndarray:
+        """(N,) bool, samples covered by two or more cameras."""
+        return self.counts > 1
+
+    def masks(self) -> np.ndarray:
+        """(n_cameras, N) bool, the dense per-camera masks."""
+        out = np.zeros((len(self.indices), len(self.counts)), dtype=bool)
+        for i, idx in enumerate(self.indices):
+            out[i, idx] = True
+        return out
+
+
+def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
+    """Grid window that holds every sample the camera can cover now.
+
+    The bounding box of the range disk, narrowed to the box of the four corner
+    rays' ground hits when all four reach the ground. Ground heights within
+    ``[min, max]`` of the grid are bounded by the hits on both planes.
+    """
+    c = cam.center
+    r = cam.range(rho_min)
+    xmin, xmax, ymin, ymax = c[0] - r, c[0] + r, c[1] - r, c[1] + r
+    rays = corner_rays(cam)
+    if np.all(rays[:, 2] < 0.0):
+        hits = [c + rays * ((c[2] - z) / -rays[:, 2])[:, None] for z in (grid.height.min(), grid.height.max())]
+        hits = np.concatenate(hits)
+        xmin, xmax = max(xmin, hits[:, 0].min()), min(xmax, hits[:, 0].max())
+        ymin, ymax = max(ymin, hits[:, 1].min()), min(ymax, hits[:, 1].max())
+    # Widen by a hair so that a sample exactly on a border is not lost to rounding.
+    pad = 1e-9 * max(1.0, r)
+    return grid.window(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
+
+
+def _intersect(a: slice, b: slice) -> slice:
+    start = max(a.start, b.start)
+    return slice(start, max(start, min(a.stop, b.stop)))
+
+
+def covered_by_camera(
+    cam: PTZCamera,
+    grid: GroundGrid,
+    vis: CameraVisibility,
+    rho_min: float = defaults.RHO_MIN,
+    cull: bool = True,
+) -> np.ndarray:
+    """Sorted sample numbers X_ci that one camera covers (the three tests above).
+
+    ``cull=False`` tests every sample of the grid instead of the footprint
+    window; the result is identical (the benchmark and the tests use it as the
+    reference).
+    """
+    if not cull:
+        visible = np.zeros(grid.n_samples, dtype=bool)
+        visible[vis.indices(grid)] = True
+        return np.flatnonzero(visible & in_view(grid.points, cam, rho_min))
+    fr, fc = footprint_window(cam, grid, rho_min)
+    rows, cols = _intersect(fr, vis.rows), _intersect(fc, vis.cols)
+    if rows.start == rows.stop or cols.start == cols.stop:
+        return np.zeros(0, dtype=np.int64)
+    sub = (slice(rows.start - vis.rows.start, rows.stop - vis.rows.start),
+           slice(cols.start - vis.cols.start, cols.stop - vis.cols.start))
+    mask = vis.visible[sub] & in_view(grid.window_points(rows, cols), cam, rho_min)
+    # Row-major order of the window is increasing sample number: already sorted.
+    return grid.index[rows, cols][mask]
+
+
+def covered_samples(
+    cameras: list[PTZCamera] | tuple[PTZCamera, ...],
+    grid: GroundGrid,
+    visibility: Visibility,
+    rho_min: float | None = None,
+    cull: bool = True,
+) -> Coverage:
+    """The coverage model for a whole network: X_ci for every camera, and the counts.
+
+    Parameters
+    ----------
+    cameras : sequence of PTZCamera
+    grid : GroundGrid
+    visibility : Visibility
+        Cached line of sight for the grid (computed here for new positions).
+    rho_min : float, optional
+        Minimum pixel density, px/m; defaults to the visibility's.
+    cull : bool
+        Restrict each camera's work to its footprint window (default).
+    """
+    rho = visibility.rho_min if rho_min is None else rho_min
+    if rho < visibility.rho_min:
+        raise ValueError(f"rho_min {rho} is below the visibility's {visibility.rho_min}: its range culling would miss samples")
+    visibility.precompute(cameras)
+    indices = tuple(covered_by_camera(c, grid, visibility(c), rho, cull) for c in cameras)
+    if indices:
+        counts = np.bincount(np.concatenate(indices), minlength=grid.n_samples)
+    else:
+        counts = np.zeros(grid.n_samples, dtype=np.int64)
+    return Coverage(indices, counts.astype(np.int64, copy=False))

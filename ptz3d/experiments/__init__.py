@@ -1,0 +1,1 @@
+"""The papers' experimental protocols: scene generators, runners, tables and plots."""

@@ -1,0 +1,140 @@
+"""The ground sampling grid X and its masks.
+
+Samples sit at cell centres: sample (row r, column c) is the ground point
+``((c + 0.5) * interval, (r + 0.5) * interval, z)``, so a 100 m x 100 m ROI at
+interval 1 has the papers' 100 x 100 samples. Rasters are ``(ny, nx)`` arrays,
+row = y index, column = x index. Building cells are not ground and are not
+samples; the ground samples are numbered 0..N-1 in row-major order and every
+per-sample array in ptz3d is indexed that way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ptz3d.scene import Building, Scene
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GroundGrid:
+    """Sampling grid of a scene.
+
+    Attributes
+    ----------
+    interval : float
+        Sample spacing, metres.
+    xs : (nx,) float
+        Sample x coordinates (column centres), metres.
+    ys : (ny,) float
+        Sample y coordinates (row centres), metres.
+    height : (ny, nx) float
+        Ground height at each cell, metres (0 on flat scenes).
+    building : (ny, nx) bool
+        Cells covered by a building footprint.
+    edge : (ny, nx) bool
+        The outermost ring of cells of the ROI.
+    index : (ny, nx) int64
+        Sample number of each ground cell, -1 for non-ground cells.
+    points : (N, 3) float
+        World coordinates of the N ground samples.
+    """
+
+    interval: float
+    xs: np.ndarray
+    ys: np.ndarray
+    height: np.ndarray
+    building: np.ndarray
+    edge: np.ndarray
+    index: np.ndarray
+    points: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.index.shape
+
+    @property
+    def ground(self) -> np.ndarray:
+        """(ny, nx) bool, cells that are samples."""
+        return self.index >= 0
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.points)
+
+    def window(self, xmin: float, xmax: float, ymin: float, ymax: float) -> tuple[slice, slice]:
+        """Row and column slices of the cells whose centres fall in a box (empty if none)."""
+        h = self.interval
+        c0 = max(int(np.ceil(xmin / h - 0.5)), 0)
+        c1 = min(int(np.floor(xmax / h - 0.5)) + 1, len(self.xs))
+        r0 = max(int(np.ceil(ymin / h - 0.5)), 0)
+        r1 = min(int(np.floor(ymax / h - 0.5)) + 1, len(self.ys))
+        return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
+
+    def window_points(self, rows: slice, cols: slice) -> np.ndarray:
+        """(h, w, 3) world coordinates of the cells of a window (ground or not)."""
+        x, y = np.meshgrid(self.xs[cols], self.ys[rows])
+        return np.stack([x, y, self.height[rows, cols]], axis=-1)
+
+    def nearest_sample(self, xy: np.ndarray) -> np.ndarray:
+        """Sample number of the cell containing each ground point; -1 off the grid or off the ground.
+
+        xy : (m, 2) float, metres.
+        """
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        c = np.floor(xy[:, 0] / self.interval).astype(int)
+        r = np.floor(xy[:, 1] / self.interval).astype(int)
+        # A point on the far ROI border belongs to the last cell.
+        c = np.where(c == len(self.xs), c - 1, c)
+        r = np.where(r == len(self.ys), r - 1, r)
+        ok = (c >= 0) & (c < len(self.xs)) & (r >= 0) & (r < len(self.ys))
+        out = np.full(len(xy), -1, dtype=np.int64)
+        out[ok] = self.index[r[ok], c[ok]]
+        return out
+
+    def samples_in_disk(self, center: tuple[float, float], radius: float) -> np.ndarray:
+        """Sample numbers within ``radius`` of ``center`` (inclusive), sorted."""
+        rows, cols = self.window(center[0] - radius, center[0] + radius, center[1] - radius, center[1] + radius)
+        p = self.window_points(rows, cols)
+        inside = (p[..., 0] - center[0]) ** 2 + (p[..., 1] - center[1]) ** 2 <= radius * radius * (1 + 1e-12)
+        idx = self.index[rows, cols][inside]
+        return np.sort(idx[idx >= 0])
+
+    def to_raster(self, values: np.ndarray, fill: float = np.nan) -> np.ndarray:
+        """Per-sample values ``(N,)`` to a ``(ny, nx)`` raster, ``fill`` off the ground."""
+        values = np.asarray(values)
+        out = np.full(self.shape, fill, dtype=np.result_type(values.dtype, type(fill)))
+        out[self.ground] = values
+        return out
+
+
+def building_mask(xs: np.ndarray, ys: np.ndarray, buildings: tuple[Building, ...]) -> np.ndarray:
+    """(ny, nx) bool: cell centres inside any building footprint (borders included)."""
+    mask = np.zeros((len(ys), len(xs)), dtype=bool)
+    for b in buildings:
+        x0, y0 = b.corner
+        cols = (xs >= x0) & (xs <= x0 + b.size[0])
+        rows = (ys >= y0) & (ys <= y0 + b.size[1])
+        mask |= rows[:, None] & cols[None, :]
+    return mask
+
+
+def make_grid(scene: Scene) -> GroundGrid:
+    """The sampling grid of a scene at its interval (flat ground at z = 0)."""
+    h = scene.interval
+    nx = int(np.floor(scene.size[0] / h + 1e-9))
+    ny = int(np.floor(scene.size[1] / h + 1e-9))
+    xs = (np.arange(nx) + 0.5) * h
+    ys = (np.arange(ny) + 0.5) * h
+    building = building_mask(xs, ys, scene.buildings)
+    edge = np.zeros((ny, nx), dtype=bool)
+    edge[[0, -1], :] = True
+    edge[:, [0, -1]] = True
+    ground = ~building
+    index = np.full((ny, nx), -1, dtype=np.int64)
+    index[ground] = np.arange(int(ground.sum()))
+    height = np.zeros((ny, nx))
+    x, y = np.meshgrid(xs, ys)
+    points = np.column_stack([x[ground], y[ground], height[ground]])
+    return GroundGrid(interval=h, xs=xs, ys=ys, height=height, building=building, edge=edge, index=index, points=points)

@@ -1,0 +1,205 @@
+"""Perception quality maps and the scene potential map (DESIGN.md section 4).
+
+Scene quality (2026 paper section 3.1.1) lives on the grid as ``(ny, nx)``
+rasters, zero on building cells:
+
+* :func:`layout_quality` Q_sb (eq. 6-10): distance to the "zero set" (building
+  cells and the ROI's outer ring), normalised, smoothed by a normalised
+  Gaussian, zero again on the zero set, scaled to [0, 1];
+* :func:`target_quality` Q_st (eq. 11): a Gaussian mixture, one component per
+  target with sigma = its radius, scaled to [0, 1];
+* :func:`scene_quality` Q_s = a_sb Q_sb + a_st Q_st (eq. 12).
+
+Camera quality (section 3.1.2) is per point: :func:`camera_quality` gives the
+perspective term (eq. 15, angles measured in the camera frame), the resolution
+term (eq. 16, working distance D where the density is ``rho_work``) and their
+product Q_c (eq. 17). The resolution term is *not* divided by its per-camera
+maximum (eq. 16's denominator): left absolute, Q_c stays comparable between
+cameras, which the region partition (eq. 30) relies on.
+
+The scene potential map is one function, :func:`potential_map`, with the two
+papers as configurations: ICME 2022 eq. 2 (:func:`spm_potential`, minus the
+distance to the zero set over the camera distance, low-pass filtered) and the
+2026 paper's eq. 24 (:func:`pq_potential`, Q_s over the camera distance).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy import ndimage
+
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera, to_camera_frame
+from ptz3d.grid import GroundGrid
+from ptz3d.scene import Target
+
+
+# --------------------------------------------------------------------------
+# scene quality
+# --------------------------------------------------------------------------
+
+def zero_set(grid: GroundGrid) -> np.ndarray:
+    """(ny, nx) bool: cells of zero layout quality, buildings and the ROI edge."""
+    return grid.building | grid.edge
+
+
+def distance_to_zero_set(grid: GroundGrid) -> np.ndarray:
+    """(ny, nx) float: Euclidean distance (metres) from each cell centre to the nearest zero-set cell (eq. 6)."""
+    return ndimage.distance_transform_edt(~zero_set(grid), sampling=grid.interval)
+
+
+def _unit_max(a: np.ndarray) -> np.ndarray:
+    peak = float(a.max()) if a.size else 0.0
+    return a / peak if peak > 0 else np.zeros_like(a)
+
+
+def layout_quality(grid: GroundGrid, sigma: float = defaults.QSB_SIGMA, truncate: float = defaults.QSB_TRUNCATE) -> np.ndarray:
+    """Scene layout quality Q_sb (2026 eq. 6-10), ``(ny, nx)`` in [0, 1].
+
+    Parameters
+    ----------
+    sigma : float
+        Standard deviation of the smoothing Gaussian, metres.
+    truncate : float
+        The kernel's radius R in units of sigma (eq. 8's region A). scipy's
+        separable kernel is square rather than a disk; the weight it adds in
+        the corners beyond R is below 1e-4 at the default 3 sigma.
+    """
+    zero = zero_set(grid)
+    dn = _unit_max(distance_to_zero_set(grid))
+    q = ndimage.gaussian_filter(dn, sigma=sigma / grid.interval, truncate=truncate, mode="nearest")
+    q[zero] = 0.0
+    return _unit_max(q)
+
+
+def target_quality(grid: GroundGrid, targets: tuple[Target, ...] | list[Target]) -> np.ndarray:
+    """Important-target quality Q_st (2026 eq. 11), ``(ny, nx)`` in [0, 1]; zero without targets.
+
+    ``(1/nt) sum_j exp(-|X - T_j|^2 / (2 sigma_j^2)) / (sqrt(2 pi) sigma_j)``
+    with sigma_j = the target's radius, then scaled by its maximum.
+    """
+    q = np.zeros(grid.shape)
+    if not targets:
+        return q
+    x, y = np.meshgrid(grid.xs, grid.ys)
+    for t in targets:
+        s = t.radius
+        q += np.exp(-((x - t.position[0]) ** 2 + (y - t.position[1]) ** 2) / (2 * s * s)) / (np.sqrt(2 * np.pi) * s)
+    q[grid.building] = 0.0
+    return _unit_max(q / len(targets))
+
+
+def scene_quality(
+    grid: GroundGrid,
+    targets: tuple[Target, ...] | list[Target] = (),
+    alpha_sb: float = defaults.ALPHA_SB,
+    alpha_st: float = defaults.ALPHA_ST,
+    sigma: float = defaults.QSB_SIGMA,
+) -> np.ndarray:
+    """Scene perception quality Q_s = a_sb Q_sb + a_st Q_st (2026 eq. 12), ``(ny, nx)``."""
+    return alpha_sb * layout_quality(grid, sigma) + alpha_st * target_quality(grid, targets)
+
+
+# --------------------------------------------------------------------------
+# camera quality
+# --------------------------------------------------------------------------
+
+class CameraQuality(NamedTuple):
+    """Per-point camera quality, each ``(...,)`` float in [0, 1].
+
+    perspective : eq. 15, 1 on the optical axis, 0 on and beyond the FoV border.
+    resolution : eq. 16, 1 at the working distance D.
+    total : Q_c = perspective * resolution (eq. 17).
+    """
+
+    perspective: np.ndarray
+    resolution: np.ndarray
+    total: np.ndarray
+
+
+def working_distance(cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> float:
+    """Distance D (metres) at which the camera images ``rho_work`` px/m at its current zoom."""
+    return cam.focal_px / rho_work
+
+
+def perspective_quality(points: np.ndarray, cam: PTZCamera) -> np.ndarray:
+    """Perspective quality (ICME eq. 7, 2026 eq. 15) of world points ``(..., 3)``.
+
+    gamma_p = atan2(x, z) and gamma_t = atan2(y, z) in the camera frame;
+    gamma_p0, gamma_t0 are half the horizontal and vertical FoV::
+
+        q = (cos gp - cos gp0)(cos gt - cos gt0) / ((1 - cos gp0)(1 - cos gt0))
+
+    and 0 outside the FoV or behind the camera.
+    """
+    p = to_camera_frame(points, cam.center, cam.rotation)
+    gp = np.arctan2(p[..., 0], p[..., 2])
+    gt = np.arctan2(p[..., 1], p[..., 2])
+    hfov, vfov = cam.fov
+    gp0, gt0 = hfov / 2, vfov / 2
+    q = (np.cos(gp) - np.cos(gp0)) * (np.cos(gt) - np.cos(gt0)) / ((1 - np.cos(gp0)) * (1 - np.cos(gt0)))
+    inside = (p[..., 2] > 0) & (np.abs(gp) <= gp0) & (np.abs(gt) <= gt0)
+    return np.where(inside, np.clip(q, 0.0, 1.0), 0.0)
+
+
+def resolution_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> np.ndarray:
+    """Resolution quality (ICME eq. 8, 2026 eq. 16): ``exp(-(d - D)^2 / (2 sigma^2))``, sigma = D/3.
+
+    d is the distance camera centre to point (metres), D the working distance.
+    """
+    d = np.linalg.norm(np.asarray(points, dtype=float) - cam.center, axis=-1)
+    big_d = working_distance(cam, rho_work)
+    s = big_d / 3.0
+    return np.exp(-((d - big_d) ** 2) / (2 * s * s))
+
+
+def camera_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> CameraQuality:
+    """Camera perception quality Q_c and its two factors (2026 eq. 15-17) at world points ``(..., 3)``."""
+    persp = perspective_quality(points, cam)
+    res = resolution_quality(points, cam, rho_work)
+    return CameraQuality(persp, res, persp * res)
+
+
+# --------------------------------------------------------------------------
+# scene potential map
+# --------------------------------------------------------------------------
+
+def potential_map(
+    grid: GroundGrid,
+    importance: np.ndarray,
+    camera_position: np.ndarray,
+    domain: np.ndarray,
+    sign: float = 1.0,
+    smooth_sigma: float | None = None,
+) -> np.ndarray:
+    """Scene potential map of one camera, ``(ny, nx)``.
+
+    ``m(X) = sign * importance(X) / ||X - C||`` on the camera's domain D_i (the
+    cells it can ever see), 0 elsewhere; optionally low-pass filtered by a
+    Gaussian of ``smooth_sigma`` metres.
+
+    Parameters
+    ----------
+    importance : (ny, nx) float
+    camera_position : (3,) float, world metres
+    domain : (ny, nx) bool
+    """
+    x, y = np.meshgrid(grid.xs, grid.ys)
+    c = np.asarray(camera_position, dtype=float)
+    dist = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (grid.height - c[2]) ** 2)
+    m = np.where(domain, sign * importance / np.maximum(dist, 1e-9), 0.0)
+    if smooth_sigma:
+        m = ndimage.gaussian_filter(m, sigma=smooth_sigma / grid.interval, mode="constant")
+    return m
+
+
+def spm_potential(grid: GroundGrid, camera_position: np.ndarray, domain: np.ndarray, smooth_sigma: float = defaults.SPM_SIGMA) -> np.ndarray:
+    """ICME 2022 eq. 2: ``-distance(P) / ||P - C||`` on D_i, Gaussian low-pass filtered (negative)."""
+    return potential_map(grid, distance_to_zero_set(grid), camera_position, domain, sign=-1.0, smooth_sigma=smooth_sigma)
+
+
+def pq_potential(grid: GroundGrid, qs: np.ndarray, camera_position: np.ndarray, domain: np.ndarray) -> np.ndarray:
+    """2026 eq. 24: ``Q_s(X) / ||X - C||`` on D_i (Q_s is already smooth)."""
+    return potential_map(grid, qs, camera_position, domain)

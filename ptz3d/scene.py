@@ -1,0 +1,102 @@
+"""The Scene: region of interest, buildings, targets, pedestrians and cameras.
+
+Plain frozen records. Reading, validating and writing them is :mod:`ptz3d.io`;
+the sampling grid is :mod:`ptz3d.grid`. Lengths are metres in the world frame
+(x east, y north, z up, ground at z = 0); the region of interest (ROI) runs from
+(0, 0) to ``size``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ptz3d.camera import PTZCamera
+
+
+@dataclasses.dataclass(frozen=True)
+class Building:
+    """An axis-aligned box standing on the ground.
+
+    corner : (x, y) of its minimum corner, metres.
+    size : (length along x, width along y, height), metres.
+    """
+
+    corner: tuple[float, float]
+    size: tuple[float, float, float]
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """True where ground points lie inside the footprint (borders included)."""
+        x0, y0 = self.corner
+        return (x >= x0) & (x <= x0 + self.size[0]) & (y >= y0) & (y <= y0 + self.size[1])
+
+    def contains(self, point: np.ndarray) -> bool:
+        """True when a 3D point lies inside the box (borders included)."""
+        p = np.asarray(point, dtype=float)
+        return bool(self.contains_xy(p[0], p[1])) and 0.0 <= p[2] <= self.size[2]
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """An important region: a disk on the ground (2026 paper eq. 3, 11)."""
+
+    position: tuple[float, float]
+    radius: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Pedestrian:
+    """A pedestrian; static at ``position`` unless a ``path`` is walked at ``speed``.
+
+    heading is degrees (file convention, like pan); height and width metres.
+    """
+
+    name: str
+    position: tuple[float, float]
+    heading: float = 0.0
+    height: float = 1.8
+    width: float = 0.4
+    path: tuple[tuple[float, float], ...] = ()
+    speed: float = 0.5
+    loop: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """Everything ptz3d knows about a place.
+
+    Attributes
+    ----------
+    name : str
+    size : (float, float)
+        ROI extent along x and y, metres.
+    interval : float
+        Ground sampling step, metres.
+    buildings, targets, pedestrians, cameras : tuples of records
+    mesh : Path or None
+        Absolute path of an optional scene mesh.
+    up, units, origin
+        How to read the mesh: up axis, metres per mesh unit, and the mesh point
+        (metres) that maps to the scene origin.
+    source : Path or None
+        The file this scene was read from, for error messages and relative paths.
+    """
+
+    name: str
+    size: tuple[float, float]
+    interval: float
+    buildings: tuple[Building, ...] = ()
+    targets: tuple[Target, ...] = ()
+    pedestrians: tuple[Pedestrian, ...] = ()
+    cameras: tuple[PTZCamera, ...] = ()
+    mesh: Path | None = None
+    up: str = "z"
+    units: float = 1.0
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    source: Path | None = None
+
+    def with_cameras(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> "Scene":
+        """A copy with other cameras (for example the solved PTZ values)."""
+        return dataclasses.replace(self, cameras=tuple(cameras))

@@ -1,0 +1,173 @@
+"""Matplotlib figures: top-down coverage maps, quality layers, a camera's frustum.
+
+Every function draws on axes it is given (or returns a new figure) and never
+shows a window; :func:`save_figure` writes atomically. World frame as
+everywhere: x east (right on the map), y north (up), metres.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+
+from ptz3d import defaults  # noqa: E402
+from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon  # noqa: E402
+from ptz3d.coverage import Coverage  # noqa: E402
+from ptz3d.grid import GroundGrid  # noqa: E402
+from ptz3d.io import atomic_path  # noqa: E402
+from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality  # noqa: E402
+from ptz3d.scene import Scene  # noqa: E402
+from ptz3d.visibility import Visibility  # noqa: E402
+
+# Cell classes of the coverage layer, and their colours.
+COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
+COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
+LAYERS = ("coverage", "quality", "potential")
+
+
+def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
+    h = grid.interval
+    return (grid.xs[0] - h / 2, grid.xs[-1] + h / 2, grid.ys[0] - h / 2, grid.ys[-1] + h / 2)
+
+
+def draw_scene_outline(ax: plt.Axes, scene: Scene, cameras: bool = True) -> None:
+    """ROI border, building outlines, target circles, pedestrians and camera positions."""
+    ax.add_patch(Rectangle((0, 0), scene.size[0], scene.size[1], fill=False, lw=1.2, ec="black"))
+    for b in scene.buildings:
+        ax.add_patch(Rectangle(b.corner, b.size[0], b.size[1], fill=False, lw=0.8, ec="black"))
+    for t in scene.targets:
+        ax.add_patch(Circle(t.position, t.radius, fill=False, lw=1.5, ec="#d32f2f", ls="--"))
+    if scene.pedestrians:
+        p = np.array([q.position for q in scene.pedestrians])
+        ax.plot(p[:, 0], p[:, 1], "o", ms=4, mfc="#1565c0", mec="white", mew=0.6, ls="none")
+    if cameras and scene.cameras:
+        c = np.array([cam.position for cam in scene.cameras])
+        ax.plot(c[:, 0], c[:, 1], "^", ms=6, mfc="#6a1b9a", mec="white", mew=0.6, ls="none")
+    ax.set_xlim(-0.02 * scene.size[0], 1.02 * scene.size[0])
+    ax.set_ylim(-0.02 * scene.size[1], 1.02 * scene.size[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+
+
+def plot_coverage(ax: plt.Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_min: float = defaults.RHO_MIN) -> None:
+    """Top-down coverage map: each cell uncovered, covered once, overlapped, or building; footprints outlined."""
+    classes = np.full(grid.shape, 3, dtype=int)
+    classes[grid.ground] = np.where(cov.counts > 1, 2, np.where(cov.counts > 0, 1, 0))
+    ax.imshow(classes, origin="lower", extent=_extent(grid), cmap=ListedColormap(COVERAGE_COLOURS),
+              vmin=-0.5, vmax=3.5, interpolation="nearest")
+    for cam in scene.cameras:
+        poly = footprint_polygon(cam, rho_min)
+        if not poly.is_empty:
+            x, y = poly.exterior.xy
+            ax.plot(x, y, lw=0.7, color="#1b1b1b", alpha=0.8)
+        aim = cam.aim_point()
+        if aim is not None:
+            ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], lw=0.6, color="#6a1b9a", alpha=0.7)
+    draw_scene_outline(ax, scene)
+    n = max(len(cov.counts), 1)
+    shares = [np.count_nonzero(cov.counts == 0) / n, np.count_nonzero(cov.counts == 1) / n, np.count_nonzero(cov.counts > 1) / n]
+    handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=f"{COVERAGE_CLASSES[i]} ({100 * shares[i]:.1f} %)") for i in range(3)]
+    handles.append(Patch(fc=COVERAGE_COLOURS[3], ec="none", label="building"))
+    handles.append(plt.Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"))
+    handles.append(plt.Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
+    if scene.targets:
+        handles.append(Patch(fc="none", ec="#d32f2f", ls="--", label="target"))
+    if scene.pedestrians:
+        handles.append(plt.Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None) -> plt.Figure:
+    fig, ax = plt.subplots(figsize=(8.6, 6.4), constrained_layout=True)
+    plot_coverage(ax, scene, grid, cov)
+    ax.set_title(title or scene.name)
+    return fig
+
+
+def _raster_panel(fig: plt.Figure, ax: plt.Axes, scene: Scene, grid: GroundGrid, raster: np.ndarray, title: str, cmap: str = "viridis") -> None:
+    im = ax.imshow(raster, origin="lower", extent=_extent(grid), cmap=cmap, interpolation="nearest")
+    draw_scene_outline(ax, scene)
+    ax.set_title(title, fontsize=10)
+    fig.colorbar(im, ax=ax, shrink=0.8)
+
+
+def camera_quality_raster(scene: Scene, grid: GroundGrid, cov: Coverage) -> np.ndarray:
+    """(ny, nx) best Q_c over the cameras that cover each sample (NaN where uncovered or building)."""
+    best = np.zeros(grid.n_samples)
+    for cam, idx in zip(scene.cameras, cov.indices):
+        best[idx] = np.maximum(best[idx], camera_quality(grid.points[idx], cam).total)
+    best[~cov.covered] = np.nan
+    return grid.to_raster(best)
+
+
+def quality_figure(scene: Scene, grid: GroundGrid, cov: Coverage) -> plt.Figure:
+    """The 2026 paper's Figures B1-B2 for this scene: Q_sb, Q_st, Q_s, and the best Q_c of the network."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9.5), constrained_layout=True)
+    _raster_panel(fig, axes[0, 0], scene, grid, layout_quality(grid), "scene layout quality $Q_{sb}$ (eq. 8)")
+    _raster_panel(fig, axes[0, 1], scene, grid, target_quality(grid, scene.targets), "important-target quality $Q_{st}$ (eq. 11)")
+    _raster_panel(fig, axes[1, 0], scene, grid, scene_quality(grid, scene.targets), "scene quality $Q_s$ (eq. 12)")
+    _raster_panel(fig, axes[1, 1], scene, grid, camera_quality_raster(scene, grid, cov), "best camera quality $Q_c$ (eq. 17)")
+    fig.suptitle(f"{scene.name}: perception quality")
+    return fig
+
+
+def potential_figure(scene: Scene, grid: GroundGrid, visibility: Visibility, camera: PTZCamera) -> plt.Figure:
+    """One camera's scene potential map, as ICME 2022 eq. 2 and as 2026 eq. 24, side by side."""
+    domain = visibility(camera).raster(grid)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.4), constrained_layout=True)
+    _raster_panel(fig, axes[0], scene, grid, spm_potential(grid, camera.center, domain), f"SPM potential (ICME eq. 2), {camera.name}", "viridis_r")
+    _raster_panel(fig, axes[1], scene, grid, pq_potential(grid, scene_quality(grid, scene.targets), camera.center, domain), f"PQ potential (2026 eq. 24), {camera.name}")
+    for ax in axes:
+        ax.plot(*camera.position[:2], "*", ms=14, mfc="white", mec="black")
+    return fig
+
+
+def plot_camera_frustum(ax, cam: PTZCamera, rho_min: float = defaults.RHO_MIN) -> None:
+    """3D sketch of a camera: its centre, axes, frustum to the ground, and ground footprint.
+
+    ``ax`` is a matplotlib 3D axes (``projection="3d"``).
+    """
+    c = cam.center
+    rays = corner_rays(cam)
+    poly = footprint_polygon(cam, rho_min)
+    # Frustum edges, drawn down to the ground plane.
+    for ray in rays:
+        t = c[2] / -ray[2] if ray[2] < 0 else cam.range(rho_min) / np.linalg.norm(ray)
+        end = c + ray * t
+        ax.plot(*zip(c, end), color="#6a1b9a", lw=0.8)
+    if not poly.is_empty:
+        xy = np.asarray(poly.exterior.coords)
+        ax.add_collection3d(Poly3DCollection([np.column_stack([xy, np.zeros(len(xy))])], facecolor="#4caf50", alpha=0.45, edgecolor="#1b5e20"))
+    r = cam.rotation
+    scale = 0.35 * c[2]
+    for k, (label, colour) in enumerate((("x right", "#d32f2f"), ("y down", "#388e3c"), ("z forward", "#1565c0"))):
+        ax.quiver(*c, *(r[:, k] * scale), color=colour, lw=1.5, arrow_length_ratio=0.15)
+        ax.text(*(c + r[:, k] * scale * 1.15), label, color=colour, fontsize=8)
+    aim = cam.aim_point()
+    if aim is not None:
+        ax.plot(*zip(c, aim), color="#1565c0", lw=0.8, ls="--")
+        ax.scatter(*aim, color="#1565c0", s=12)
+    ax.scatter(*c, color="black", s=20)
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.set_zlabel("z (m, up)")
+    ax.set_zlim(0, c[2] * 1.2)
+
+
+def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Save a figure atomically (format from the suffix) and close it."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    plt.close(fig)
+    return path
