@@ -21,6 +21,7 @@ frozen record that delegates to them.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -87,10 +88,12 @@ def rotation(pan: float, tilt: float) -> np.ndarray:
     """
     cp, sp = np.cos(pan), np.sin(pan)
     ct, st = np.cos(tilt), np.sin(tilt)
-    forward = np.array([ct * cp, ct * sp, -st])
-    right = np.array([sp, -cp, 0.0])
-    down = np.cross(forward, right)
-    return np.stack([right, down, forward], axis=1)
+    # Columns: right = (sin p, -cos p, 0), down = forward x right, forward.
+    return np.array([
+        [sp, -st * cp, ct * cp],
+        [-cp, -st * sp, ct * sp],
+        [0.0, -ct, -st],
+    ])
 
 
 def pose_opengl(position: np.ndarray, pan: float, tilt: float) -> np.ndarray:
@@ -362,18 +365,22 @@ class PTZCamera:
                 f"[{np.rad2deg(lo):g}, {np.rad2deg(hi):g}]"
             )
 
-    # derived quantities ---------------------------------------------------
-    @property
+    # derived quantities, computed once per record (it is immutable) -------
+    @functools.cached_property
     def center(self) -> np.ndarray:
-        """(3,) float, world metres."""
-        return np.asarray(self.position, dtype=float)
+        """(3,) float, world metres (read-only)."""
+        c = np.asarray(self.position, dtype=float)
+        c.flags.writeable = False
+        return c
 
-    @property
+    @functools.cached_property
     def rotation(self) -> np.ndarray:
-        """(3, 3) camera-to-world rotation, see :func:`rotation`."""
-        return rotation(self.pan, self.tilt)
+        """(3, 3) camera-to-world rotation, see :func:`rotation` (read-only)."""
+        r = rotation(self.pan, self.tilt)
+        r.flags.writeable = False
+        return r
 
-    @property
+    @functools.cached_property
     def focal_px(self) -> float:
         return float(focal_px(self.hfov, self.resolution[0], self.zoom))
 

@@ -44,7 +44,7 @@ def _print_json(obj) -> None:
 def _console():
     from rich.console import Console
 
-    return Console(highlight=False)
+    return Console(highlight=False, soft_wrap=True)
 
 
 # --------------------------------------------------------------------------

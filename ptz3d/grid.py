@@ -39,6 +39,8 @@ class GroundGrid:
         Sample number of each ground cell, -1 for non-ground cells.
     points : (N, 3) float
         World coordinates of the N ground samples.
+    cells : (ny, nx, 3) float
+        World coordinates of every cell centre (ground or not).
     """
 
     interval: float
@@ -49,6 +51,7 @@ class GroundGrid:
     edge: np.ndarray
     index: np.ndarray
     points: np.ndarray
+    cells: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -73,9 +76,8 @@ class GroundGrid:
         return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
 
     def window_points(self, rows: slice, cols: slice) -> np.ndarray:
-        """(h, w, 3) world coordinates of the cells of a window (ground or not)."""
-        x, y = np.meshgrid(self.xs[cols], self.ys[rows])
-        return np.stack([x, y, self.height[rows, cols]], axis=-1)
+        """(h, w, 3) world coordinates of the cells of a window (ground or not); a view."""
+        return self.cells[rows, cols]
 
     def nearest_sample(self, xy: np.ndarray) -> np.ndarray:
         """Sample number of the cell containing each ground point; -1 off the grid or off the ground.
@@ -136,5 +138,6 @@ def make_grid(scene: Scene) -> GroundGrid:
     index[ground] = np.arange(int(ground.sum()))
     height = np.zeros((ny, nx))
     x, y = np.meshgrid(xs, ys)
-    points = np.column_stack([x[ground], y[ground], height[ground]])
-    return GroundGrid(interval=h, xs=xs, ys=ys, height=height, building=building, edge=edge, index=index, points=points)
+    cells = np.stack([x, y, height], axis=-1)
+    return GroundGrid(interval=h, xs=xs, ys=ys, height=height, building=building, edge=edge, index=index,
+                      points=cells[ground], cells=cells)

@@ -34,7 +34,9 @@ class SceneError(ValueError):
         self.path = str(path) if path is not None else "<scene>"
         self.field = field
         self.problem = problem
-        super().__init__(f"{self.path}: {field}: {problem}" if field else f"{self.path}: {problem}")
+        text = f"{self.path}: {field}: {problem}" if field else f"{self.path}: {problem}"
+        # One line, whatever a key or value in the file holds.
+        super().__init__(text.replace("\r", "\\r").replace("\n", "\\n"))
 
 
 # --------------------------------------------------------------------------
@@ -116,9 +118,13 @@ def _is_number(v: Any) -> bool:
 def _convert(value: Any, kind: str, fail: Callable[[str], SceneError]) -> Any:
     """Check one value against its kind; return it converted (tuples, floats)."""
     def finite(x: float) -> float:
+        try:
+            x = float(x)
+        except OverflowError:
+            raise fail("the number is too large; use a finite value") from None
         if not math.isfinite(x):
             raise fail(f"{x} is not a finite number; use a finite value")
-        return float(x)
+        return x
 
     wrong = fail(f"expected {_KIND_TEXT[kind]}, got {json.dumps(value, default=str)}")
     if kind == "str":
@@ -195,6 +201,9 @@ def parse_text(text: str, path: Path) -> dict[str, Any]:
         except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
             errors.append(f"not valid {label} ({err})")
             continue
+        except RecursionError:
+            errors.append(f"not valid {label} (nested too deeply)")
+            continue
         if not isinstance(data, dict):
             raise SceneError(path, "", f"the top level must be a table/object, got {type(data).__name__}")
         return data
@@ -227,7 +236,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
             raise SceneError(path, key, f"unknown key; remove it or use one of: {', '.join(sorted(allowed))}")
     if "version" not in data:
         raise SceneError(path, "version", f"missing required field; add version = {SCHEMA_VERSION}")
-    if data["version"] != SCHEMA_VERSION or isinstance(data["version"], bool):
+    if type(data["version"]) is not int or data["version"] != SCHEMA_VERSION:
         raise SceneError(path, "version", f"unsupported version {data['version']!r}; this ptz3d reads version {SCHEMA_VERSION}")
     if "scene" not in data:
         raise SceneError(path, "scene", "missing required table; add [scene] with size and interval")
@@ -421,7 +430,8 @@ def _toml_value(v: Any) -> str:
             raise ValueError(f"cannot write {v} to a scene file")
         return repr(float(v))
     if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
+        # A JSON string is a TOML basic string, once DEL (legal in JSON) is escaped too.
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
