@@ -161,7 +161,13 @@ def plot_camera_frustum(ax, cam: PTZCamera, rho_min: float = defaults.RHO_MIN) -
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
     ax.set_zlabel("z (m, up)")
+    # Equal scale on all three axes, so that angles look like angles.
+    pts = np.vstack([c[:2], np.asarray(poly.exterior.coords)]) if not poly.is_empty else c[None, :2]
+    lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(0, c[2] * 1.2)
+    ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], c[2] * 1.2))
 
 
 def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 130) -> Path:

@@ -25,12 +25,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def frustum_figure() -> plt.Figure:
-    cam = PTZCamera("C1", (0.0, 0.0, 10.0), pan=math.radians(30.0), tilt=math.radians(40.0))
+    cam = PTZCamera("C1", (0.0, 0.0, 10.0), pan=math.radians(30.0), tilt=math.radians(55.0))
     fig = plt.figure(figsize=(11, 5.2), constrained_layout=True)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     plot_camera_frustum(ax, cam)
-    ax.set_title("pan 30 deg, tilt 40 deg, zoom 1: frustum and ground footprint", fontsize=9)
-    ax.view_init(elev=28, azim=-120)
+    ax.set_title("pan 30 deg, tilt 55 deg, zoom 1: frustum and ground footprint", fontsize=9)
+    ax.view_init(elev=22, azim=-105)
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     plot_camera_frustum(ax2, cam.with_ptz(pan=0.0, tilt=math.pi / 2))
     ax2.set_title("pan 0, tilt 90 (nadir): image top points along +x", fontsize=9)

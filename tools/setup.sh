@@ -22,7 +22,11 @@ fi
 stamp=.venv/.ptz3d-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     echo "ptz3d setup: installing ptz3d and its dependencies into .venv" >&2
-    .venv/bin/python -m pip install -q --upgrade pip
-    .venv/bin/python -m pip install -q -e '.[test]'
+    log=.venv/pip-install.log
+    if ! { .venv/bin/python -m pip install --upgrade pip && .venv/bin/python -m pip install -e '.[test]'; } >"$log" 2>&1; then
+        tail -n 40 "$log" >&2
+        echo "ptz3d setup: pip install failed; the full log is $log" >&2
+        exit 1
+    fi
     touch "$stamp"
 fi
