@@ -27,12 +27,23 @@ def _load(path: str):
 
 
 def _prepare(scene, rho_min: float):
+    """Grid and line of sight of a scene, with a spinner while the mesh loads and rays are cast."""
+    from rich.console import Console
+
     from ptz3d.grid import make_grid
-    from ptz3d.mesh import scene_mesh
+    from ptz3d.io import SceneError
+    from ptz3d.mesh import MeshError, scene_mesh
     from ptz3d.visibility import Visibility
 
-    grid = make_grid(scene)
-    return grid, Visibility(grid, scene_mesh(scene), rho_min)
+    with Console(stderr=True).status(f"line of sight for {len(scene.cameras)} cameras..."):
+        grid = make_grid(scene)
+        try:
+            mesh = scene_mesh(scene)
+        except MeshError as err:
+            raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
+        vis = Visibility(grid, mesh, rho_min)
+        vis.precompute(scene.cameras)
+    return grid, vis
 
 
 def _print_json(obj) -> None:

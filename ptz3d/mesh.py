@@ -25,10 +25,26 @@ def box_mesh(building: Building) -> trimesh.Trimesh:
     return trimesh.creation.box(extents=(lx, ly, lz), transform=trimesh.transformations.translation_matrix((x0 + lx / 2, y0 + ly / 2, lz / 2)))
 
 
+class MeshError(ValueError):
+    """A mesh file that cannot be used; the text says why."""
+
+
 def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:
-    """Load a mesh file into the world frame; multi-part scenes are flattened with their transforms."""
-    loaded = trimesh.load(str(path), force="mesh")
-    mesh = loaded if isinstance(loaded, trimesh.Trimesh) else trimesh.util.concatenate(list(loaded.geometry.values()))
+    """Load a mesh file into the world frame; multi-part scenes are flattened with their transforms.
+
+    Raises
+    ------
+    MeshError
+        When trimesh cannot read the file or it holds no triangles.
+    """
+    path = Path(path)
+    try:
+        loaded = trimesh.load(str(path), force="mesh")
+    except Exception as err:  # trimesh raises many types, by format
+        raise MeshError(f"cannot read {path.name} ({type(err).__name__}: {err})") from None
+    mesh = loaded if isinstance(loaded, trimesh.Trimesh) else trimesh.util.concatenate(list(getattr(loaded, "geometry", {}).values()))
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise MeshError(f"{path.name} holds no triangles")
     mesh = mesh.copy()
     if up == "y":
         mesh.apply_transform(Y_UP_TO_Z_UP)

@@ -232,3 +232,15 @@ def test_console_script_bad_file(tmp_path):
     assert proc.stdout == ""
     assert_one_error_line(proc.stderr)
     assert "cameras[0].position" in proc.stderr
+
+
+@pytest.mark.parametrize("content", ["ply\nformat ascii 1.0\ngarbage\n", ""])
+def test_unreadable_mesh_is_one_line_exit_2(tmp_path, capsys, content):
+    (tmp_path / "m.ply").write_text(content)
+    scene = tmp_path / "s.toml"
+    scene.write_text('version = 1\n[scene]\nsize = [20.0, 10.0]\ninterval = 1.0\nmesh = "m.ply"\n')
+    out = tmp_path / "map.png"
+    assert main(["plot", str(scene), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ptz3d: error:") and "scene.mesh" in err[0]
+    assert not out.exists()
