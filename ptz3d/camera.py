@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -338,13 +339,13 @@ class PTZCamera:
 
     name: str
     position: tuple[float, float, float]
-    pan: float = np.deg2rad(defaults.PAN_DEG)
-    tilt: float = np.deg2rad(defaults.TILT_DEG)
+    pan: float = math.radians(defaults.PAN_DEG)
+    tilt: float = math.radians(defaults.TILT_DEG)
     zoom: float = defaults.ZOOM
-    hfov: float = np.deg2rad(defaults.HFOV_DEG)
+    hfov: float = math.radians(defaults.HFOV_DEG)
     resolution: tuple[int, int] = defaults.RESOLUTION
     zoom_range: tuple[float, float] = defaults.ZOOM_RANGE
-    tilt_range: tuple[float, float] = tuple(np.deg2rad(defaults.TILT_RANGE_DEG))
+    tilt_range: tuple[float, float] = (math.radians(defaults.TILT_RANGE_DEG[0]), math.radians(defaults.TILT_RANGE_DEG[1]))
     panorama: str | None = None      # equirectangular image from this camera's position
     pano_yaw_offset: float = 0.0     # radians, pan of the panorama's centre column
 
@@ -352,6 +353,10 @@ class PTZCamera:
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))
         object.__setattr__(self, "resolution", tuple(int(v) for v in self.resolution))
         object.__setattr__(self, "pan", float(self.pan) % (2.0 * np.pi))
+        for name in ("tilt", "zoom", "hfov", "pano_yaw_offset"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "zoom_range", tuple(float(v) for v in self.zoom_range))
+        object.__setattr__(self, "tilt_range", tuple(float(v) for v in self.tilt_range))
         if len(self.position) != 3:
             raise ValueError(f"camera {self.name}: position must have 3 values")
         if not 0.0 < self.hfov < np.pi:

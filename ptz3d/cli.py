@@ -8,6 +8,7 @@ output are degrees.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -26,22 +27,27 @@ def _load(path: str):
     return read_scene(path)
 
 
+def _mesh(scene):
+    """The scene's occluder mesh; a mesh file that cannot be used is a scene error."""
+    from ptz3d.io import SceneError
+    from ptz3d.mesh import MeshError, scene_mesh
+
+    try:
+        return scene_mesh(scene)
+    except MeshError as err:
+        raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
+
+
 def _prepare(scene, rho_min: float):
     """Grid and line of sight of a scene, with a spinner while the mesh loads and rays are cast."""
     from rich.console import Console
 
     from ptz3d.grid import make_grid
-    from ptz3d.io import SceneError
-    from ptz3d.mesh import MeshError, scene_mesh
     from ptz3d.visibility import Visibility
 
     with Console(stderr=True).status(f"line of sight for {len(scene.cameras)} cameras..."):
         grid = make_grid(scene)
-        try:
-            mesh = scene_mesh(scene)
-        except MeshError as err:
-            raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
-        vis = Visibility(grid, mesh, rho_min)
+        vis = Visibility(grid, _mesh(scene), rho_min)
         vis.precompute(scene.cameras)
     return grid, vis
 
@@ -77,11 +83,12 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
 
 
 def scene_summary(scene) -> dict:
-    """What ``ptz3d scene check`` reports: the scene's contents, without any raycasting."""
+    """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded, no rays cast)."""
     from ptz3d.grid import make_grid
 
     grid = make_grid(scene)
     cells = grid.shape[0] * grid.shape[1]
+    mesh = _mesh(scene)
     return {
         "file": str(scene.source) if scene.source else None,
         "name": scene.name,
@@ -95,6 +102,7 @@ def scene_summary(scene) -> dict:
         "pedestrians": len(scene.pedestrians),
         "cameras": len(scene.cameras),
         "mesh": str(scene.mesh) if scene.mesh else None,
+        "mesh_faces": int(len(mesh.faces)) if mesh is not None else 0,
     }
 
 
@@ -111,6 +119,7 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
           f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
     if summary["mesh"]:
         print(f"  mesh {summary['mesh']}")
+    print(f"  {summary['mesh_faces']} occluder triangles (buildings and mesh)")
     return 0
 
 
@@ -171,7 +180,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.repeat < 1:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     con = _console()
-    with con.status("benchmarking (visibility, evaluations)...", spinner="dots") if not args.json else _null():
+    with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
         res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
     if args.json:
         _print_json(res)
@@ -182,14 +191,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
         con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
                   f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
     return 0
-
-
-class _null:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 # --------------------------------------------------------------------------

@@ -69,7 +69,7 @@ def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults
     xmin, xmax, ymin, ymax = c[0] - r, c[0] + r, c[1] - r, c[1] + r
     rays = corner_rays(cam)
     if np.all(rays[:, 2] < 0.0):
-        hits = [c + rays * ((c[2] - z) / -rays[:, 2])[:, None] for z in (grid.height.min(), grid.height.max())]
+        hits = [c + rays * ((c[2] - z) / -rays[:, 2])[:, None] for z in grid.height_range]
         hits = np.concatenate(hits)
         xmin, xmax = max(xmin, hits[:, 0].min()), min(xmax, hits[:, 0].max())
         ymin, ymax = max(ymin, hits[:, 1].min()), min(ymax, hits[:, 1].max())

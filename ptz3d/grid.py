@@ -11,6 +11,7 @@ per-sample array in ptz3d is indexed that way.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -56,6 +57,11 @@ class GroundGrid:
     @property
     def shape(self) -> tuple[int, int]:
         return self.index.shape
+
+    @functools.cached_property
+    def height_range(self) -> tuple[float, float]:
+        """Lowest and highest ground cell, metres (the footprint window bounds both)."""
+        return float(self.height.min()), float(self.height.max())
 
     @property
     def ground(self) -> np.ndarray:

@@ -298,9 +298,9 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
             for xy in pts:
                 if not inside_roi(xy):
                     raise SceneError(path, f"{where}.{key}", f"{list(xy)} lies outside the ROI; move it inside")
-                for j, b in enumerate(buildings):
-                    if b.contains_xy(xy[0], xy[1]) and key == "position":
-                        raise SceneError(path, f"{where}.position", f"{list(xy)} is inside buildings[{j}]; move the pedestrian onto open ground")
+        for j, b in enumerate(buildings):
+            if b.contains_xy(*p["position"]):
+                raise SceneError(path, f"{where}.position", f"{list(p['position'])} is inside buildings[{j}]; move the pedestrian onto open ground")
         pedestrians.append(Pedestrian(
             name=p["name"] or f"P{i + 1}", position=p["position"], heading=p["heading"],
             height=p["height"], width=p["width"], path=p["path"], speed=p["speed"], loop=p["loop"],

@@ -1,32 +1,31 @@
 """Matplotlib figures: top-down coverage maps, quality layers, a camera's frustum.
 
-Every function draws on axes it is given (or returns a new figure) and never
-shows a window; :func:`save_figure` writes atomically. World frame as
-everywhere: x east (right on the map), y north (up), metres.
+Every function draws on axes it is given, or returns a new
+:class:`matplotlib.figure.Figure` made without pyplot, so nothing here picks a
+GUI backend or opens a window; :func:`save_figure` writes atomically. World
+frame as everywhere: x east (right on the map), y north (up), metres.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch, Rectangle
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
-
-from ptz3d import defaults  # noqa: E402
-from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon  # noqa: E402
-from ptz3d.coverage import Coverage  # noqa: E402
-from ptz3d.grid import GroundGrid  # noqa: E402
-from ptz3d.io import atomic_path  # noqa: E402
-from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality  # noqa: E402
-from ptz3d.scene import Scene  # noqa: E402
-from ptz3d.visibility import Visibility  # noqa: E402
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon
+from ptz3d.coverage import Coverage
+from ptz3d.grid import GroundGrid
+from ptz3d.io import atomic_path
+from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality
+from ptz3d.scene import Scene
+from ptz3d.visibility import Visibility
 
 # Cell classes of the coverage layer, and their colours.
 COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
@@ -39,7 +38,7 @@ def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
     return (grid.xs[0] - h / 2, grid.xs[-1] + h / 2, grid.ys[0] - h / 2, grid.ys[-1] + h / 2)
 
 
-def draw_scene_outline(ax: plt.Axes, scene: Scene, cameras: bool = True) -> None:
+def draw_scene_outline(ax: Axes, scene: Scene, cameras: bool = True) -> None:
     """ROI border, building outlines, target circles, pedestrians and camera positions."""
     ax.add_patch(Rectangle((0, 0), scene.size[0], scene.size[1], fill=False, lw=1.2, ec="black"))
     for b in scene.buildings:
@@ -59,7 +58,7 @@ def draw_scene_outline(ax: plt.Axes, scene: Scene, cameras: bool = True) -> None
     ax.set_ylabel("y (m, north)")
 
 
-def plot_coverage(ax: plt.Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_min: float = defaults.RHO_MIN) -> None:
+def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_min: float = defaults.RHO_MIN) -> None:
     """Top-down coverage map: each cell uncovered, covered once, overlapped, or building; footprints outlined."""
     classes = np.full(grid.shape, 3, dtype=int)
     classes[grid.ground] = np.where(cov.counts > 1, 2, np.where(cov.counts > 0, 1, 0))
@@ -78,23 +77,24 @@ def plot_coverage(ax: plt.Axes, scene: Scene, grid: GroundGrid, cov: Coverage, r
     shares = [np.count_nonzero(cov.counts == 0) / n, np.count_nonzero(cov.counts == 1) / n, np.count_nonzero(cov.counts > 1) / n]
     handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=f"{COVERAGE_CLASSES[i]} ({100 * shares[i]:.1f} %)") for i in range(3)]
     handles.append(Patch(fc=COVERAGE_COLOURS[3], ec="none", label="building"))
-    handles.append(plt.Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"))
-    handles.append(plt.Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
+    handles.append(Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"))
+    handles.append(Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
     if scene.targets:
         handles.append(Patch(fc="none", ec="#d32f2f", ls="--", label="target"))
     if scene.pedestrians:
-        handles.append(plt.Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
+        handles.append(Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
 
-def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None) -> plt.Figure:
-    fig, ax = plt.subplots(figsize=(8.6, 6.4), constrained_layout=True)
+def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None) -> Figure:
+    fig = Figure(figsize=(8.6, 6.4), layout="constrained")
+    ax = fig.subplots()
     plot_coverage(ax, scene, grid, cov)
     ax.set_title(title or scene.name)
     return fig
 
 
-def _raster_panel(fig: plt.Figure, ax: plt.Axes, scene: Scene, grid: GroundGrid, raster: np.ndarray, title: str, cmap: str = "viridis") -> None:
+def _raster_panel(fig: Figure, ax: Axes, scene: Scene, grid: GroundGrid, raster: np.ndarray, title: str, cmap: str = "viridis") -> None:
     im = ax.imshow(raster, origin="lower", extent=_extent(grid), cmap=cmap, interpolation="nearest")
     draw_scene_outline(ax, scene)
     ax.set_title(title, fontsize=10)
@@ -110,9 +110,10 @@ def camera_quality_raster(scene: Scene, grid: GroundGrid, cov: Coverage) -> np.n
     return grid.to_raster(best)
 
 
-def quality_figure(scene: Scene, grid: GroundGrid, cov: Coverage) -> plt.Figure:
+def quality_figure(scene: Scene, grid: GroundGrid, cov: Coverage) -> Figure:
     """The 2026 paper's Figures B1-B2 for this scene: Q_sb, Q_st, Q_s, and the best Q_c of the network."""
-    fig, axes = plt.subplots(2, 2, figsize=(11, 9.5), constrained_layout=True)
+    fig = Figure(figsize=(11, 9.5), layout="constrained")
+    axes = fig.subplots(2, 2)
     _raster_panel(fig, axes[0, 0], scene, grid, layout_quality(grid), "scene layout quality $Q_{sb}$ (eq. 8)")
     _raster_panel(fig, axes[0, 1], scene, grid, target_quality(grid, scene.targets), "important-target quality $Q_{st}$ (eq. 11)")
     _raster_panel(fig, axes[1, 0], scene, grid, scene_quality(grid, scene.targets), "scene quality $Q_s$ (eq. 12)")
@@ -121,10 +122,11 @@ def quality_figure(scene: Scene, grid: GroundGrid, cov: Coverage) -> plt.Figure:
     return fig
 
 
-def potential_figure(scene: Scene, grid: GroundGrid, visibility: Visibility, camera: PTZCamera) -> plt.Figure:
+def potential_figure(scene: Scene, grid: GroundGrid, visibility: Visibility, camera: PTZCamera) -> Figure:
     """One camera's scene potential map, as ICME 2022 eq. 2 and as 2026 eq. 24, side by side."""
     domain = visibility(camera).raster(grid)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.4), constrained_layout=True)
+    fig = Figure(figsize=(13, 5.4), layout="constrained")
+    axes = fig.subplots(1, 2)
     _raster_panel(fig, axes[0], scene, grid, spm_potential(grid, camera.center, domain), f"SPM potential (ICME eq. 2), {camera.name}", "viridis_r")
     _raster_panel(fig, axes[1], scene, grid, pq_potential(grid, scene_quality(grid, scene.targets), camera.center, domain), f"PQ potential (2026 eq. 24), {camera.name}")
     for ax in axes:
@@ -170,10 +172,9 @@ def plot_camera_frustum(ax, cam: PTZCamera, rho_min: float = defaults.RHO_MIN) -
     ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], c[2] * 1.2))
 
 
-def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 130) -> Path:
-    """Save a figure atomically (format from the suffix) and close it."""
+def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Save a figure atomically, in the format its suffix names (PNG without one)."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-    plt.close(fig)
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".").lower() or "png")
     return path

@@ -11,8 +11,7 @@ import argparse
 import math
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-import numpy as np
+from matplotlib.figure import Figure
 
 from ptz3d import PTZCamera, read_scene
 from ptz3d.coverage import covered_samples
@@ -24,9 +23,9 @@ from ptz3d.visibility import Visibility
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def frustum_figure() -> plt.Figure:
+def frustum_figure() -> Figure:
     cam = PTZCamera("C1", (0.0, 0.0, 10.0), pan=math.radians(30.0), tilt=math.radians(55.0))
-    fig = plt.figure(figsize=(11, 5.2), constrained_layout=True)
+    fig = Figure(figsize=(11, 5.2), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     plot_camera_frustum(ax, cam)
     ax.set_title("pan 30 deg, tilt 55 deg, zoom 1: frustum and ground footprint", fontsize=9)
