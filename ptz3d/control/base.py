@@ -1,0 +1,180 @@
+"""What every controller shares: the Problem it solves and the Result it returns.
+
+A controller is a class with a ``name``, an ``Options`` dataclass (its
+documented defaults) and ``solve(problem, options) -> Result``. The registry
+in :mod:`ptz3d.control` finds them by name, so the CLI, the experiments and the
+plots treat every method alike.
+
+Every controller is deterministic for a seed, records one history entry per
+iteration (see :func:`history_entry`), and stops at ``iterations`` or earlier
+by its own rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera
+from ptz3d.coverage import Coverage, covered_samples
+from ptz3d.grid import GroundGrid, make_grid
+from ptz3d.mesh import scene_mesh
+from ptz3d.metrics import Evaluation, evaluate_coverage
+from ptz3d.quality import scene_quality
+from ptz3d.scene import Scene
+from ptz3d.visibility import Visibility
+
+
+@dataclasses.dataclass(eq=False)
+class Problem:
+    """A scene made ready to solve: its grid, cached line of sight, and quality maps.
+
+    Build it once with :meth:`from_scene`; every controller and every
+    evaluation of a run share its visibility cache.
+    """
+
+    scene: Scene
+    grid: GroundGrid
+    visibility: Visibility
+    rho_min: float = defaults.RHO_MIN
+    weights: tuple[float, float, float] = defaults.RHO_WEIGHTS
+
+    @classmethod
+    def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
+                   weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> "Problem":
+        """Grid the scene and cast every camera's line of sight (``mesh`` defaults to the scene's)."""
+        grid = make_grid(scene)
+        vis = Visibility(grid, scene_mesh(scene) if mesh is None else mesh, rho_min)
+        vis.precompute(scene.cameras)
+        return cls(scene, grid, vis, rho_min, weights)
+
+    @property
+    def cameras(self) -> tuple[PTZCamera, ...]:
+        """The cameras as the scene sets them (the starting configuration)."""
+        return self.scene.cameras
+
+    def coverage(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> Coverage:
+        return covered_samples(cameras, self.grid, self.visibility, self.rho_min)
+
+    def evaluate(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...], cov: Coverage | None = None) -> Evaluation:
+        cov = self.coverage(cameras) if cov is None else cov
+        return evaluate_coverage(self.scene.with_cameras(cameras), self.grid, cov, self.weights)
+
+    @functools.cached_property
+    def scene_quality(self) -> np.ndarray:
+        """(ny, nx) Q_s of the scene (2026 eq. 12) with the default weights."""
+        return scene_quality(self.grid, self.scene.targets)
+
+    @functools.cached_property
+    def target_mask(self) -> np.ndarray:
+        """(N,) bool, samples inside any target disk."""
+        mask = np.zeros(self.grid.n_samples, dtype=bool)
+        for t in self.scene.targets:
+            mask[self.grid.samples_in_disk(t.position, t.radius)] = True
+        return mask
+
+    def sample_weights(self) -> np.ndarray:
+        """(N,) weight of each sample in rho (eq. 5) up to the overlap term.
+
+        rho = a1 (coverage - overlap) + a2 rho_t + a3 rho_p: a sample counts
+        a1 / N, a target sample a further a2 / |targets|. Pedestrians are left
+        to the pedestrian controllers.
+        """
+        a1, a2, _ = self.weights
+        w = np.full(self.grid.n_samples, a1 / max(self.grid.n_samples, 1))
+        n_t = int(self.target_mask.sum())
+        if n_t:
+            w[self.target_mask] += a2 / n_t
+        return w
+
+
+def history_entry(problem: Problem, iteration: int, cameras, max_force: float = float("nan"),
+                  cov: Coverage | None = None, **extra: Any) -> dict[str, Any]:
+    """One row of a controller's history: iteration, objective (rho), coverage, overlap, max force."""
+    ev = problem.evaluate(cameras, cov)
+    row = {"iteration": iteration, "objective": ev.rho, "coverage": ev.coverage, "overlap": ev.overlap,
+           "target_coverage": ev.target_coverage, "max_force": float(max_force)}
+    row.update(extra)
+    return row
+
+
+@dataclasses.dataclass
+class Result:
+    """What a controller returns.
+
+    method : str
+        Registered name of the controller.
+    cameras : tuple of PTZCamera
+        The chosen pan, tilt and zoom of every camera.
+    evaluation : Evaluation
+        Metrics of that configuration.
+    history : list of dict
+        One entry per iteration (see :func:`history_entry`).
+    time_s : float
+        Wall time of ``solve``, seconds (visibility of the Problem excluded).
+    iterations : int
+        Iterations run.
+    options : dict
+        The options used, defaults filled in.
+    extra : dict
+        Method-specific numbers (for example the MILP's bound and gap).
+    """
+
+    method: str
+    cameras: tuple[PTZCamera, ...]
+    evaluation: Evaluation
+    history: list[dict[str, Any]]
+    time_s: float
+    iterations: int
+    options: dict[str, Any]
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: the metrics of ``ptz3d evaluate --json`` plus method, iterations, time_s, history."""
+        return self.evaluation.to_dict() | {
+            "method": self.method,
+            "iterations": self.iterations,
+            "time_s": self.time_s,
+            "options": self.options,
+            "extra": self.extra,
+            "history": self.history,
+        }
+
+
+class Controller(Protocol):
+    """The interface of every controller (see the module docstring)."""
+
+    name: ClassVar[str]
+    Options: ClassVar[type]
+
+    def solve(self, problem: Problem, options: Any) -> Result: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class CommonOptions:
+    """Options every controller takes.
+
+    iterations : int
+        Upper bound on iterations (the papers use 50).
+    seed : int
+        Seed of any randomness (NSGA-II, random restarts); deterministic per seed.
+    """
+
+    iterations: int = 50
+    seed: int = 0
+
+
+def finish(name: str, problem: Problem, cameras, history: list[dict], started: float, options: Any,
+           iterations: int, **extra: Any) -> Result:
+    """Build a Result: evaluate the final cameras, stamp the time and the options."""
+    cameras = tuple(cameras)
+    return Result(
+        method=name, cameras=cameras, evaluation=problem.evaluate(cameras), history=history,
+        time_s=time.perf_counter() - started, iterations=iterations,
+        options=dataclasses.asdict(options), extra=extra,
+    )
