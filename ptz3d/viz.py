@@ -94,6 +94,26 @@ def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | 
     return fig
 
 
+def comparison_figure(scene: Scene, grid: GroundGrid, panels: list[tuple[str, Coverage, list[PTZCamera]]]) -> Figure:
+    """Coverage maps of several methods on one scene, side by side (one panel per method).
+
+    panels : list of (title, coverage, cameras)
+    """
+    cols = min(len(panels), 3)
+    rows = -(-len(panels) // cols)
+    fig = Figure(figsize=(5.2 * cols + 2.2, 5.0 * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
+    for ax, (title, cov, cams) in zip(axes, panels):
+        plot_coverage(ax, scene.with_cameras(cams), grid, cov)
+        covered, overlap = cov.covered.mean(), cov.overlapped.mean()
+        ax.set_title(f"{title}: coverage {100 * covered:.1f} %, overlap {100 * overlap:.1f} %", fontsize=10)
+        if ax is not axes[min(cols, len(panels)) - 1]:
+            ax.get_legend().remove()
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    return fig
+
+
 def _raster_panel(fig: Figure, ax: Axes, scene: Scene, grid: GroundGrid, raster: np.ndarray, title: str, cmap: str = "viridis") -> None:
     im = ax.imshow(raster, origin="lower", extent=_extent(grid), cmap=cmap, interpolation="nearest")
     draw_scene_outline(ax, scene)

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ptz3d.cli import main
@@ -244,3 +245,55 @@ def test_unreadable_mesh_is_one_line_exit_2(tmp_path, capsys, content):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ptz3d: error:") and "scene.mesh" in err[0]
     assert not out.exists()
+
+
+def test_solve_writes_result_scene_and_map(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    assert main(["scene", "generate", "--kind", "targets", "--seed", "2", "--cameras", "6", "-o", str(scene)]) == 0
+    out = tmp_path / "out"
+    capsys.readouterr()
+    assert main(["solve", str(scene), "--method", "pq-vpf", "--iterations", "5", "-o", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("coverage", "overlap", "target_coverage", "target_successes", "targets", "rho", "samples", "cameras",
+                "method", "iterations", "time_s", "history"):
+        assert key in doc
+    assert doc["method"] == "pq-vpf" and len(doc["history"]) >= 5
+    assert json.loads((out / "result.json").read_text())["coverage"] == doc["coverage"]
+    assert (out / "map.png").read_bytes()[:4] == b"\x89PNG"
+    # The written scene carries the solved PTZ values and evaluates to the same metrics.
+    solved = read_scene(out / "scene.toml")
+    assert [round(c["pan"], 6) for c in doc["cameras"]] == [round(float(np.degrees(c.pan)), 6) for c in solved.cameras]
+    assert main(["evaluate", str(out / "scene.toml"), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["coverage"] == pytest.approx(doc["coverage"], abs=1e-9)
+
+
+def test_solve_options_and_bad_values(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    main(["scene", "generate", "--kind", "empty", "--seed", "1", "--cameras", "4", "-o", str(scene)])
+    capsys.readouterr()
+    assert main(["solve", str(scene), "--method", "pq-vpf", "--iterations", "3", "--set", "alpha_g=2", "--set", "init=current", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["options"]["alpha_g"] == 2 and doc["options"]["init"] == "current"
+    for argv, field in ((["--method", "nope"], "--method"), (["--method", "pq-vpf", "--set", "bogus=1"], "--set"),
+                        (["--method", "pq-vpf", "--set", "novalue"], "--set")):
+        out = tmp_path / "never"
+        assert main(["solve", str(scene), *argv, "-o", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"ptz3d: error: {field}")
+        assert not out.exists()
+
+
+def test_compare_writes_table_and_figure(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    main(["scene", "generate", "--kind", "targets", "--seed", "0", "--cameras", "4", "-o", str(scene)])
+    capsys.readouterr()
+    out = tmp_path / "cmp"
+    assert main(["compare", str(scene), "--methods", "initial,vpf,pq-vpf", "--iterations", "3", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for m in ("initial", "vpf", "pq-vpf"):
+        assert f"| {m} |" in printed
+    rows = json.loads((out / "compare.json").read_text())
+    assert [r["method"] for r in rows] == ["initial", "vpf", "pq-vpf"]
+    assert (out / "compare.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| pq-vpf |" in (out / "compare.md").read_text()

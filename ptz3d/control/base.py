@@ -24,7 +24,10 @@ from ptz3d.camera import PTZCamera
 from ptz3d.coverage import Coverage, covered_samples
 from ptz3d.grid import GroundGrid, make_grid
 from ptz3d.mesh import scene_mesh
-from ptz3d.metrics import Evaluation, evaluate_coverage
+from ptz3d.metrics import (
+    Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
+    target_coverage, target_sets,
+)
 from ptz3d.quality import scene_quality
 from ptz3d.scene import Scene
 from ptz3d.visibility import Visibility
@@ -71,11 +74,21 @@ class Problem:
         return scene_quality(self.grid, self.scene.targets)
 
     @functools.cached_property
+    def target_sets(self) -> list[np.ndarray]:
+        """X_ti of every target: sorted sample numbers within its radius."""
+        return target_sets(self.grid, self.scene)
+
+    @functools.cached_property
+    def pedestrian_samples(self) -> np.ndarray:
+        """(np,) sample number of each pedestrian (-1 off the ground)."""
+        return pedestrian_samples(self.grid, self.scene)
+
+    @functools.cached_property
     def target_mask(self) -> np.ndarray:
         """(N,) bool, samples inside any target disk."""
         mask = np.zeros(self.grid.n_samples, dtype=bool)
-        for t in self.scene.targets:
-            mask[self.grid.samples_in_disk(t.position, t.radius)] = True
+        for s in self.target_sets:
+            mask[s] = True
         return mask
 
     def sample_weights(self) -> np.ndarray:
@@ -95,10 +108,17 @@ class Problem:
 
 def history_entry(problem: Problem, iteration: int, cameras, max_force: float = float("nan"),
                   cov: Coverage | None = None, **extra: Any) -> dict[str, Any]:
-    """One row of a controller's history: iteration, objective (rho), coverage, overlap, max force."""
-    ev = problem.evaluate(cameras, cov)
-    row = {"iteration": iteration, "objective": ev.rho, "coverage": ev.coverage, "overlap": ev.overlap,
-           "target_coverage": ev.target_coverage, "max_force": float(max_force)}
+    """One row of a controller's history: iteration, objective (rho), coverage, overlap, max force.
+
+    Only the metrics of rho are computed (not the per-camera effectiveness), so
+    that recording every iteration stays cheap; pass ``cov`` when it is known.
+    """
+    cov = problem.coverage(cameras) if cov is None else cov
+    c, o = coverage_rate(cov), overlap_rate(cov)
+    t = target_coverage(cov, problem.target_sets)
+    p = pedestrian_coverage(cov, problem.pedestrian_samples)
+    row = {"iteration": iteration, "objective": objective(c, o, t, p, problem.weights), "coverage": c,
+           "overlap": o, "target_coverage": t, "max_force": float(max_force)}
     row.update(extra)
     return row
 

@@ -1,0 +1,319 @@
+"""``spm-vpf`` (ICME 2022) and ``pq-vpf`` (2026): one virtual-potential-field engine.
+
+Each camera's particle is its aim point a_i on the ground, where the optical axis
+meets it (DESIGN.md section 4). At every iteration each particle feels:
+
+* gravity F_g from the camera's scene potential map m_i: its direction is from
+  a_i toward the |m|-weighted centroid of the gravity domain, and its magnitude
+  is the domain's mean (2026 eq. 25) or sum (ICME eq. 3) of |m|;
+* repulsion F_q from the neighbouring particles within ``r_c``:
+  ``k_q * charge / d_ij^2`` along unit(a_i - a_j) (ICME eq. 4, 2026 eq. 27).
+
+The particles then all move at once, ``a_i += step(alpha_g F_g + alpha_q F_q)``.
+The step is ``gain * F`` bounded by ``max_step`` metres, and each aim point is kept
+inside the ROI and within the camera's zoom-1 ground range. Pan and tilt are the
+exact look-at angles to a_i, with the tilt clamped to the camera's range. The loop
+stops after ``iterations`` or when every step is shorter than ``eps`` metres.
+
+A region partition then sets the zoom (ICME 3.3, 2026 3.2.2):
+
+1. V_i is the set of samples on which camera i has the best camera quality Q_c
+   (eq. 9 / eq. 30), at zoom 1.
+2. Each camera takes the largest zoom, counting down from its maximum by
+   ``zoom_step``, at which it still covers every sample of V_i.
+
+Every covered sample belongs to some V_i, so zooming never loses coverage; it
+only trades overlap for resolution.
+
+The two configurations differ only where the papers differ:
+
+============  ==========================================  ===============================
+              ``spm`` (ICME 2022)                          ``pq`` (2026)
+============  ==========================================  ===============================
+potential     -distance to zero set / ||X - C||, low-pass  Q_s / ||X - C|| (eq. 24)
+gravity over  Omega_i: samples within r_c of a_i, in D_i   X_ci, the covered samples
+magnitude     sum of |m| (eq. 3)                           mean of m (eq. 25)
+charge        constant, Q_i Q_j = 1 (eq. 4)                Q_cj, mean Q_c over X_cj (eq. 26)
+============  ==========================================  ===============================
+
+The gravity magnitudes of the two papers differ by orders of magnitude (a sum
+over ~3,000 samples against a mean). Each configuration's gain is therefore
+chosen so that alpha_g = alpha_q = 1 balances its two forces on the protocol
+scenes; the defaults are listed in :class:`VPFOptions`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Literal
+
+import numpy as np
+
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera
+from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.coverage import Coverage, covered_by_camera
+from ptz3d.quality import camera_quality, distance_to_zero_set, potential_map
+
+Potential = Literal["spm", "pq"]
+
+
+@dataclasses.dataclass(frozen=True)
+class VPFOptions(CommonOptions):
+    """Options of the VPF engine; the defaults are the ``pq-vpf`` configuration.
+
+    potential : "pq" or "spm"
+        Which paper's potential map, gravity and charge (see the module table).
+    alpha_g, alpha_q : float
+        Weights of gravity and repulsion (2026 eq. F_i = alpha_g F_g + alpha_q F_q).
+    k_q : float
+        Repulsion constant, m^2 (times a charge in [0, 1] for ``pq``).
+    r_c : float
+        Neighbour radius of the repulsion, metres (and Omega_i's radius for ``spm``).
+    gain_g : float
+        Metres moved per unit of gravity; sets gravity's scale against the repulsion.
+    gain_q : float
+        Metres moved per unit of repulsion force.
+    max_step : float
+        Longest move of a particle in one iteration, metres.
+    eps : float
+        Stop when every particle moves less than this, metres.
+    zoom_step : float
+        Step of the zoom search from the camera's maximum zoom down to 1.
+    smooth_sigma : float
+        Low-pass of the ``spm`` potential, metres (ICME: "processed by Gaussian low-pass filtering").
+    init : "scene", "camera" or "current"
+        Where the particles start. Both papers distribute them at random
+        ("virtual particles are randomly distributed in the target scene"):
+        "scene" draws them uniformly over the ROI (seeded), pulled within each
+        camera's reach; "camera" draws them within ``init_radius`` of their
+        camera; "current" starts from the cameras' current aim points.
+    init_radius : (float, float)
+        Inner and outer horizontal distance of the "camera" start, metres.
+    """
+
+    potential: Potential = "pq"
+    alpha_g: float = 1.0
+    alpha_q: float = 1.0
+    k_q: float = 1.0e5
+    r_c: float = 25.0
+    gain_g: float = 200.0
+    gain_q: float = 1.0
+    max_step: float = 3.0
+    eps: float = 0.01
+    zoom_step: float = 1.0
+    smooth_sigma: float = defaults.SPM_SIGMA
+    init: Literal["scene", "camera", "current"] = "camera"
+    init_radius: tuple[float, float] = (5.0, 25.0)
+
+
+# --------------------------------------------------------------------------
+# the engine
+# --------------------------------------------------------------------------
+
+def _potentials(problem: Problem, potential: Potential, smooth_sigma: float) -> np.ndarray:
+    """(n_cameras, N) |m_i| on each camera's domain D_i, per sample.
+
+    Both maps come from :func:`ptz3d.quality.potential_map`; the engine uses
+    the magnitude, as the direction of gravity is toward high |m| in both papers.
+    """
+    grid = problem.grid
+    if potential == "pq":
+        importance, sign, sigma = problem.scene_quality, 1.0, None
+    else:
+        importance, sign, sigma = distance_to_zero_set(grid), -1.0, smooth_sigma
+    out = np.zeros((len(problem.cameras), grid.n_samples))
+    for i, cam in enumerate(problem.cameras):
+        domain = problem.visibility(cam).raster(grid)
+        m = potential_map(grid, importance, cam.center, domain, sign=sign, smooth_sigma=sigma)
+        out[i] = np.abs(m[grid.ground])
+    return out
+
+
+def _reach(cam: PTZCamera, rho_min: float) -> float:
+    """Largest horizontal distance of a useful aim point: the zoom-1 ground range."""
+    r = cam.range(rho_min, zoom=cam.zoom_range[0])
+    return float(np.sqrt(max(r * r - cam.position[2] ** 2, 0.0)))
+
+
+def _aimed(cam: PTZCamera, aim: np.ndarray, zoom: float) -> PTZCamera:
+    if np.hypot(aim[0] - cam.position[0], aim[1] - cam.position[1]) < 1e-9:
+        return cam.with_ptz(tilt=float(np.clip(np.pi / 2, *cam.tilt_range)), zoom=zoom)
+    return cam.aimed_at(np.array([aim[0], aim[1], 0.0]), zoom=zoom)
+
+
+def _clamp_aims(aims: np.ndarray, problem: Problem, reach: np.ndarray) -> np.ndarray:
+    """Keep each aim point inside the ROI and within its camera's reach."""
+    centres = np.array([c.position[:2] for c in problem.cameras])
+    d = aims - centres
+    dist = np.linalg.norm(d, axis=1)
+    scale = np.where(dist > reach, reach / np.maximum(dist, 1e-12), 1.0)
+    aims = centres + d * scale[:, None]
+    return np.clip(aims, [0.0, 0.0], problem.scene.size)
+
+
+def initial_aims(problem: Problem, options: VPFOptions) -> np.ndarray:
+    """(n, 2) starting particles: random in the ROI or around each camera (seeded), or the current aim points.
+
+    A camera looking above the horizon has no aim point; it starts below itself.
+    """
+    centres = np.array([c.position[:2] for c in problem.cameras], dtype=float).reshape(-1, 2)
+    if options.init == "scene":
+        rng = np.random.default_rng(options.seed)
+        return rng.uniform([0.0, 0.0], problem.scene.size, size=(len(centres), 2))
+    if options.init == "camera":
+        rng = np.random.default_rng(options.seed)
+        lo, hi = options.init_radius
+        r = np.sqrt(rng.uniform(lo * lo, hi * hi, len(centres)))  # uniform over the annulus
+        a = rng.uniform(0.0, 2.0 * np.pi, len(centres))
+        return centres + r[:, None] * np.column_stack([np.cos(a), np.sin(a)])
+    aims = []
+    for cam in problem.cameras:
+        p = cam.aim_point()
+        aims.append(p[:2] if p is not None else np.asarray(cam.position[:2]))
+    return np.array(aims, dtype=float).reshape(-1, 2)
+
+
+def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered: tuple[np.ndarray, ...],
+               potentials: np.ndarray, charges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gravity and repulsion on every particle, ``(n, 2)`` each, in the engine's force units.
+
+    Parameters
+    ----------
+    aims : (n, 2) float
+        Current aim points, world metres.
+    covered : tuple of (k_i,) int
+        X_ci of each camera at zoom 1.
+    potentials : (n, N) float
+        |m_i| per sample (see :func:`_potentials`).
+    charges : (n,) float
+        Particle charges Q_ci (1 for ``spm``).
+    """
+    pts = problem.grid.points[:, :2]
+    n = len(aims)
+    gravity = np.zeros((n, 2))
+    for i in range(n):
+        if options.potential == "pq":
+            dom = covered[i]
+        else:
+            dom = problem.grid.samples_in_disk(tuple(aims[i]), options.r_c)
+        w = potentials[i, dom]
+        total = w.sum()
+        if len(dom) == 0 or total <= 0:
+            continue
+        centroid = (w[:, None] * pts[dom]).sum(axis=0) / total
+        toward = centroid - aims[i]
+        norm = np.linalg.norm(toward)
+        if norm < 1e-12:
+            continue
+        magnitude = w.mean() if options.potential == "pq" else total
+        gravity[i] = magnitude * toward / norm
+
+    diff = aims[:, None, :] - aims[None, :, :]            # (n, n, 2): a_i - a_j
+    d2 = np.einsum("ijk,ijk->ij", diff, diff)
+    near = (d2 <= options.r_c**2) & ~np.eye(n, dtype=bool)
+    # Coincident particles (d = 0) exert no force: their direction is undefined.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(d2[..., None] > 1e-12, diff / np.sqrt(d2)[..., None], 0.0)
+        if options.potential == "pq":
+            mag = options.k_q * charges[None, :] / np.maximum(d2, 1e-6)
+        else:
+            mag = options.k_q * charges[:, None] * charges[None, :] / np.maximum(d2, 1e-6)
+    repulsion = np.where(near[..., None], mag[..., None] * unit, 0.0).sum(axis=1)
+    return gravity, repulsion
+
+
+def region_partition_zoom(problem: Problem, cams: list[PTZCamera], covered: tuple[np.ndarray, ...],
+                          zoom_step: float) -> list[PTZCamera]:
+    """Zoom each camera as far as its region V_i (eq. 9 / 30) allows.
+
+    V_i: the covered samples on which camera i has the highest Q_c at zoom 1.
+    Zoom runs from the camera's maximum down to 1 by ``zoom_step``; the first
+    zoom at which the camera still covers all of V_i is kept.
+    """
+    grid = problem.grid
+    best = np.full(grid.n_samples, -1.0)
+    q = [camera_quality(grid.points[idx], cam).total for cam, idx in zip(cams, covered)]
+    for idx, qi in zip(covered, q):
+        np.maximum.at(best, idx, qi)
+    out = []
+    for i, cam in enumerate(cams):
+        region = covered[i][q[i] >= best[covered[i]]]  # ties belong to every best camera
+        chosen = cam.zoom_range[0]
+        if len(region):
+            lo, hi = cam.zoom_range
+            for zoom in np.arange(hi, lo - 1e-9, -zoom_step):
+                trial = cam.with_ptz(zoom=float(zoom))
+                got = covered_by_camera(trial, grid, problem.visibility(trial), problem.rho_min)
+                if np.isin(region, got, assume_unique=True).all():
+                    chosen = float(zoom)
+                    break
+        out.append(cam.with_ptz(zoom=chosen))
+    return out
+
+
+class VPFEngine:
+    """The engine both configurations run; subclasses only fix the defaults."""
+
+    name = "vpf-engine"
+    Options = VPFOptions
+
+    def solve(self, problem: Problem, options: VPFOptions) -> Result:
+        started = time.perf_counter()
+        cams0 = list(problem.cameras)
+        n = len(cams0)
+        potentials = _potentials(problem, options.potential, options.smooth_sigma)
+        reach = np.array([_reach(c, problem.rho_min) for c in cams0])
+        aims = _clamp_aims(initial_aims(problem, options), problem, reach) if n else np.zeros((0, 2))
+        history = []
+        t = 0
+        cams = cams0
+        for t in range(1, options.iterations + 1):
+            cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+            covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+            if options.potential == "pq":
+                charges = np.array([camera_quality(problem.grid.points[idx], c).total.mean() if len(idx) else 0.0
+                                    for c, idx in zip(cams, covered)])
+            else:
+                charges = np.ones(n)
+            gravity, repulsion = vpf_forces(problem, options, aims, covered, potentials, charges)
+            move = options.alpha_g * options.gain_g * gravity + options.alpha_q * options.gain_q * repulsion
+            length = np.linalg.norm(move, axis=1)
+            move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
+            force = np.linalg.norm(options.alpha_g * gravity + options.alpha_q * repulsion, axis=1)
+            cov = Coverage(covered, np.bincount(np.concatenate(covered), minlength=problem.grid.n_samples) if n else np.zeros(problem.grid.n_samples, dtype=np.int64))
+            history.append(history_entry(problem, t - 1, cams, float(force.max(initial=0.0)), cov,
+                                         max_step=float(np.minimum(length, options.max_step).max(initial=0.0))))
+            if n == 0 or np.all(np.minimum(length, options.max_step) < options.eps):
+                break
+            aims = _clamp_aims(aims + move, problem, reach)
+        cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+        covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+        history.append(history_entry(problem, t, cams, float("nan"), stage="forces"))
+        if options.zoom_step > 0:
+            cams = region_partition_zoom(problem, cams, covered, options.zoom_step)
+            history.append(history_entry(problem, t, cams, float("nan"), stage="zoom"))
+        return finish(self.name, problem, cams, history, started, options, t, aims=aims.tolist())
+
+
+class PQVPF(VPFEngine):
+    """``pq-vpf``: the 2026 paper's perceptive-quality VPF (Algorithm 1 and section 3.2.2)."""
+
+    name = "pq-vpf"
+    Options = VPFOptions
+
+
+@dataclasses.dataclass(frozen=True)
+class SPMOptions(VPFOptions):
+    """``spm-vpf`` defaults: the ICME 2022 potential with its gravity gain (see :class:`VPFOptions`)."""
+
+    potential: Potential = "spm"
+    gain_g: float = 0.02
+
+
+class SPMVPF(VPFEngine):
+    """``spm-vpf``: ICME 2022's scene-potential-map VPF with region-partition zoom."""
+
+    name = "spm-vpf"
+    Options = SPMOptions

@@ -1,0 +1,117 @@
+"""The VPF family: the engine behind spm-vpf and pq-vpf, and the rotational vpf."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from conftest import small_problem
+from ptz3d.camera import PTZCamera
+from ptz3d.control import Problem, solve
+from ptz3d.control.rotational import repulsion
+from ptz3d.control.vpf import PQVPF, SPMOptions, VPFOptions, region_partition_zoom
+from ptz3d.coverage import covered_by_camera
+from ptz3d.scene import Scene
+
+
+@pytest.mark.parametrize("method", ["pq-vpf", "spm-vpf", "vpf"])
+@pytest.mark.parametrize("kind", ["empty", "targets"])
+def test_controller_improves_rho_over_initial(method, kind):
+    p = small_problem(kind)
+    start = solve(p, "initial").evaluation.rho
+    assert solve(p, method, iterations=30).evaluation.rho > start
+
+
+@pytest.mark.parametrize("method", ["pq-vpf", "spm-vpf", "vpf"])
+def test_deterministic_per_seed(method):
+    p = small_problem("buildings")
+    a = solve(p, method, iterations=10, seed=3)
+    b = solve(p, method, iterations=10, seed=3)
+    assert a.cameras == b.cameras
+    assert [h["coverage"] for h in a.history] == [h["coverage"] for h in b.history]
+
+
+def test_random_start_depends_on_the_seed():
+    p = small_problem("empty")
+    assert solve(p, "pq-vpf", iterations=3, seed=1).cameras != solve(p, "pq-vpf", iterations=3, seed=2).cameras
+
+
+def test_the_two_configurations_differ_only_where_the_papers_differ():
+    pq, spm = dataclasses.asdict(VPFOptions()), dataclasses.asdict(SPMOptions())
+    assert {k for k in pq if pq[k] != spm[k]} == {"potential", "gain_g"}
+    # One engine: spm-vpf is the pq-vpf engine run with the spm options.
+    p = small_problem("buildings")
+    via_registry = solve(p, "spm-vpf", iterations=5)
+    via_engine = PQVPF().solve(p, SPMOptions(iterations=5))
+    assert via_registry.cameras == via_engine.cameras
+
+
+def test_history_records_every_iteration_and_the_stopping_rule():
+    p = small_problem("empty")
+    r = solve(p, "pq-vpf", iterations=7)
+    steps = [h for h in r.history if "stage" not in h]
+    assert [h["iteration"] for h in steps] == list(range(7))
+    for h in steps:
+        assert {"objective", "coverage", "overlap", "max_force"} <= set(h)
+    # A huge threshold stops the engine after its first force evaluation.
+    r = solve(p, "pq-vpf", iterations=50, eps=1e9)
+    assert r.iterations == 1
+
+
+def test_pan_and_tilt_look_at_the_particle():
+    p = small_problem("empty")
+    r = solve(p, "pq-vpf", iterations=10, zoom_step=0)
+    for cam, aim in zip(r.cameras, r.extra["aims"]):
+        np.testing.assert_allclose(cam.aim_point()[:2], aim, atol=1e-6)
+        assert 0 <= cam.tilt <= math.pi / 2
+
+
+def test_region_partition_zooms_in_as_far_as_the_region_allows():
+    # A 4 m x 4 m ROI under a nadir camera 10 m up: its region is the 16 cells,
+    # the farthest 1.5 m from the axis in x and y. At zoom L the footprint's
+    # half-sides are 5.77 / L (across) and 4.33 / L (along), so the largest zoom
+    # on a 0.5 grid keeping +-1.5 m in view is 2.5 (4.33 / 2.5 = 1.73 >= 1.5 > 4.33 / 3).
+    scene = Scene("z", (4.0, 4.0), 1.0, cameras=(PTZCamera("A", (2.0, 2.0, 10.0)),))
+    p = Problem.from_scene(scene)
+    cams = list(p.cameras)
+    covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+    assert len(covered[0]) == 16
+    zoomed = region_partition_zoom(p, cams, covered, zoom_step=0.5)
+    assert zoomed[0].zoom == 2.5
+    assert p.coverage(zoomed).covered.all()
+
+
+def test_region_partition_never_loses_coverage():
+    p = small_problem("buildings")
+    r = solve(p, "pq-vpf", iterations=10, zoom_step=0)
+    cams = list(r.cameras)
+    covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+    zoomed = region_partition_zoom(p, cams, covered, zoom_step=1.0)
+    before, after = p.coverage(cams).covered, p.coverage(zoomed).covered
+    assert np.all(after[before])
+
+
+def test_rotational_repulsion_law():
+    c = np.array([[0.0, 0.0], [3.0, 4.0], [100.0, 0.0]])
+    f = repulsion(c, k_q=50.0, r_c=10.0)
+    # Between the first two: 50 / 25 = 2 along the unit (3, 4)/5; the third is out of reach.
+    np.testing.assert_allclose(f[0], -2.0 * np.array([0.6, 0.8]))
+    np.testing.assert_allclose(f[1], 2.0 * np.array([0.6, 0.8]))
+    np.testing.assert_allclose(f[2], 0.0)
+
+
+def test_rotational_steps_by_the_signs_of_the_push():
+    # Nadir cameras: each coverage centroid sits under its camera. B pushes A along
+    # unit(A - B) = (-10, -2) / |.|. A looks west (pan 180), so the push is
+    # outward (radial > 0: tilt steps down from 90 to 88) and along -y, which at
+    # pan 180 is the direction of increasing pan (tangential > 0: 180 -> 185).
+    a = PTZCamera("A", (10.0, 20.0, 10.0), pan=math.pi)
+    b = PTZCamera("B", (20.0, 22.0, 10.0))
+    p = Problem.from_scene(Scene("r", (40.0, 40.0), 0.5, cameras=(a, b)))
+    r = solve(p, "vpf", iterations=1, delta_pan_deg=5.0, delta_tilt_deg=2.0)
+    assert math.degrees(r.cameras[0].pan) == pytest.approx(185.0)
+    assert math.degrees(r.cameras[0].tilt) == pytest.approx(88.0)
+    # B is pushed along +x, +y; at pan 0 that is outward and toward increasing pan.
+    assert math.degrees(r.cameras[1].pan) == pytest.approx(5.0)
+    assert math.degrees(r.cameras[1].tilt) == pytest.approx(88.0)
