@@ -62,6 +62,15 @@ class Visibility:
         self._cache: dict[tuple, CameraVisibility] = {}
         self._raycaster = _raycasting_scene(mesh) if mesh is not None and len(mesh.faces) else None
 
+    @property
+    def raycaster(self):
+        """The Open3D ``RaycastingScene`` of the occluders, or None when nothing occludes.
+
+        For line of sight to points other than the grid's (facades, pedestrians),
+        through :func:`line_of_sight`.
+        """
+        return self._raycaster
+
     def _key(self, cam: PTZCamera) -> tuple:
         return (cam.position, round(cam.range(self.rho_min, zoom=cam.zoom_range[1]), 9))
 

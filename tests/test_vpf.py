@@ -51,12 +51,23 @@ def test_history_records_every_iteration_and_the_stopping_rule():
     p = small_problem("empty")
     r = solve(p, "pq-vpf", iterations=7)
     steps = [h for h in r.history if "stage" not in h]
-    assert [h["iteration"] for h in steps] == list(range(7))
+    # Iteration k scores the configuration after k moves: 0 (the start) .. 7.
+    assert [h["iteration"] for h in steps] == list(range(8))
     for h in steps:
         assert {"objective", "coverage", "overlap", "max_force"} <= set(h)
     # A huge threshold stops the engine after its first force evaluation.
     r = solve(p, "pq-vpf", iterations=50, eps=1e9)
     assert r.iterations == 1
+
+
+def test_keep_best_returns_the_best_visited_configuration():
+    p = small_problem("targets")
+    best = solve(p, "pq-vpf", iterations=20, zoom_step=0)
+    last = solve(p, "pq-vpf", iterations=20, zoom_step=0, keep_best=False)
+    steps = [h["objective"] for h in best.history if "stage" not in h]
+    assert best.evaluation.rho == pytest.approx(max(steps))
+    assert last.evaluation.rho == pytest.approx(steps[-1])
+    assert best.evaluation.rho >= last.evaluation.rho
 
 
 def test_pan_and_tilt_look_at_the_particle():
@@ -109,7 +120,7 @@ def test_rotational_steps_by_the_signs_of_the_push():
     a = PTZCamera("A", (10.0, 20.0, 10.0), pan=math.pi)
     b = PTZCamera("B", (20.0, 22.0, 10.0))
     p = Problem.from_scene(Scene("r", (40.0, 40.0), 0.5, cameras=(a, b)))
-    r = solve(p, "vpf", iterations=1, delta_pan_deg=5.0, delta_tilt_deg=2.0)
+    r = solve(p, "vpf", iterations=1, delta_pan_deg=5.0, delta_tilt_deg=2.0, keep_best=False)
     assert math.degrees(r.cameras[0].pan) == pytest.approx(185.0)
     assert math.degrees(r.cameras[0].tilt) == pytest.approx(88.0)
     # B is pushed along +x, +y; at pan 0 that is outward and toward increasing pan.

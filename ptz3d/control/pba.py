@@ -282,7 +282,7 @@ class VoxelModel:
         self.problem = problem
         self.facade = facade
         # The Visibility's Open3D scene; ptz3d.visibility has no public accessor yet.
-        self.visibility = FacadeVisibility(facade.points, problem.visibility._raycaster, problem.rho_min)
+        self.visibility = FacadeVisibility(facade.points, problem.visibility.raycaster, problem.rho_min)
 
     @property
     def n_ground(self) -> int:

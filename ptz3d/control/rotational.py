@@ -43,6 +43,9 @@ class RotationalOptions(CommonOptions):
         Force threshold below which a particle is at rest.
     variant : "3d" or "2d"
         "3d" also steps the tilt (Ma et al. 2009); "2d" pans only (Tao et al. 2007).
+    keep_best : bool
+        Return the best configuration visited (by rho) rather than the last,
+        as the VPF engine does, so that the two are compared alike.
     """
 
     k_q: float = 100.0
@@ -51,6 +54,7 @@ class RotationalOptions(CommonOptions):
     delta_tilt_deg: float = 2.0
     eps: float = 1e-3
     variant: Literal["3d", "2d"] = "3d"
+    keep_best: bool = True
 
 
 def coverage_centroids(problem: Problem, cams, covered: tuple[np.ndarray, ...]) -> np.ndarray:
@@ -86,6 +90,7 @@ class RotationalVPF:
         n = len(cams)
         dpan, dtilt = math.radians(options.delta_pan_deg), math.radians(options.delta_tilt_deg)
         history = []
+        best = None  # (objective, cameras) of the best configuration visited
         t = 0
         for t in range(1, options.iterations + 1):
             covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
@@ -98,6 +103,8 @@ class RotationalVPF:
             if options.variant == "2d":
                 radial = np.zeros(n)
             history.append(history_entry(problem, t - 1, cams, float(np.hypot(tangential, radial).max(initial=0.0)), cov))
+            if best is None or history[-1]["objective"] > best[0]:
+                best = (history[-1]["objective"], cams)
             moving_pan = np.abs(tangential) >= options.eps
             moving_tilt = np.abs(radial) >= options.eps
             if not (moving_pan.any() or moving_tilt.any()):
@@ -110,4 +117,6 @@ class RotationalVPF:
                 new.append(cam.with_ptz(pan=pan, tilt=float(np.clip(tilt, *cam.tilt_range))))
             cams = new
         history.append(history_entry(problem, t, cams, float("nan"), stage="final"))
+        if options.keep_best and best is not None and best[0] > history[-1]["objective"]:
+            cams = best[1]
         return finish(self.name, problem, cams, history, started, options, t)

@@ -37,9 +37,11 @@ charge        constant, Q_i Q_j = 1 (eq. 4)                Q_cj, mean Q_c over X
 ============  ==========================================  ===============================
 
 The gravity magnitudes of the two papers differ by orders of magnitude (a sum
-over ~3,000 samples against a mean). Each configuration's gain is therefore
-chosen so that alpha_g = alpha_q = 1 balances its two forces on the protocol
-scenes; the defaults are listed in :class:`VPFOptions`.
+over ~2,000 samples against a mean), so each configuration has its own gravity
+gain; everything else is shared. The papers give no values for k_q, r_c or the
+step, so the defaults were chosen by a grid search on protocol scenes with
+seeds 100-104 (kind ``targets``), disjoint from the seeds 0-19 that the
+experiments report, maximising coverage - overlap (docs/controllers.md).
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
 from ptz3d.coverage import Coverage, covered_by_camera
-from ptz3d.quality import camera_quality, distance_to_zero_set, potential_map
+from ptz3d.quality import camera_quality, distance_to_zero_set, potential_map, scene_quality
 
 Potential = Literal["spm", "pq"]
 
@@ -81,6 +83,8 @@ class VPFOptions(CommonOptions):
         Stop when every particle moves less than this, metres.
     zoom_step : float
         Step of the zoom search from the camera's maximum zoom down to 1.
+    alpha_sb, alpha_st : float
+        Weights of the layout and target terms of Q_s (2026 eq. 12) in the ``pq`` potential.
     smooth_sigma : float
         Low-pass of the ``spm`` potential, metres (ICME: "processed by Gaussian low-pass filtering").
     init : "scene", "camera" or "current"
@@ -91,6 +95,11 @@ class VPFOptions(CommonOptions):
         camera; "current" starts from the cameras' current aim points.
     init_radius : (float, float)
         Inner and outer horizontal distance of the "camera" start, metres.
+    keep_best : bool
+        Return the best configuration visited (by rho, eq. 5, which the history
+        scores at every iteration anyway) rather than the last one; the
+        particles oscillate around their equilibrium, and the last iterate is
+        often not the best.
     """
 
     potential: Potential = "pq"
@@ -103,26 +112,30 @@ class VPFOptions(CommonOptions):
     max_step: float = 3.0
     eps: float = 0.01
     zoom_step: float = 1.0
+    alpha_sb: float = defaults.ALPHA_SB
+    alpha_st: float = defaults.ALPHA_ST
     smooth_sigma: float = defaults.SPM_SIGMA
     init: Literal["scene", "camera", "current"] = "camera"
     init_radius: tuple[float, float] = (5.0, 25.0)
+    keep_best: bool = True
 
 
 # --------------------------------------------------------------------------
 # the engine
 # --------------------------------------------------------------------------
 
-def _potentials(problem: Problem, potential: Potential, smooth_sigma: float) -> np.ndarray:
+def _potentials(problem: Problem, options: VPFOptions) -> np.ndarray:
     """(n_cameras, N) |m_i| on each camera's domain D_i, per sample.
 
     Both maps come from :func:`ptz3d.quality.potential_map`; the engine uses
     the magnitude, as the direction of gravity is toward high |m| in both papers.
     """
     grid = problem.grid
-    if potential == "pq":
-        importance, sign, sigma = problem.scene_quality, 1.0, None
+    if options.potential == "pq":
+        importance = scene_quality(grid, problem.scene.targets, options.alpha_sb, options.alpha_st)
+        sign, sigma = 1.0, None
     else:
-        importance, sign, sigma = distance_to_zero_set(grid), -1.0, smooth_sigma
+        importance, sign, sigma = distance_to_zero_set(grid), -1.0, options.smooth_sigma
     out = np.zeros((len(problem.cameras), grid.n_samples))
     for i, cam in enumerate(problem.cameras):
         domain = problem.visibility(cam).raster(grid)
@@ -263,12 +276,12 @@ class VPFEngine:
         started = time.perf_counter()
         cams0 = list(problem.cameras)
         n = len(cams0)
-        potentials = _potentials(problem, options.potential, options.smooth_sigma)
+        potentials = _potentials(problem, options)
         reach = np.array([_reach(c, problem.rho_min) for c in cams0])
         aims = _clamp_aims(initial_aims(problem, options), problem, reach) if n else np.zeros((0, 2))
         history = []
+        best = None  # (objective, aims, iteration) of the best configuration visited
         t = 0
-        cams = cams0
         for t in range(1, options.iterations + 1):
             cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
             covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
@@ -285,12 +298,23 @@ class VPFEngine:
             cov = Coverage(covered, np.bincount(np.concatenate(covered), minlength=problem.grid.n_samples) if n else np.zeros(problem.grid.n_samples, dtype=np.int64))
             history.append(history_entry(problem, t - 1, cams, float(force.max(initial=0.0)), cov,
                                          max_step=float(np.minimum(length, options.max_step).max(initial=0.0))))
+            if best is None or history[-1]["objective"] > best[0]:
+                best = (history[-1]["objective"], aims.copy(), t - 1)
             if n == 0 or np.all(np.minimum(length, options.max_step) < options.eps):
                 break
             aims = _clamp_aims(aims + move, problem, reach)
+        else:
+            # The last move has not been scored yet.
+            cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+            history.append(history_entry(problem, t, cams, float("nan")))
+            if best is None or history[-1]["objective"] > best[0]:
+                best = (history[-1]["objective"], aims.copy(), t)
+        if options.keep_best and best is not None:
+            aims = best[1]
         cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
         covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
-        history.append(history_entry(problem, t, cams, float("nan"), stage="forces"))
+        history.append(history_entry(problem, t, cams, float("nan"), stage="forces",
+                                     best_iteration=best[2] if best else 0))
         if options.zoom_step > 0:
             cams = region_partition_zoom(problem, cams, covered, options.zoom_step)
             history.append(history_entry(problem, t, cams, float("nan"), stage="zoom"))
@@ -309,7 +333,7 @@ class SPMOptions(VPFOptions):
     """``spm-vpf`` defaults: the ICME 2022 potential with its gravity gain (see :class:`VPFOptions`)."""
 
     potential: Potential = "spm"
-    gain_g: float = 0.02
+    gain_g: float = 0.002
 
 
 class SPMVPF(VPFEngine):
