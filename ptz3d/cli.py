@@ -384,6 +384,10 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--rho-min", type=_positive_float, default=defaults.RHO_MIN)
     co.set_defaults(func=cmd_compare)
 
+    from ptz3d.experiments.scene_coverage import add_parser as add_experiment_parser
+
+    add_experiment_parser(sub)
+
     be = sub.add_parser("bench", help="time visibility and one evaluation on a protocol scene")
     be.add_argument("--repeat", type=int, default=50, help="runs per median (default 50)")
     be.add_argument("--seed", type=int, default=0)
