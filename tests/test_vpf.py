@@ -93,6 +93,37 @@ def test_region_partition_zooms_in_as_far_as_the_region_allows():
     assert p.coverage(zoomed).covered.all()
 
 
+def test_closed_form_zoom_equals_the_papers_countdown():
+    # The papers' search: from the largest zoom down by one until the camera
+    # sees its whole region. Small ROIs under high cameras make zooms > 1 likely.
+    from ptz3d.quality import camera_quality
+
+    rng = np.random.default_rng(5)
+    zooms = []
+    for _ in range(8):
+        cams = tuple(PTZCamera(f"C{k}", (*rng.uniform([1, 1], [7, 5]), rng.uniform(10, 30))) for k in range(2))
+        p = Problem.from_scene(Scene("z", (8.0, 6.0), 0.5, cameras=cams))
+        cams = [c.aimed_at(np.array([*rng.uniform([3, 2], [5, 4]), 0.0])) for c in cams]
+        covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+        zoomed = region_partition_zoom(p, cams, covered, zoom_step=1.0)
+        best = np.full(p.grid.n_samples, -1.0)
+        q = [camera_quality(p.grid.points[idx], c).total for c, idx in zip(cams, covered)]
+        for idx, qi in zip(covered, q):
+            np.maximum.at(best, idx, qi)
+        for i, cam in enumerate(cams):
+            region = covered[i][q[i] >= best[covered[i]]]
+            expected = 1.0
+            # A camera with an empty region stays at its widest zoom.
+            for zoom in np.arange(cam.zoom_range[1], 0.999, -1.0) if len(region) else []:
+                trial = cam.with_ptz(zoom=float(zoom))
+                if np.isin(region, covered_by_camera(trial, p.grid, p.visibility(trial), p.rho_min)).all():
+                    expected = float(zoom)
+                    break
+            assert zoomed[i].zoom == expected
+            zooms.append(expected)
+    assert max(zooms) > 1.0 and min(zooms) == 1.0
+
+
 def test_region_partition_never_loses_coverage():
     p = small_problem("buildings")
     r = solve(p, "pq-vpf", iterations=10, zoom_step=0)

@@ -53,7 +53,7 @@ from typing import Literal
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera
+from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
 from ptz3d.coverage import Coverage, covered_by_camera
 from ptz3d.quality import camera_quality, distance_to_zero_set, potential_map, scene_quality
@@ -242,8 +242,13 @@ def region_partition_zoom(problem: Problem, cams: list[PTZCamera], covered: tupl
     """Zoom each camera as far as its region V_i (eq. 9 / 30) allows.
 
     V_i: the covered samples on which camera i has the highest Q_c at zoom 1.
-    Zoom runs from the camera's maximum down to 1 by ``zoom_step``; the first
-    zoom at which the camera still covers all of V_i is kept.
+    The papers count the zoom down from its maximum by ``zoom_step`` and keep
+    the first at which the camera still sees all of V_i. For a fixed pose only
+    the image test depends on the zoom (line of sight does not, and the range
+    R(L) only grows), and a point stays in the image up to
+    ``L* = min(tan(hfov1/2) z/|x|, tan(vfov1/2) z/|y|)`` in camera-frame
+    coordinates, so the search has a closed form: the largest step at or below
+    the smallest L* over V_i. A camera with an empty region keeps its widest zoom.
     """
     grid = problem.grid
     best = np.full(grid.n_samples, -1.0)
@@ -253,15 +258,18 @@ def region_partition_zoom(problem: Problem, cams: list[PTZCamera], covered: tupl
     out = []
     for i, cam in enumerate(cams):
         region = covered[i][q[i] >= best[covered[i]]]  # ties belong to every best camera
-        chosen = cam.zoom_range[0]
+        lo, hi = cam.zoom_range
+        chosen = lo
         if len(region):
-            lo, hi = cam.zoom_range
-            for zoom in np.arange(hi, lo - 1e-9, -zoom_step):
-                trial = cam.with_ptz(zoom=float(zoom))
-                got = covered_by_camera(trial, grid, problem.visibility(trial), problem.rho_min)
-                if np.isin(region, got, assume_unique=True).all():
-                    chosen = float(zoom)
-                    break
+            p = to_camera_frame(grid.points[region], cam.center, cam.rotation)
+            f1 = focal_px(cam.hfov, cam.resolution[0], 1.0)
+            tx, ty = 0.5 * cam.resolution[0] / f1, 0.5 * cam.resolution[1] / f1
+            with np.errstate(divide="ignore"):
+                limit = min(np.min(tx * p[:, 2] / np.abs(p[:, 0])), np.min(ty * p[:, 2] / np.abs(p[:, 1])))
+            limit *= 1.0 + defaults.BORDER_RTOL
+            # The zooms tried are hi, hi - step, ...: take the first at or below the limit.
+            k = 0 if limit >= hi else int(np.ceil((hi - limit) / zoom_step - 1e-9))
+            chosen = float(max(lo, hi - k * zoom_step))
         out.append(cam.with_ptz(zoom=chosen))
     return out
 
