@@ -11,9 +11,9 @@ setup:
 demo: setup
 	$(VENV)/bin/ptz3d scene check assets/sample_plaza.toml
 	$(VENV)/bin/ptz3d evaluate assets/sample_plaza.toml
-	$(VENV)/bin/ptz3d plot assets/sample_plaza.toml -o $(OUT)/sample_plaza_coverage.png
-	$(VENV)/bin/ptz3d plot assets/sample_plaza.toml --layer quality -o $(OUT)/sample_plaza_quality.png
-	@echo "outputs in $(OUT)/"
+	$(VENV)/bin/ptz3d solve assets/sample_plaza.toml --method pq-vpf -o $(OUT)/sample_plaza
+	$(VENV)/bin/ptz3d plot $(OUT)/sample_plaza/scene.toml --layer quality -o $(OUT)/sample_plaza/quality.png
+	@echo "outputs in $(OUT)/sample_plaza/: result.json, scene.toml (the solved cameras), map.png, quality.png"
 
 test: setup
 	$(VENV)/bin/python -m pytest -q

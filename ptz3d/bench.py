@@ -14,6 +14,9 @@ Run as ``ptz3d bench``. On a protocol scene (100 m x 100 m, interval 1,
 Two camera configurations are timed: the protocol's nadir start, and every
 camera aimed at a random ground point (tilted views with large footprints,
 like a solved network).
+
+Then a controller end to end (default ``pq-vpf``, 50 iterations) at sampling
+intervals 1-4, visibility included: ``Problem.from_scene`` plus ``solve``.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ptz3d.control import Problem, solve
 from ptz3d.coverage import covered_samples
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.grid import make_grid
@@ -87,4 +91,21 @@ def run_benchmark(repeat: int = 50, seed: int = 0, interval: float = 1.0) -> dic
             "speedup": full / culled,
             "coverage": evaluate(True)[0],
         }
+    return out
+
+
+def run_controller_benchmark(method: str = "pq-vpf", intervals=(1.0, 2.0, 3.0, 4.0), repeat: int = 5,
+                             seed: int = 0, iterations: int = 50) -> list[dict[str, Any]]:
+    """Median wall time of one full solve (visibility included) per sampling interval, milliseconds."""
+    out = []
+    for interval in intervals:
+        scene = protocol_scene("buildings", seed, interval=interval)
+
+        def run():
+            return solve(Problem.from_scene(scene), method, iterations=iterations, seed=seed)
+
+        result = run()
+        out.append({"method": method, "interval": interval, "samples": int(result.evaluation.samples),
+                    "iterations": result.iterations, "solve_ms": _median_ms(run, repeat),
+                    "coverage": result.evaluation.coverage})
     return out

@@ -294,13 +294,14 @@ def compare_table(rows: list[dict]) -> str:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ptz3d.bench import run_benchmark
+    from ptz3d.bench import run_benchmark, run_controller_benchmark
 
     if args.repeat < 1:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     con = _console()
     with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
         res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
+        res["controller"] = run_controller_benchmark(args.method, repeat=max(1, args.repeat // 10), seed=args.seed)
     if args.json:
         _print_json(res)
         return 0
@@ -309,6 +310,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for label, r in res["configurations"].items():
         con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
                   f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
+    for r in res["controller"]:
+        con.print(f"  {r['method']}, {r['iterations']} iterations, interval {r['interval']:g} ({r['samples']} samples), "
+                  f"visibility included  {r['solve_ms']:8.1f} ms" + ("   (goal <= 300 ms)" if r["interval"] == 1 else ""))
     return 0
 
 
@@ -392,6 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--repeat", type=int, default=50, help="runs per median (default 50)")
     be.add_argument("--seed", type=int, default=0)
     be.add_argument("--interval", type=_positive_float, default=1.0)
+    be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)
     return p

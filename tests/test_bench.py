@@ -4,7 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ptz3d.bench import aimed_cameras, run_benchmark
+from ptz3d.bench import aimed_cameras, run_benchmark, run_controller_benchmark
 from ptz3d.experiments.protocol import protocol_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -12,6 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_benchmark_reports_every_number():
     res = run_benchmark(repeat=2, interval=2.0)
+    ctl = run_controller_benchmark("pq-vpf", intervals=(4.0,), repeat=1, iterations=3)
+    assert ctl[0]["solve_ms"] > 0 and ctl[0]["iterations"] == 3
     assert res["cameras"] == 20 and res["samples"] > 0
     assert res["visibility_ms"] > 0
     for label in ("nadir", "aimed"):
