@@ -95,6 +95,9 @@ class VPFOptions(CommonOptions):
         camera; "current" starts from the cameras' current aim points.
     init_radius : (float, float)
         Inner and outer horizontal distance of the "camera" start, metres.
+    repel : "aim" or "centroid"
+        Between which points the repulsion's d_ij is measured: the aim points,
+        or the centroids of the covered samples (the papers' X_cen).
     keep_best : bool
         Return the best configuration visited (by rho, eq. 5, which the history
         scores at every iteration anyway) rather than the last one; the
@@ -105,9 +108,9 @@ class VPFOptions(CommonOptions):
     potential: Potential = "pq"
     alpha_g: float = 1.0
     alpha_q: float = 1.0
-    k_q: float = 1.0e5
+    k_q: float = 3.0e5
     r_c: float = 25.0
-    gain_g: float = 200.0
+    gain_g: float = 400.0
     gain_q: float = 1.0
     max_step: float = 3.0
     eps: float = 0.01
@@ -118,6 +121,7 @@ class VPFOptions(CommonOptions):
     init: Literal["scene", "camera", "current"] = "camera"
     init_radius: tuple[float, float] = (5.0, 25.0)
     keep_best: bool = True
+    repel: Literal["aim", "centroid"] = "centroid"
 
 
 # --------------------------------------------------------------------------
@@ -223,7 +227,12 @@ def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered:
         magnitude = w.mean() if options.potential == "pq" else total
         gravity[i] = magnitude * toward / norm
 
-    diff = aims[:, None, :] - aims[None, :, :]            # (n, n, 2): a_i - a_j
+    if options.repel == "centroid":
+        # The papers' d_ij: between the coverage-area centroids X_cen of the cameras.
+        where = np.array([pts[idx].mean(axis=0) if len(idx) else a for idx, a in zip(covered, aims)]).reshape(-1, 2)
+    else:
+        where = aims
+    diff = where[:, None, :] - where[None, :, :]          # (n, n, 2): p_i - p_j
     d2 = np.einsum("ijk,ijk->ij", diff, diff)
     near = (d2 <= options.r_c**2) & ~np.eye(n, dtype=bool)
     # Coincident particles (d = 0) exert no force: their direction is undefined.
@@ -341,7 +350,7 @@ class SPMOptions(VPFOptions):
     """``spm-vpf`` defaults: the ICME 2022 potential with its gravity gain (see :class:`VPFOptions`)."""
 
     potential: Potential = "spm"
-    gain_g: float = 0.002
+    gain_g: float = 0.02
 
 
 class SPMVPF(VPFEngine):
