@@ -49,6 +49,16 @@ class Coverage(NamedTuple):
         """(N,) bool, samples covered by two or more cameras."""
         return self.counts > 1
 
+    @classmethod
+    def from_indices(cls, indices: tuple[np.ndarray, ...] | list[np.ndarray], n_samples: int) -> "Coverage":
+        """Build the counts from per-camera covered sets X_ci (sorted sample numbers)."""
+        indices = tuple(indices)
+        if indices:
+            counts = np.bincount(np.concatenate(indices), minlength=n_samples).astype(np.int64, copy=False)
+        else:
+            counts = np.zeros(n_samples, dtype=np.int64)
+        return cls(indices, counts)
+
     def masks(self) -> np.ndarray:
         """(n_cameras, N) bool, the dense per-camera masks."""
         out = np.zeros((len(self.indices), len(self.counts)), dtype=bool)
@@ -135,9 +145,4 @@ def covered_samples(
     if rho < visibility.rho_min:
         raise ValueError(f"rho_min {rho} is below the visibility's {visibility.rho_min}: its range culling would miss samples")
     visibility.precompute(cameras)
-    indices = tuple(covered_by_camera(c, grid, visibility(c), rho, cull) for c in cameras)
-    if indices:
-        counts = np.bincount(np.concatenate(indices), minlength=grid.n_samples)
-    else:
-        counts = np.zeros(grid.n_samples, dtype=np.int64)
-    return Coverage(indices, counts.astype(np.int64, copy=False))
+    return Coverage.from_indices([covered_by_camera(c, grid, visibility(c), rho, cull) for c in cameras], grid.n_samples)

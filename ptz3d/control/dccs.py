@@ -293,10 +293,7 @@ class CoverageFunctional:
 
     def coverage(self) -> Coverage:
         """The network's :class:`~ptz3d.coverage.Coverage`, from the cache (no recomputation)."""
-        indices = tuple(s.indices for s in self.samples)
-        counts = np.bincount(np.concatenate(indices), minlength=self.problem.grid.n_samples) if indices else \
-            np.zeros(self.problem.grid.n_samples, dtype=np.int64)
-        return Coverage(indices, counts.astype(np.int64, copy=False))
+        return Coverage.from_indices([s.indices for s in self.samples], self.problem.grid.n_samples)
 
     def contributions(self, i: int, variants: list[CameraSamples]) -> np.ndarray:
         """H with camera i replaced by each variant, up to one constant, ``(len(variants),)``.

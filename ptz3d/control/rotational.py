@@ -94,8 +94,7 @@ class RotationalVPF:
         t = 0
         for t in range(1, options.iterations + 1):
             covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
-            cov = Coverage(covered, np.bincount(np.concatenate(covered), minlength=problem.grid.n_samples) if n
-                           else np.zeros(problem.grid.n_samples, dtype=np.int64))
+            cov = Coverage.from_indices(covered, problem.grid.n_samples)
             force = repulsion(coverage_centroids(problem, cams, covered), options.k_q, options.r_c)
             pans = np.array([c.pan for c in cams])
             tangential = force[:, 0] * -np.sin(pans) + force[:, 1] * np.cos(pans)  # along increasing pan

@@ -312,7 +312,7 @@ class VPFEngine:
             length = np.linalg.norm(move, axis=1)
             move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
             force = np.linalg.norm(options.alpha_g * gravity + options.alpha_q * repulsion, axis=1)
-            cov = Coverage(covered, np.bincount(np.concatenate(covered), minlength=problem.grid.n_samples) if n else np.zeros(problem.grid.n_samples, dtype=np.int64))
+            cov = Coverage.from_indices(covered, problem.grid.n_samples)
             history.append(history_entry(problem, t - 1, cams, float(force.max(initial=0.0)), cov,
                                          max_step=float(np.minimum(length, options.max_step).max(initial=0.0))))
             if best is None or history[-1]["objective"] > best[0]:
