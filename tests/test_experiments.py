@@ -200,6 +200,8 @@ def test_cli_defaults_follow_the_paper():
     (["--workers", "2", "--dask", "tcp://127.0.0.1:1"], "--workers"),
     (["--iterations", "0"], "--iterations"),
     (["--interval", "-1"], "--interval"),
+    (["--set", "time_limit=5"], "--set"),
+    (["--set", "pq-vpf.nope=1", "--methods", "pq-vpf"], "--methods"),
 ])
 def test_cli_bad_values_are_one_line_usage_errors(tmp_path, argv, option):
     args = _parse(["experiment", "scene-coverage", "-o", str(tmp_path / "out"), *argv])
@@ -231,3 +233,12 @@ def test_cli_method_that_cannot_be_imported_is_a_usage_error(tmp_path, monkeypat
     with pytest.raises(UsageError, match=r"^--methods: method 'unwritten' cannot be loaded .*leave it out"):
         sc.cmd_experiment(args)
     assert not (tmp_path / "out").exists()
+
+
+def test_cli_set_reaches_its_method(tmp_path, capsys):
+    args = _parse(["experiment", "scene-coverage", "--kinds", "empty", "--seeds", "1", "--methods", "initial,pq-vpf",
+                   "--iterations", "2", "--size", "20", "--cameras", "3", "-o", str(tmp_path / "o"),
+                   "--set", "pq-vpf.iterations=1", "--json"])
+    assert sc.cmd_experiment(args) == 0
+    rows = list(csv.DictReader((tmp_path / "o" / "runs.csv").open()))
+    assert {r["method"]: int(r["iterations"]) for r in rows}["pq-vpf"] <= 1
