@@ -214,7 +214,11 @@ def in_view(points: np.ndarray, camera: "PTZCamera", rho_min: float = defaults.R
     -------
     (...,) bool
     """
-    p = to_camera_frame(points, camera.center, camera.rotation)
+    return in_view_in_frame(to_camera_frame(points, camera.center, camera.rotation), camera, rho_min)
+
+
+def in_view_in_frame(p: np.ndarray, camera: "PTZCamera", rho_min: float = defaults.RHO_MIN) -> np.ndarray:
+    """:func:`in_view` of points already in the camera frame ``(..., 3)`` (x right, y down, z forward)."""
     z = p[..., 2]
     slack = 1.0 + defaults.BORDER_RTOL
     tx = 0.5 * camera.resolution[0] / camera.focal_px * slack

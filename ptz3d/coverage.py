@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, corner_rays, in_view
+from ptz3d.camera import PTZCamera, corner_rays, in_view, in_view_in_frame, to_camera_frame
 from ptz3d.grid import GroundGrid
 from ptz3d.visibility import CameraVisibility, Visibility
 
@@ -93,6 +93,39 @@ def _intersect(a: slice, b: slice) -> slice:
     return slice(start, max(start, min(a.stop, b.stop)))
 
 
+class CameraCoverage(NamedTuple):
+    """X_ci of one camera and where its samples lie in the camera's frame.
+
+    indices : (k,) int64
+        Sorted sample numbers.
+    frame : (k, 3) float
+        The same samples in the camera frame (x right, y down, z forward), metres;
+        for quality terms that would otherwise transform them again.
+    """
+
+    indices: np.ndarray
+    frame: np.ndarray
+
+
+def covered_in_frame(
+    cam: PTZCamera,
+    grid: GroundGrid,
+    vis: CameraVisibility,
+    rho_min: float = defaults.RHO_MIN,
+) -> CameraCoverage:
+    """The samples one camera covers (the three tests above), with their camera-frame coordinates."""
+    fr, fc = footprint_window(cam, grid, rho_min)
+    rows, cols = _intersect(fr, vis.rows), _intersect(fc, vis.cols)
+    if rows.start == rows.stop or cols.start == cols.stop:
+        return CameraCoverage(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+    sub = (slice(rows.start - vis.rows.start, rows.stop - vis.rows.start),
+           slice(cols.start - vis.cols.start, cols.stop - vis.cols.start))
+    p = to_camera_frame(grid.window_points(rows, cols), cam.center, cam.rotation)
+    mask = vis.visible[sub] & in_view_in_frame(p, cam, rho_min)
+    # Row-major order of the window is increasing sample number: already sorted.
+    return CameraCoverage(grid.index[rows, cols][mask], p[mask])
+
+
 def covered_by_camera(
     cam: PTZCamera,
     grid: GroundGrid,
@@ -110,15 +143,7 @@ def covered_by_camera(
         visible = np.zeros(grid.n_samples, dtype=bool)
         visible[vis.indices(grid)] = True
         return np.flatnonzero(visible & in_view(grid.points, cam, rho_min))
-    fr, fc = footprint_window(cam, grid, rho_min)
-    rows, cols = _intersect(fr, vis.rows), _intersect(fc, vis.cols)
-    if rows.start == rows.stop or cols.start == cols.stop:
-        return np.zeros(0, dtype=np.int64)
-    sub = (slice(rows.start - vis.rows.start, rows.stop - vis.rows.start),
-           slice(cols.start - vis.cols.start, cols.stop - vis.cols.start))
-    mask = vis.visible[sub] & in_view(grid.window_points(rows, cols), cam, rho_min)
-    # Row-major order of the window is increasing sample number: already sorted.
-    return grid.index[rows, cols][mask]
+    return covered_in_frame(cam, grid, vis, rho_min).indices
 
 
 def covered_samples(

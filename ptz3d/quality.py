@@ -134,14 +134,26 @@ def perspective_quality(points: np.ndarray, cam: PTZCamera) -> np.ndarray:
 
     and 0 outside the FoV or behind the camera.
     """
-    p = to_camera_frame(points, cam.center, cam.rotation)
-    gp = np.arctan2(p[..., 0], p[..., 2])
-    gt = np.arctan2(p[..., 1], p[..., 2])
+    return _perspective(to_camera_frame(points, cam.center, cam.rotation), cam)
+
+
+def _perspective(p: np.ndarray, cam: PTZCamera) -> np.ndarray:
+    """Eq. 15 on camera-frame points ``(..., 3)``; cos(atan2(x, z)) = z / hypot(x, z) for z > 0."""
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
     hfov, vfov = cam.fov
-    gp0, gt0 = hfov / 2, vfov / 2
-    q = (np.cos(gp) - np.cos(gp0)) * (np.cos(gt) - np.cos(gt0)) / ((1 - np.cos(gp0)) * (1 - np.cos(gt0)))
-    inside = (p[..., 2] > 0) & (np.abs(gp) <= gp0) & (np.abs(gt) <= gt0)
+    c_p0, c_t0 = np.cos(hfov / 2), np.cos(vfov / 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c_p = z / np.hypot(x, z)
+        c_t = z / np.hypot(y, z)
+    q = (c_p - c_p0) * (c_t - c_t0) / ((1 - c_p0) * (1 - c_t0))
+    inside = (z > 0) & (c_p >= c_p0) & (c_t >= c_t0)
     return np.where(inside, np.clip(q, 0.0, 1.0), 0.0)
+
+
+def _resolution(d: np.ndarray, cam: PTZCamera, rho_work: float) -> np.ndarray:
+    big_d = working_distance(cam, rho_work)
+    s = big_d / 3.0
+    return np.exp(-((d - big_d) ** 2) / (2 * s * s))
 
 
 def resolution_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> np.ndarray:
@@ -149,16 +161,21 @@ def resolution_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = def
 
     d is the distance camera centre to point (metres), D the working distance.
     """
-    d = np.linalg.norm(np.asarray(points, dtype=float) - cam.center, axis=-1)
-    big_d = working_distance(cam, rho_work)
-    s = big_d / 3.0
-    return np.exp(-((d - big_d) ** 2) / (2 * s * s))
+    return _resolution(np.linalg.norm(np.asarray(points, dtype=float) - cam.center, axis=-1), cam, rho_work)
 
 
 def camera_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> CameraQuality:
     """Camera perception quality Q_c and its two factors (2026 eq. 15-17) at world points ``(..., 3)``."""
-    persp = perspective_quality(points, cam)
-    res = resolution_quality(points, cam, rho_work)
+    return camera_quality_in_frame(to_camera_frame(points, cam.center, cam.rotation), cam, rho_work)
+
+
+def camera_quality_in_frame(p: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> CameraQuality:
+    """:func:`camera_quality` of points already in the camera frame ``(..., 3)`` (x right, y down, z forward).
+
+    The distance d is the norm of p (the frame is a rotation about the camera centre).
+    """
+    persp = _perspective(p, cam)
+    res = _resolution(np.linalg.norm(p, axis=-1), cam, rho_work)
     return CameraQuality(persp, res, persp * res)
 
 

@@ -55,8 +55,8 @@ import numpy as np
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
-from ptz3d.coverage import Coverage, covered_by_camera
-from ptz3d.quality import camera_quality, distance_to_zero_set, potential_map, scene_quality
+from ptz3d.coverage import Coverage, covered_by_camera, covered_in_frame
+from ptz3d.quality import camera_quality, camera_quality_in_frame, distance_to_zero_set, potential_map, scene_quality
 
 Potential = Literal["spm", "pq"]
 
@@ -301,10 +301,11 @@ class VPFEngine:
         t = 0
         for t in range(1, options.iterations + 1):
             cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
-            covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+            views = [covered_in_frame(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams]
+            covered = tuple(v.indices for v in views)
             if options.potential == "pq":
-                charges = np.array([camera_quality(problem.grid.points[idx], c).total.mean() if len(idx) else 0.0
-                                    for c, idx in zip(cams, covered)])
+                charges = np.array([camera_quality_in_frame(v.frame, c).total.mean() if len(v.indices) else 0.0
+                                    for c, v in zip(cams, views)])
             else:
                 charges = np.ones(n)
             gravity, repulsion = vpf_forces(problem, options, aims, covered, potentials, charges)
