@@ -134,14 +134,20 @@ def perspective_quality(points: np.ndarray, cam: PTZCamera) -> np.ndarray:
 
     and 0 outside the FoV or behind the camera.
     """
-    return _perspective(to_camera_frame(points, cam.center, cam.rotation), cam)
+    return _perspective(to_camera_frame(points, cam.center, cam.rotation), *_half_fov_cosines(cam))
 
 
-def _perspective(p: np.ndarray, cam: PTZCamera) -> np.ndarray:
-    """Eq. 15 on camera-frame points ``(..., 3)``; cos(atan2(x, z)) = z / hypot(x, z) for z > 0."""
-    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+def _half_fov_cosines(cam: PTZCamera) -> tuple[float, float]:
     hfov, vfov = cam.fov
-    c_p0, c_t0 = np.cos(hfov / 2), np.cos(vfov / 2)
+    return float(np.cos(hfov / 2)), float(np.cos(vfov / 2))
+
+
+def _perspective(p: np.ndarray, c_p0, c_t0) -> np.ndarray:
+    """Eq. 15 on camera-frame points ``(..., 3)``, given cos(gamma_p0), cos(gamma_t0) (scalars or per point).
+
+    cos(atan2(x, z)) = z / hypot(x, z) for z > 0, so no angle is computed.
+    """
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         c_p = z / np.hypot(x, z)
         c_t = z / np.hypot(y, z)
@@ -150,8 +156,8 @@ def _perspective(p: np.ndarray, cam: PTZCamera) -> np.ndarray:
     return np.where(inside, np.clip(q, 0.0, 1.0), 0.0)
 
 
-def _resolution(d: np.ndarray, cam: PTZCamera, rho_work: float) -> np.ndarray:
-    big_d = working_distance(cam, rho_work)
+def _resolution(d: np.ndarray, big_d) -> np.ndarray:
+    """Eq. 16 at distances d for working distance(s) D (scalar or per point)."""
     s = big_d / 3.0
     return np.exp(-((d - big_d) ** 2) / (2 * s * s))
 
@@ -161,7 +167,8 @@ def resolution_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = def
 
     d is the distance camera centre to point (metres), D the working distance.
     """
-    return _resolution(np.linalg.norm(np.asarray(points, dtype=float) - cam.center, axis=-1), cam, rho_work)
+    d = np.linalg.norm(np.asarray(points, dtype=float) - cam.center, axis=-1)
+    return _resolution(d, working_distance(cam, rho_work))
 
 
 def camera_quality(points: np.ndarray, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> CameraQuality:
@@ -174,9 +181,28 @@ def camera_quality_in_frame(p: np.ndarray, cam: PTZCamera, rho_work: float = def
 
     The distance d is the norm of p (the frame is a rotation about the camera centre).
     """
-    persp = _perspective(p, cam)
-    res = _resolution(np.linalg.norm(p, axis=-1), cam, rho_work)
+    persp = _perspective(p, *_half_fov_cosines(cam))
+    res = _resolution(np.linalg.norm(p, axis=-1), working_distance(cam, rho_work))
     return CameraQuality(persp, res, persp * res)
+
+
+def mean_camera_quality(frames: list[np.ndarray], cams: list[PTZCamera], rho_work: float = defaults.RHO_WORK) -> np.ndarray:
+    """(n,) mean Q_c of each camera over its points (2026 eq. 26's charge), all cameras in one pass.
+
+    frames : list of (k_i, 3) float, camera-frame points of camera i; an empty one gives 0.
+    """
+    sizes = np.array([len(f) for f in frames])
+    out = np.zeros(len(cams))
+    if sizes.sum() == 0:
+        return out
+    owner = np.repeat(np.arange(len(cams)), sizes)
+    p = np.concatenate(frames)
+    cos = np.array([_half_fov_cosines(c) for c in cams])
+    big_d = np.array([working_distance(c, rho_work) for c in cams])
+    q = _perspective(p, cos[owner, 0], cos[owner, 1]) * _resolution(np.linalg.norm(p, axis=1), big_d[owner])
+    nonempty = sizes > 0
+    out[nonempty] = np.bincount(owner, q, len(cams))[nonempty] / sizes[nonempty]
+    return out
 
 
 # --------------------------------------------------------------------------

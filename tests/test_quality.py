@@ -112,3 +112,21 @@ def test_potential_maps_are_two_configurations_of_one_function():
     assert smooth.max() <= 0 and smooth.min() < 0
     # The low-pass keeps the total (mass leaks out only across the ROI border).
     assert smooth.sum() == pytest.approx(raw.sum(), rel=0.05)
+
+
+def test_mean_camera_quality_equals_the_per_camera_means():
+    from ptz3d.camera import to_camera_frame
+    from ptz3d.quality import camera_quality_in_frame, mean_camera_quality
+
+    rng = np.random.default_rng(7)
+    cams = [PTZCamera(f"c{i}", (*rng.uniform(0, 50, 2), 10.0), pan=rng.uniform(0, 6), tilt=rng.uniform(0.3, 1.5),
+                      zoom=rng.uniform(1, 3)) for i in range(4)]
+    frames = [to_camera_frame(np.column_stack([rng.uniform(0, 50, (30, 2)), np.zeros(30)]), c.center, c.rotation) for c in cams]
+    frames[2] = frames[2][:0]
+    got = mean_camera_quality(frames, cams)
+    expected = [camera_quality_in_frame(f, c).total.mean() if len(f) else 0.0 for f, c in zip(frames, cams)]
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    # The frame form equals the world form.
+    pts = np.column_stack([rng.uniform(0, 50, (30, 2)), np.zeros(30)])
+    np.testing.assert_allclose(camera_quality(pts, cams[0]).total,
+                               camera_quality_in_frame(to_camera_frame(pts, cams[0].center, cams[0].rotation), cams[0]).total)

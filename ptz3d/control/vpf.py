@@ -56,7 +56,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
 from ptz3d.coverage import Coverage, covered_by_camera, covered_in_frame
-from ptz3d.quality import camera_quality, camera_quality_in_frame, distance_to_zero_set, potential_map, scene_quality
+from ptz3d.quality import camera_quality, distance_to_zero_set, mean_camera_quality, potential_map, scene_quality
 
 Potential = Literal["spm", "pq"]
 
@@ -209,27 +209,34 @@ def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered:
     """
     pts = problem.grid.points[:, :2]
     n = len(aims)
+    if options.potential == "pq":
+        domains = covered
+    else:
+        domains = [problem.grid.samples_in_disk(tuple(a), options.r_c) for a in aims]
+    # All cameras at once: per-camera sums by bincount over the concatenated domains.
     gravity = np.zeros((n, 2))
-    for i in range(n):
-        if options.potential == "pq":
-            dom = covered[i]
-        else:
-            dom = problem.grid.samples_in_disk(tuple(aims[i]), options.r_c)
-        w = potentials[i, dom]
-        total = w.sum()
-        if len(dom) == 0 or total <= 0:
-            continue
-        centroid = (w[:, None] * pts[dom]).sum(axis=0) / total
-        toward = centroid - aims[i]
-        norm = np.linalg.norm(toward)
-        if norm < 1e-12:
-            continue
-        magnitude = w.mean() if options.potential == "pq" else total
-        gravity[i] = magnitude * toward / norm
+    sizes = np.array([len(d) for d in domains])
+    if sizes.sum():
+        owner = np.repeat(np.arange(n), sizes)
+        idx = np.concatenate(domains)
+        w = potentials[owner, idx]
+        total = np.bincount(owner, w, n)
+        centroid = np.column_stack([np.bincount(owner, w * pts[idx, 0], n), np.bincount(owner, w * pts[idx, 1], n)])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            toward = centroid / total[:, None] - aims
+            norm = np.linalg.norm(toward, axis=1)
+            magnitude = total / sizes if options.potential == "pq" else total
+            gravity = np.where(((total > 0) & (norm > 1e-12))[:, None], (magnitude / norm)[:, None] * toward, 0.0)
 
     if options.repel == "centroid":
         # The papers' d_ij: between the coverage-area centroids X_cen of the cameras.
-        where = np.array([pts[idx].mean(axis=0) if len(idx) else a for idx, a in zip(covered, aims)]).reshape(-1, 2)
+        where = aims.copy()
+        counts = np.array([len(c) for c in covered])
+        if counts.sum():
+            owner = np.repeat(np.arange(n), counts)
+            idx = np.concatenate(covered)
+            mean = np.column_stack([np.bincount(owner, pts[idx, 0], n), np.bincount(owner, pts[idx, 1], n)])
+            where[counts > 0] = mean[counts > 0] / counts[counts > 0, None]
     else:
         where = aims
     diff = where[:, None, :] - where[None, :, :]          # (n, n, 2): p_i - p_j
@@ -304,8 +311,7 @@ class VPFEngine:
             views = [covered_in_frame(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams]
             covered = tuple(v.indices for v in views)
             if options.potential == "pq":
-                charges = np.array([camera_quality_in_frame(v.frame, c).total.mean() if len(v.indices) else 0.0
-                                    for c, v in zip(cams, views)])
+                charges = mean_camera_quality([v.frame for v in views], cams)
             else:
                 charges = np.ones(n)
             gravity, repulsion = vpf_forces(problem, options, aims, covered, potentials, charges)
