@@ -274,17 +274,22 @@ def _map_dask(tasks: list[SceneTask], address: str, advance: Callable[[], None])
 # validation and the runners
 # --------------------------------------------------------------------------
 
+def _distinct_known(names: Sequence[str], known: Sequence[str], what: str) -> tuple[str, ...]:
+    """``names`` as a tuple; ValueError when it is empty, names an unknown one, or repeats one."""
+    names = tuple(names)
+    if not names:
+        raise ValueError(f"no {what} given; use some of: {', '.join(known)}")
+    for name in names:
+        if name not in known:
+            raise ValueError(f"unknown {what} {name!r}; use some of: {', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"a {what} is listed twice in {', '.join(names)}; list each once")
+    return names
+
+
 def check_kinds(kinds: Sequence[str]) -> tuple[SceneKind, ...]:
     """The kinds as a tuple; ValueError naming an unknown one and the known ones."""
-    kinds = tuple(kinds)
-    if not kinds:
-        raise ValueError(f"no scene kind given; use some of: {', '.join(KINDS)}")
-    for k in kinds:
-        if k not in KINDS:
-            raise ValueError(f"unknown scene kind {k!r}; use some of: {', '.join(KINDS)}")
-    if len(set(kinds)) != len(kinds):
-        raise ValueError(f"a scene kind is listed twice in {', '.join(kinds)}; list each once")
-    return kinds  # type: ignore[return-value]
+    return _distinct_known(kinds, KINDS, "scene kind")  # type: ignore[return-value]
 
 
 def check_methods(methods: Sequence[str], method_options: Mapping[str, Mapping[str, Any]] | None = None,
@@ -297,14 +302,7 @@ def check_methods(methods: Sequence[str], method_options: Mapping[str, Mapping[s
     method's module cannot be imported; and whatever a method's options
     reject.
     """
-    methods = tuple(methods)
-    if not methods:
-        raise ValueError(f"no method given; use some of: {', '.join(CONTROLLERS)}")
-    for m in methods:
-        if m not in CONTROLLERS:
-            raise ValueError(f"unknown method {m!r}; use some of: {', '.join(CONTROLLERS)}")
-    if len(set(methods)) != len(methods):
-        raise ValueError(f"a method is listed twice in {', '.join(methods)}; list each once")
+    methods = _distinct_known(methods, tuple(CONTROLLERS), "method")
     for m in method_options or {}:
         if m not in methods:
             raise ValueError(f"method_options names {m!r}, which is not run; run it or drop its options "
