@@ -46,8 +46,9 @@ def _prepare(scene, rho_min: float):
     from ptz3d.visibility import Visibility
 
     with Console(stderr=True).status(f"line of sight for {len(scene.cameras)} cameras..."):
-        grid = make_grid(scene)
-        vis = Visibility(grid, _mesh(scene), rho_min)
+        mesh = _mesh(scene)
+        grid = make_grid(scene, mesh)
+        vis = Visibility(grid, mesh, rho_min)
         vis.precompute(scene.cameras)
     return grid, vis
 
@@ -83,12 +84,12 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
 
 
 def scene_summary(scene) -> dict:
-    """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded, no rays cast)."""
+    """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded and its heightmap cast)."""
     from ptz3d.grid import make_grid
 
-    grid = make_grid(scene)
-    cells = grid.shape[0] * grid.shape[1]
     mesh = _mesh(scene)
+    grid = make_grid(scene, mesh)
+    cells = grid.shape[0] * grid.shape[1]
     return {
         "file": str(scene.source) if scene.source else None,
         "name": scene.name,
@@ -97,6 +98,7 @@ def scene_summary(scene) -> dict:
         "grid": [grid.shape[1], grid.shape[0]],
         "samples": grid.n_samples,
         "building_fraction": float(grid.building.sum() / cells),
+        "ground_height": [float(grid.height[grid.ground].min()), float(grid.height[grid.ground].max())] if grid.n_samples else None,
         "buildings": len(scene.buildings),
         "targets": len(scene.targets),
         "pedestrians": len(scene.pedestrians),
@@ -115,7 +117,7 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
     print(f"{args.file}: valid scene '{summary['name']}'")
     print(f"  ROI {summary['size'][0]:g} m x {summary['size'][1]:g} m, interval {summary['interval']:g} m: "
           f"{summary['grid'][0]} x {summary['grid'][1]} cells, {summary['samples']} ground samples")
-    print(f"  {summary['buildings']} buildings ({100 * summary['building_fraction']:.1f} % of the ROI), "
+    print(f"  {summary['buildings']} box buildings; buildings and mesh obstacles cover {100 * summary['building_fraction']:.1f} % of the ROI; "
           f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
     if summary["mesh"]:
         print(f"  mesh {summary['mesh']}")

@@ -25,6 +25,10 @@ RHO_MIN = 25.0                     # px/m
 # (EN 62676-4 "observation").
 RHO_WORK = 62.5                    # px/m
 
+# --- mesh scenes ----------------------------------------------------------------
+OBSTACLE_HEIGHT = 0.5              # metres above the terrain that make a cell an obstacle
+GROUND_WINDOW = 60.0               # metres, square of the grey opening that finds the terrain
+
 # --- quality maps (DESIGN.md section 4) -------------------------------------
 QSB_SIGMA = 2.0                    # metres, Gaussian smoothing of Q_sb (eq. 8-10)
 QSB_TRUNCATE = 3.0                 # kernel radius R = QSB_TRUNCATE * sigma

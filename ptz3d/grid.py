@@ -128,21 +128,39 @@ def building_mask(xs: np.ndarray, ys: np.ndarray, buildings: tuple[Building, ...
     return mask
 
 
-def make_grid(scene: Scene) -> GroundGrid:
-    """The sampling grid of a scene at its interval (flat ground at z = 0)."""
+def make_grid(scene: Scene, mesh=None) -> GroundGrid:
+    """The sampling grid of a scene at its interval.
+
+    A scene without a mesh file has flat ground at z = 0 and its box buildings.
+    With one, the ground comes from the mesh's heightmap (:func:`ptz3d.mesh.heightmap`):
+    cells standing more than 0.5 m above the terrain are obstacles, like
+    buildings, and every ground sample sits on the mesh surface.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh, optional
+        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`), to avoid loading
+        them twice; loaded from the scene when it has a mesh file and none is given.
+    """
     h = scene.interval
     nx = int(np.floor(scene.size[0] / h + 1e-9))
     ny = int(np.floor(scene.size[1] / h + 1e-9))
     xs = (np.arange(nx) + 0.5) * h
     ys = (np.arange(ny) + 0.5) * h
     building = building_mask(xs, ys, scene.buildings)
+    height = np.zeros((ny, nx))
+    if scene.mesh is not None:
+        from ptz3d.mesh import heightmap, scene_mesh
+
+        hm = heightmap(scene_mesh(scene) if mesh is None else mesh, xs, ys)
+        building |= hm.obstacle
+        height = np.where(np.isfinite(hm.top) & ~hm.obstacle, hm.top, hm.ground)
     edge = np.zeros((ny, nx), dtype=bool)
     edge[[0, -1], :] = True
     edge[:, [0, -1]] = True
     ground = ~building
     index = np.full((ny, nx), -1, dtype=np.int64)
     index[ground] = np.arange(int(ground.sum()))
-    height = np.zeros((ny, nx))
     x, y = np.meshgrid(xs, ys)
     cells = np.stack([x, y, height], axis=-1)
     return GroundGrid(interval=h, xs=xs, ys=ys, height=height, building=building, edge=edge, index=index,

@@ -8,10 +8,12 @@ shifted so that its point ``origin`` (metres) lands on the scene origin.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import trimesh
 
+from ptz3d import defaults
 from ptz3d.scene import Building, Scene
 
 # y-up to z-up: x stays, y becomes z, z becomes -y (a +90 degree turn about x).
@@ -61,3 +63,77 @@ def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
     if not parts:
         return None
     return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+
+
+# --------------------------------------------------------------------------
+# heightmap: the ground and the obstacles of a mesh, on the sampling grid
+# --------------------------------------------------------------------------
+
+class Heightmap(NamedTuple):
+    """What downward raycasts see of a mesh on a grid of cells, ``(ny, nx)`` each.
+
+    top : float
+        Height of the first surface hit from above, metres (NaN where the ray
+        hits nothing).
+    ground : float
+        The terrain under it: the grey opening of ``top`` by a flat square of
+        ``ground_window`` metres (objects narrower than the window are cut
+        away), never above ``top``; where nothing was hit, the median ground.
+        A slope is terrain, also where it runs off the grid.
+    obstacle : bool
+        Cells whose top stands more than ``threshold`` above the ground.
+    """
+
+    top: np.ndarray
+    ground: np.ndarray
+    obstacle: np.ndarray
+
+
+def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: float = defaults.OBSTACLE_HEIGHT,
+              ground_window: float = defaults.GROUND_WINDOW) -> Heightmap:
+    """Top surface, terrain and obstacle cells of a mesh at cell centres (DSM, DTM, their difference).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        World metres, z up.
+    xs, ys : (nx,), (ny,) float
+        Cell centres, metres.
+    threshold : float
+        Height above the ground that makes a cell an obstacle, metres.
+    ground_window : float
+        Side of the opening's square, metres; it must exceed the widest
+        building, or that building's roof is taken for terrain.
+    """
+    import open3d as o3d
+    from scipy import ndimage
+
+    top_z = float(mesh.bounds[1, 2]) + 1.0
+    x, y = np.meshgrid(xs, ys)
+    rays = np.zeros((x.size, 6), dtype=np.float32)
+    rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = x.ravel(), y.ravel(), top_z, -1.0
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+    t = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy().reshape(x.shape)
+    top = np.where(np.isfinite(t), top_z - t, np.nan)
+    hit = np.isfinite(top)
+    if not hit.any():
+        zero = np.zeros(x.shape)
+        return Heightmap(top, zero, np.zeros(x.shape, dtype=bool))
+    spacing = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
+    size = max(1, int(round(ground_window / spacing)))
+    filled = np.where(hit, top, np.nanmin(top))
+    # The opening is taken on two paddings and the higher kept (both are <= top):
+    # repeating the edge keeps the level of flat ground at the border, extending
+    # the slope (odd reflection) keeps a ramp that runs off the border from
+    # reading as an obstacle.
+    pad = min(size, 2 * max(filled.shape) - 1)
+    openings = []
+    for mode in ({"mode": "edge"}, {"mode": "reflect", "reflect_type": "odd"}):
+        padded = np.pad(filled, pad, **mode)
+        openings.append(ndimage.grey_opening(padded, size=(size, size), mode="nearest")[pad:-pad, pad:-pad])
+    ground = np.minimum(np.maximum(*openings), filled)
+    ground = np.where(hit, ground, float(np.median(ground[hit])))
+    obstacle = hit & (top - ground > threshold)
+    return Heightmap(top, ground, obstacle)

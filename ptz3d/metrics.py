@@ -152,6 +152,7 @@ def evaluate_coverage(scene: Scene, grid: GroundGrid, cov: Coverage,
 def evaluate(scene: Scene, grid: GroundGrid | None = None, visibility: Visibility | None = None,
              rho_min: float = defaults.RHO_MIN, weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> Evaluation:
     """Metrics for the cameras as the scene sets them; builds the grid and visibility if not given."""
-    grid = make_grid(scene) if grid is None else grid
-    visibility = Visibility(grid, scene_mesh(scene), rho_min) if visibility is None else visibility
+    mesh = scene_mesh(scene) if grid is None or visibility is None else None
+    grid = make_grid(scene, mesh) if grid is None else grid
+    visibility = Visibility(grid, mesh, rho_min) if visibility is None else visibility
     return evaluate_coverage(scene, grid, covered_samples(scene.cameras, grid, visibility), weights)

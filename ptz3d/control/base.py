@@ -51,8 +51,9 @@ class Problem:
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
                    weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> "Problem":
         """Grid the scene and cast every camera's line of sight (``mesh`` defaults to the scene's)."""
-        grid = make_grid(scene)
-        vis = Visibility(grid, scene_mesh(scene) if mesh is None else mesh, rho_min)
+        mesh = scene_mesh(scene) if mesh is None else mesh
+        grid = make_grid(scene, mesh)
+        vis = Visibility(grid, mesh, rho_min)
         vis.precompute(scene.cameras)
         return cls(scene, grid, vis, rho_min, weights)
 

@@ -1,0 +1,109 @@
+"""The ground and obstacles of a mesh by downward raycasts, and mesh scenes on the grid."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from ptz3d.camera import PTZCamera
+from ptz3d.control import Problem
+from ptz3d.io import write_scene
+from ptz3d.mesh import heightmap, load_mesh
+from ptz3d.scene import Scene
+
+REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+needs_realdata = pytest.mark.skipif(not REALDATA.is_dir(), reason=f"real meshes not found at {REALDATA}")
+
+
+def plane(size: float, slope: float = 0.0) -> trimesh.Trimesh:
+    """A square ground z = slope * x from (0, 0) to (size, size)."""
+    v = [[0, 0, 0], [size, 0, slope * size], [size, size, slope * size], [0, size, 0]]
+    return trimesh.Trimesh(vertices=v, faces=[[0, 1, 2], [0, 2, 3]])
+
+
+def box(corner, extents) -> trimesh.Trimesh:
+    centre = np.asarray(corner, dtype=float) + np.asarray(extents) / 2
+    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(centre))
+
+
+def test_box_on_flat_ground():
+    m = trimesh.util.concatenate([plane(40.0), box((10, 10, 0), (10, 10, 8))])
+    xs = np.arange(40) + 0.5
+    hm = heightmap(m, xs, xs)
+    # The box covers cell centres 10.5 .. 19.5 in x and y: 10 x 10 cells, 8 m tall.
+    assert hm.obstacle.sum() == 100
+    assert hm.obstacle[10:20, 10:20].all()
+    np.testing.assert_allclose(hm.top[hm.obstacle], 8.0, atol=1e-4)
+    np.testing.assert_allclose(hm.top[~hm.obstacle], 0.0, atol=1e-4)
+    np.testing.assert_allclose(hm.ground, 0.0, atol=1e-4)
+
+
+def test_slope_is_terrain_not_obstacle():
+    # z = 0.1 x rises 4 m over the scene, far more than the 0.5 m threshold.
+    m = trimesh.util.concatenate([plane(40.0, 0.1), box((20, 5, 2.0), (6, 6, 5))])
+    xs = np.arange(40) + 0.5
+    hm = heightmap(m, xs, xs)
+    x = np.broadcast_to(xs, (40, 40))
+    free = ~hm.obstacle
+    np.testing.assert_allclose(hm.top[free], 0.1 * x[free], atol=1e-4)
+    assert hm.obstacle.sum() == 36 and hm.obstacle[5:11, 20:26].all()
+
+
+def test_small_threshold_and_no_hit():
+    xs = np.arange(10) + 0.5
+    hm = heightmap(box((2, 2, 0), (2, 2, 0.4)), xs, xs)
+    # Only the 0.4 m box is hit: below the 0.5 m threshold it is terrain, not an obstacle.
+    assert not hm.obstacle.any()
+    assert np.isnan(hm.top[0, 0]) and hm.ground[0, 0] == pytest.approx(0.4, abs=1e-4)
+
+
+def test_mesh_scene_grid_and_coverage(tmp_path):
+    # A mesh file with a ground plane and one box: the box cells are not samples,
+    # the ground samples sit on the mesh, and a nadir camera covers the analytic
+    # rectangle, exactly the samples it covers over flat ground without a mesh
+    # (the mesh ground under every sample does not hide it).
+    path = tmp_path / "plaza.ply"
+    trimesh.util.concatenate([plane(60.0), box((40, 40, 0), (10, 10, 12))]).export(path)
+    cam = PTZCamera("C1", (20.0, 20.0, 10.0))
+    scene_file = write_scene(Scene("m", (60.0, 60.0), 0.25, cameras=(cam,), mesh=path), tmp_path / "s.toml")
+    from ptz3d.io import read_scene
+
+    p = Problem.from_scene(read_scene(scene_file))
+    assert p.grid.building.sum() == 40 * 40
+    np.testing.assert_allclose(p.grid.points[:, 2], 0.0, atol=1e-4)
+    hfov, vfov = cam.fov
+    expected = 2 * 10 * math.tan(hfov / 2) * 2 * 10 * math.tan(vfov / 2)
+    covered = p.coverage([cam]).indices[0]
+    assert len(covered) * 0.25**2 == pytest.approx(expected, rel=0.03)
+    flat = Problem.from_scene(Scene("flat", (60.0, 60.0), 0.25, cameras=(cam,)))
+    flat_xy = flat.grid.points[flat.coverage([cam]).indices[0], :2]
+    np.testing.assert_array_equal(p.grid.points[covered, :2], flat_xy)
+
+
+@needs_realdata
+def test_street_canyon_heightmap():
+    m = load_mesh(REALDATA / "sionna_simple_street_canyon_merged.ply", origin=(-90.0, -60.0, 0.0))
+    xs, ys = np.arange(180) + 0.5, np.arange(120) + 0.5
+    hm = heightmap(m, xs, ys)
+    assert np.isfinite(hm.top).all()
+    assert abs(np.median(hm.ground)) < 0.1  # the file's ground plane is at z = -0.03
+    tops = hm.top[hm.obstacle]
+    # Six box buildings, the tallest about 51 m: obstacles cover roughly a quarter of the ROI.
+    assert 0.15 < hm.obstacle.mean() < 0.35
+    assert 5.0 < tops.min() and 45.0 < tops.max() < 55.0
+
+
+@needs_realdata
+def test_etoile_and_delft_heightmaps():
+    etoile = load_mesh(REALDATA / "sionna_etoile_merged.ply", origin=(-426.8, -338.1, 0.0))
+    hm = heightmap(etoile, np.arange(850) + 0.5, np.arange(676) + 0.5)
+    assert np.allclose(np.percentile(hm.ground, [1, 99]), 0.0, atol=0.1)
+    assert 0.1 < hm.obstacle.mean() < 0.4 and 40.0 < np.nanmax(hm.top) <= 50.5
+    # Delft sits in the Dutch national grid: the scene file's origin re-centres it.
+    delft = load_mesh(REALDATA / "3dfier_testarea.obj", origin=(84616.5, 447423.0, 0.0))
+    np.testing.assert_allclose(delft.bounds[0, :2], 0.0, atol=0.1)
+    hm = heightmap(delft, np.arange(520) + 0.5, np.arange(325) + 0.5)
+    assert -1.0 < np.median(hm.ground) < 1.0
+    assert hm.obstacle.any() and 8.0 < np.nanmax(hm.top) < 15.0
