@@ -42,12 +42,13 @@ def _prepare(scene, rho_min: float):
     """Grid and line of sight of a scene, with a spinner while the mesh loads and rays are cast."""
     from rich.console import Console
 
-    from ptz3d.grid import make_grid
+    from ptz3d.grid import check_cameras, make_grid
     from ptz3d.visibility import Visibility
 
     with Console(stderr=True).status(f"line of sight for {len(scene.cameras)} cameras..."):
         mesh = _mesh(scene)
         grid = make_grid(scene, mesh)
+        check_cameras(scene, grid)
         vis = Visibility(grid, mesh, rho_min)
         vis.precompute(scene.cameras)
     return grid, vis
@@ -87,8 +88,11 @@ def scene_summary(scene) -> dict:
     """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded and its heightmap cast)."""
     from ptz3d.grid import make_grid
 
+    from ptz3d.grid import check_cameras
+
     mesh = _mesh(scene)
     grid = make_grid(scene, mesh)
+    check_cameras(scene, grid)
     cells = grid.shape[0] * grid.shape[1]
     return {
         "file": str(scene.source) if scene.source else None,

@@ -42,6 +42,9 @@ class GroundGrid:
         World coordinates of the N ground samples.
     cells : (ny, nx, 3) float
         World coordinates of every cell centre (ground or not).
+    surface : (ny, nx) float
+        Height of the top surface, metres: roofs on building and obstacle
+        cells, the ground elsewhere.
     """
 
     interval: float
@@ -53,6 +56,7 @@ class GroundGrid:
     index: np.ndarray
     points: np.ndarray
     cells: np.ndarray
+    surface: np.ndarray
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -149,12 +153,17 @@ def make_grid(scene: Scene, mesh=None) -> GroundGrid:
     ys = (np.arange(ny) + 0.5) * h
     building = building_mask(xs, ys, scene.buildings)
     height = np.zeros((ny, nx))
+    surface = np.zeros((ny, nx))
+    for b in scene.buildings:
+        inside = building_mask(xs, ys, (b,))
+        surface[inside] = np.maximum(surface[inside], b.size[2])
     if scene.mesh is not None:
         from ptz3d.mesh import heightmap, scene_mesh
 
         hm = heightmap(scene_mesh(scene) if mesh is None else mesh, xs, ys)
         building |= hm.obstacle
         height = np.where(np.isfinite(hm.top) & ~hm.obstacle, hm.top, hm.ground)
+        surface = np.where(np.isfinite(hm.top), np.maximum(hm.top, surface), np.maximum(height, surface))
     edge = np.zeros((ny, nx), dtype=bool)
     edge[[0, -1], :] = True
     edge[:, [0, -1]] = True
@@ -164,4 +173,26 @@ def make_grid(scene: Scene, mesh=None) -> GroundGrid:
     x, y = np.meshgrid(xs, ys)
     cells = np.stack([x, y, height], axis=-1)
     return GroundGrid(interval=h, xs=xs, ys=ys, height=height, building=building, edge=edge, index=index,
-                      points=cells[ground], cells=cells)
+                      points=cells[ground], cells=cells, surface=surface)
+
+
+def check_cameras(scene: Scene, grid: GroundGrid) -> None:
+    """Refuse a camera that stands inside an obstacle or under the ground of the grid.
+
+    The scene file's own check knows only box buildings; this one also sees the
+    buildings of a mesh (its heightmap). Raises :class:`ptz3d.io.SceneError`.
+    """
+    from ptz3d.io import SceneError
+
+    if not scene.cameras:
+        return
+    xy = np.array([c.position[:2] for c in scene.cameras])
+    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
+    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+    for i, cam in enumerate(scene.cameras):
+        top = grid.surface[r[i], c[i]]
+        if cam.position[2] <= top:
+            what = "inside a building of the mesh" if grid.building[r[i], c[i]] else "below the ground of the mesh"
+            raise SceneError(scene.source, f"cameras[{i}].position",
+                             f"({cam.position[0]:g}, {cam.position[1]:g}, {cam.position[2]:g}) is {what} "
+                             f"(surface at {top:.2f} m there); raise it above {top:.2f} m or move it")

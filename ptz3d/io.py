@@ -264,8 +264,11 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
         raise SceneError(path, "scene.units", f"{head['units']} is not positive; give metres per mesh unit")
     mesh = None
     if head["mesh"] is not None:
-        base = path.parent if path is not None else Path.cwd()
+        base = (path.parent if path is not None else Path.cwd()).resolve()
         mesh = (base / head["mesh"]).resolve()
+        if not Path(head["mesh"]).is_absolute() and not mesh.is_relative_to(base):
+            raise SceneError(path, "scene.mesh", f"{head['mesh']!r} leaves the scene file's folder; "
+                             "put the mesh beside the scene file (or below it), or give an absolute path")
         if not mesh.is_file():
             raise SceneError(path, "scene.mesh", f"mesh file {head['mesh']!r} does not exist (looked at {mesh}); fix the path, relative to the scene file")
 

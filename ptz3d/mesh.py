@@ -16,6 +16,11 @@ import trimesh
 from ptz3d import defaults
 from ptz3d.scene import Building, Scene
 
+# A scene mesh spans between these, metres (after units); beyond, the units are wrong.
+MESH_EXTENT = (1.0, 50_000.0)
+# Farther than this from the scene origin, float32 raycasting loses centimetres: re-centre.
+MESH_FAR = 20_000.0
+
 # y-up to z-up: x stays, y becomes z, z becomes -y (a +90 degree turn about x).
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
@@ -52,6 +57,14 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
         mesh.apply_transform(Y_UP_TO_Z_UP)
     mesh.apply_scale(units)
     mesh.apply_translation(-np.asarray(origin, dtype=float))
+    extent = float(np.max(mesh.extents))
+    if not MESH_EXTENT[0] <= extent <= MESH_EXTENT[1]:
+        raise MeshError(f"{path.name} spans {extent:.3g} m at units = {units:g}, outside the plausible "
+                        f"{MESH_EXTENT[0]:g} m .. {MESH_EXTENT[1]:g} m for a scene; check the scene's units (metres per mesh unit)")
+    far = float(np.max(np.abs(mesh.bounds)))
+    if far > MESH_FAR:
+        raise MeshError(f"{path.name} lies {far:.3g} m from the scene origin; set the scene's origin to a point "
+                        f"of the mesh, for example {np.round(mesh.bounds[0] + np.asarray(origin), 1).tolist()}")
     return mesh
 
 

@@ -107,3 +107,80 @@ def test_etoile_and_delft_heightmaps():
     hm = heightmap(delft, np.arange(520) + 0.5, np.arange(325) + 0.5)
     assert -1.0 < np.median(hm.ground) < 1.0
     assert hm.obstacle.any() and 8.0 < np.nanmax(hm.top) < 15.0
+
+
+def _scene_text(mesh: str, extra: str = "", size=(60.0, 60.0), cameras: str = "") -> str:
+    return (f'version = 1\n[scene]\nsize = [{size[0]}, {size[1]}]\ninterval = 1.0\nmesh = "{mesh}"\n{extra}\n{cameras}')
+
+
+def _one_line_exit_2(argv, capsys):
+    from ptz3d.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ptz3d: error:")
+    return err[0]
+
+
+def test_mesh_path_that_leaves_the_scene_folder(tmp_path, capsys):
+    (tmp_path / "m.ply").write_bytes(b"")
+    sub = tmp_path / "scenes"
+    sub.mkdir()
+    (sub / "s.toml").write_text(_scene_text("../m.ply"))
+    line = _one_line_exit_2(["scene", "check", str(sub / "s.toml")], capsys)
+    assert "scene.mesh" in line and "leaves the scene file's folder" in line
+
+
+@pytest.mark.parametrize("units, words", [(1000.0, "units"), (0.001, "units")])
+def test_absurd_scale_is_refused(tmp_path, capsys, units, words):
+    trimesh.util.concatenate([plane(60.0), box((10, 10, 0), (5, 5, 5))]).export(tmp_path / "m.ply")
+    (tmp_path / "s.toml").write_text(_scene_text("m.ply", f"units = {units}"))
+    line = _one_line_exit_2(["evaluate", str(tmp_path / "s.toml")], capsys)
+    assert "scene.mesh" in line and words in line
+
+
+def test_mesh_far_from_the_origin_asks_for_an_origin(tmp_path, capsys):
+    m = trimesh.util.concatenate([plane(60.0), box((10, 10, 0), (5, 5, 5))])
+    m.apply_translation([84600.0, 447400.0, 0.0])
+    m.export(tmp_path / "m.ply")
+    (tmp_path / "s.toml").write_text(_scene_text("m.ply"))
+    line = _one_line_exit_2(["evaluate", str(tmp_path / "s.toml")], capsys)
+    assert "origin" in line and "84600" in line
+
+
+def test_camera_inside_a_mesh_building_is_refused(tmp_path, capsys):
+    trimesh.util.concatenate([plane(60.0), box((10, 10, 0), (10, 10, 12))]).export(tmp_path / "m.ply")
+    cams = '[[cameras]]\nname = "C1"\nposition = [15.0, 15.0, 8.0]\n'
+    (tmp_path / "s.toml").write_text(_scene_text("m.ply", cameras=cams))
+    out = tmp_path / "map.png"
+    line = _one_line_exit_2(["plot", str(tmp_path / "s.toml"), "-o", str(out)], capsys)
+    assert "cameras[0].position" in line and "inside a building of the mesh" in line
+    assert not out.exists()
+    # On the roof it is fine.
+    (tmp_path / "s.toml").write_text(_scene_text("m.ply", cameras=cams.replace("8.0]", "13.0]")))
+    from ptz3d.cli import main
+
+    assert main(["evaluate", str(tmp_path / "s.toml"), "--json"]) == 0
+
+
+@needs_realdata
+@pytest.mark.slow
+@pytest.mark.parametrize("name, origin, size, cams", [
+    # Cameras on open ground (at least 15 m, resp. 10 m, from any obstacle), on the
+    # Etoile's ring around the Arc de Triomphe and in the Delft block's streets.
+    ("sionna_etoile_merged.ply", (-426.8, -338.1, 0.0), (850.0, 676.0), [(427.0, 380.0, 15.0), (390.0, 300.0, 15.0), (500.0, 300.0, 15.0)]),
+    ("3dfier_testarea.obj", (84616.5, 447423.0, 0.0), (520.0, 325.0), [(100.0, 100.0, 12.0), (200.0, 200.0, 12.0), (400.0, 250.0, 12.0)]),
+])
+def test_solve_on_real_meshes(tmp_path, capsys, name, origin, size, cams):
+    import json
+
+    from ptz3d.cli import main
+
+    cameras = "".join(f'[[cameras]]\nname = "C{i}"\nposition = [{x}, {y}, {z}]\n' for i, (x, y, z) in enumerate(cams))
+    text = (f'version = 1\n[scene]\nsize = [{size[0]}, {size[1]}]\ninterval = 4.0\nmesh = "{REALDATA / name}"\n'
+            f'origin = [{origin[0]}, {origin[1]}, {origin[2]}]\n{cameras}')
+    (tmp_path / "s.toml").write_text(text)
+    assert main(["solve", str(tmp_path / "s.toml"), "--method", "pq-vpf", "--iterations", "10", "-o", str(tmp_path / "o"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    start = json.loads((tmp_path / "o" / "result.json").read_text())["history"][0]
+    assert doc["coverage"] > start["coverage"] and 0 < doc["samples"] < size[0] * size[1] / 16

@@ -22,7 +22,7 @@ import numpy as np
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.coverage import Coverage, covered_samples
-from ptz3d.grid import GroundGrid, make_grid
+from ptz3d.grid import GroundGrid, check_cameras, make_grid
 from ptz3d.mesh import scene_mesh
 from ptz3d.metrics import (
     Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
@@ -53,6 +53,7 @@ class Problem:
         """Grid the scene and cast every camera's line of sight (``mesh`` defaults to the scene's)."""
         mesh = scene_mesh(scene) if mesh is None else mesh
         grid = make_grid(scene, mesh)
+        check_cameras(scene, grid)
         vis = Visibility(grid, mesh, rho_min)
         vis.precompute(scene.cameras)
         return cls(scene, grid, vis, rho_min, weights)
