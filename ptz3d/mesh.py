@@ -91,8 +91,9 @@ class Heightmap(NamedTuple):
     ground : float
         The terrain under it: the grey opening of ``top`` by a flat square of
         ``ground_window`` metres (objects narrower than the window are cut
-        away), never above ``top``; where nothing was hit, the median ground.
-        A slope is terrain, also where it runs off the grid.
+        away), never above ``top`` nor above the lowest surface seen from
+        below; where nothing was hit, the median ground. A slope is terrain,
+        also where it runs off the grid.
     obstacle : bool
         Cells whose top stands more than ``threshold`` above the ground.
     """
@@ -121,15 +122,23 @@ def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: 
     import open3d as o3d
     from scipy import ndimage
 
-    top_z = float(mesh.bounds[1, 2]) + 1.0
+    top_z, low_z = float(mesh.bounds[1, 2]) + 1.0, float(mesh.bounds[0, 2]) - 1.0
     x, y = np.meshgrid(xs, ys)
-    rays = np.zeros((x.size, 6), dtype=np.float32)
-    rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = x.ravel(), y.ravel(), top_z, -1.0
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
                         o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
-    t = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy().reshape(x.shape)
-    top = np.where(np.isfinite(t), top_z - t, np.nan)
+
+    def first_hit(z0: float, dz: float) -> np.ndarray:
+        rays = np.zeros((x.size, 6), dtype=np.float32)
+        rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = x.ravel(), y.ravel(), z0, dz
+        t = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy().reshape(x.shape)
+        return np.where(np.isfinite(t), z0 + dz * t, np.nan)
+
+    top = first_hit(top_z, -1.0)
+    # The lowest surface, seen from below: a ground plane under the buildings, or
+    # a building's floor. Where the mesh has one, it bounds the terrain from above,
+    # even for a building that the opening cannot remove (one that runs off the grid).
+    bottom = first_hit(low_z, 1.0)
     hit = np.isfinite(top)
     if not hit.any():
         zero = np.zeros(x.shape)
@@ -147,6 +156,7 @@ def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: 
         padded = np.pad(filled, pad, **mode)
         openings.append(ndimage.grey_opening(padded, size=(size, size), mode="nearest")[pad:-pad, pad:-pad])
     ground = np.minimum(np.maximum(*openings), filled)
+    ground = np.where(np.isfinite(bottom), np.minimum(ground, bottom), ground)
     ground = np.where(hit, ground, float(np.median(ground[hit])))
     obstacle = hit & (top - ground > threshold)
     return Heightmap(top, ground, obstacle)

@@ -54,9 +54,36 @@ def test_slope_is_terrain_not_obstacle():
 def test_small_threshold_and_no_hit():
     xs = np.arange(10) + 0.5
     hm = heightmap(box((2, 2, 0), (2, 2, 0.4)), xs, xs)
-    # Only the 0.4 m box is hit: below the 0.5 m threshold it is terrain, not an obstacle.
+    # Only the 0.4 m box is hit: below the 0.5 m threshold it is terrain, not an
+    # obstacle. Its floor, seen from below, puts the terrain at z = 0, which the
+    # cells where nothing is hit take too.
     assert not hm.obstacle.any()
-    assert np.isnan(hm.top[0, 0]) and hm.ground[0, 0] == pytest.approx(0.4, abs=1e-4)
+    assert np.isnan(hm.top[0, 0]) and hm.ground[0, 0] == pytest.approx(0.0, abs=1e-4)
+
+
+def test_building_that_runs_off_the_grid_is_an_obstacle():
+    # The opening cannot tell a building cut by the grid's border from a plateau;
+    # the ground plane under it, seen from below, can.
+    m = trimesh.util.concatenate([plane(40.0), box((0, 0, 0), (30, 30, 10))])
+    xs = np.arange(40) + 0.5
+    hm = heightmap(m, xs, xs, ground_window=20.0)
+    assert hm.obstacle.sum() == 900 and hm.obstacle[:30, :30].all()
+
+
+def test_sample_intersection_asset():
+    from ptz3d.io import read_scene
+
+    scene = read_scene(Path(__file__).resolve().parents[1] / "assets" / "intersection.toml")
+    p = Problem.from_scene(scene)
+    # Four corner buildings of 20.5-22 m x 20.5-22 m, on 0.5 m cells: about 51 % of the ROI.
+    assert 0.45 < p.grid.building.mean() < 0.55
+    heights = sorted({round(float(h), 2) for h in np.unique(p.grid.surface[p.grid.building])})
+    assert heights == [8.15, 12.15, 20.15, 30.15]
+    # Road, sidewalks (0.15 m) and zebra stripes (0.02 m) are all ground.
+    assert p.grid.points[:, 2].min() == pytest.approx(0.0, abs=1e-4)
+    assert p.grid.points[:, 2].max() == pytest.approx(0.15, abs=1e-4)
+    assert [round(c.position[2], 2) for c in scene.cameras] == [3.15] * 4
+    assert (Path(__file__).resolve().parents[1] / "assets" / "intersection.glb").stat().st_size < 5e6
 
 
 def test_mesh_scene_grid_and_coverage(tmp_path):
@@ -184,3 +211,12 @@ def test_solve_on_real_meshes(tmp_path, capsys, name, origin, size, cams):
     doc = json.loads(capsys.readouterr().out)
     start = json.loads((tmp_path / "o" / "result.json").read_text())["history"][0]
     assert doc["coverage"] > start["coverage"] and 0 < doc["samples"] < size[0] * size[1] / 16
+
+
+def test_intersection_asset_is_what_the_tool_writes(tmp_path):
+    from ptz3d.procedural import write_intersection
+
+    glb, toml = write_intersection(tmp_path)
+    assets = Path(__file__).resolve().parents[1] / "assets"
+    assert toml.read_text() == (assets / "intersection.toml").read_text()
+    assert glb.read_bytes() == (assets / "intersection.glb").read_bytes()

@@ -1,0 +1,106 @@
+"""Procedural scenes: the bundled sample intersection (``assets/intersection.*``).
+
+A four-way crossing of two 14 m roads in a 70 m x 70 m ROI, after the real
+intersection of the 2026 paper (section 4.3):
+
+* asphalt, 3 m sidewalks raised 0.15 m, and zebra crossings (0.02 m) on every
+  arm, in distinct colours;
+* four corner buildings of different heights;
+* four PTZ cameras on 3 m poles at the sidewalk corners, each looking at the
+  centre of the crossing;
+* a few pedestrians on the sidewalks and crossings (in the scene file only:
+  pedestrians are dynamic occluders, not part of the static mesh).
+
+Everything is built in the world frame (metres, z up); :func:`write_intersection`
+stores the mesh as glTF binary, which is y-up by convention, and the scene file
+says so (``up = "y"``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from ptz3d.camera import PTZCamera
+from ptz3d.io import atomic_path, write_scene
+from ptz3d.mesh import Y_UP_TO_Z_UP
+from ptz3d.scene import Pedestrian, Scene
+
+SIZE = 70.0
+ROAD_HALF = 7.0           # half the road width, metres
+SIDEWALK = 3.0            # sidewalk width, metres
+CURB = 0.15               # sidewalk height, metres
+STRIPE = 0.02             # zebra stripe height, metres
+BUILDING_HEIGHTS = (12.0, 20.0, 8.0, 30.0)   # SW, SE, NW, NE corners
+CAMERA_HEIGHT = 3.0
+
+COLOURS = {
+    "road": (60, 60, 66, 255),
+    "sidewalk": (180, 176, 168, 255),
+    "stripe": (245, 245, 245, 255),
+    "building": (166, 112, 86, 255),
+}
+
+
+def _box(lo, hi, colour) -> trimesh.Trimesh:
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    m = trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+    m.visual.face_colors = colour
+    return m
+
+
+def intersection_mesh() -> trimesh.Trimesh:
+    """The static mesh of the crossing, z up, ROI from (0, 0) to (70, 70)."""
+    c = SIZE / 2
+    road_lo, road_hi = c - ROAD_HALF, c + ROAD_HALF
+    walk = SIDEWALK
+    parts = [_box((0, 0, -0.1), (SIZE, SIZE, 0.0), COLOURS["road"])]
+    corners = [((0, 0), (road_lo, road_lo)), ((road_hi, 0), (SIZE, road_lo)),
+               ((0, road_hi), (road_lo, SIZE)), ((road_hi, road_hi), (SIZE, SIZE))]
+    for (x0, y0), (x1, y1) in corners:
+        parts.append(_box((x0, y0, 0.0), (x1, y1, CURB), COLOURS["sidewalk"]))
+    for ((x0, y0), (x1, y1)), height in zip(corners, BUILDING_HEIGHTS):
+        # The building keeps the sidewalk free along both roads.
+        bx0, bx1 = (x0, x1 - walk) if x0 == 0 else (x0 + walk, x1)
+        by0, by1 = (y0, y1 - walk) if y0 == 0 else (y0 + walk, y1)
+        parts.append(_box((bx0, by0, CURB), (bx1, by1, CURB + height), COLOURS["building"]))
+    # Zebra crossings on the four arms, just outside the central square: 0.5 m stripes every metre.
+    offsets = np.arange(road_lo + 0.75, road_hi - 0.5, 1.0)
+    for near, far in ((road_lo - 4.0, road_lo - 1.0), (road_hi + 1.0, road_hi + 4.0)):
+        for o in offsets:
+            parts.append(_box((o, near, 0.0), (o + 0.5, far, STRIPE), COLOURS["stripe"]))   # across the north-south road
+            parts.append(_box((near, o, 0.0), (far, o + 0.5, STRIPE), COLOURS["stripe"]))   # across the east-west road
+    return trimesh.util.concatenate(parts)
+
+
+def intersection_scene(mesh_path: Path) -> Scene:
+    """The scene of the crossing: the mesh, four corner cameras aimed at the centre, pedestrians."""
+    c = SIZE / 2
+    r = ROAD_HALF + 0.5
+    centre = np.array([c, c, 0.0])
+    cameras = tuple(
+        PTZCamera(name, (c + dx * r, c + dy * r, CURB + CAMERA_HEIGHT)).aimed_at(centre)
+        for name, (dx, dy) in zip(("C1", "C2", "C3", "C4"), ((-1, -1), (1, -1), (-1, 1), (1, 1)))
+    )
+    pedestrians = (
+        Pedestrian("P1", (c - ROAD_HALF - 1.5, 20.0), heading=90.0),
+        Pedestrian("P2", (c, c - ROAD_HALF - 2.5), heading=0.0),
+        Pedestrian("P3", (50.0, c + ROAD_HALF + 1.5), heading=180.0),
+        Pedestrian("P4", (c + 3.0, c + 2.0), heading=45.0),
+    )
+    return Scene(name="sample-intersection", size=(SIZE, SIZE), interval=0.5, cameras=cameras,
+                 pedestrians=pedestrians, mesh=Path(mesh_path).resolve(), up="y", units=1.0)
+
+
+def write_intersection(folder: str | Path) -> tuple[Path, Path]:
+    """Write ``intersection.glb`` (y-up, as glTF is) and ``intersection.toml`` into ``folder``."""
+    folder = Path(folder)
+    mesh = intersection_mesh()
+    mesh.apply_transform(np.linalg.inv(Y_UP_TO_Z_UP))  # z-up world to glTF's y-up
+    glb = folder / "intersection.glb"
+    with atomic_path(glb) as tmp:
+        tmp.write_bytes(mesh.export(file_type="glb"))
+    toml = write_scene(intersection_scene(glb), folder / "intersection.toml")
+    return glb, toml
