@@ -299,6 +299,52 @@ def compare_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def cameras_from_result(scene, path: str):
+    """The scene's cameras with the pan, tilt and zoom a ``result.json`` gives them (by name)."""
+    import math
+
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        rows = {c["name"]: c for c in doc["cameras"]}
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise UsageError(f"--result: {path}: not a ptz3d result.json ({type(err).__name__}); give the file `ptz3d solve -o` wrote") from None
+    cams = []
+    for cam in scene.cameras:
+        if cam.name not in rows:
+            raise UsageError(f"--result: {path}: no camera {cam.name!r}; give the result of a solve of this scene")
+        r = rows[cam.name]
+        cams.append(cam.with_ptz(pan=math.radians(r["pan"]), tilt=math.radians(r["tilt"]), zoom=float(r["zoom"])))
+    return cams
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    import numpy as np
+    from PIL import Image
+
+    from ptz3d.io import atomic_path
+    from ptz3d.render import RenderError, render_views
+
+    scene = _load(args.file)
+    cams = cameras_from_result(scene, args.result) if args.result else list(scene.cameras)
+    if not cams:
+        raise UsageError(f"{args.file}: cameras: the scene has no camera to render; add one")
+    try:
+        with _console().status(f"rendering {len(cams)} camera views..."):
+            views = render_views(scene, cams, _mesh(scene), backend=args.backend, depth=args.depth)
+    except RenderError as err:
+        raise UsageError(f"--backend: {err}") from None
+    out = Path(args.output)
+    for view in views:
+        with atomic_path(out / f"{view.camera}.png") as tmp:
+            Image.fromarray(view.color).save(tmp, format="PNG")
+        if view.depth is not None:
+            with atomic_path(out / f"{view.camera}.depth.npy") as tmp:
+                with open(tmp, "wb") as fh:
+                    np.save(fh, view.depth)
+    print(f"rendered {len(views)} views with {views[0].backend} into {out}/ ({', '.join(v.camera for v in views)})")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ptz3d.bench import run_benchmark, run_controller_benchmark
 
@@ -393,6 +439,14 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("-o", "--output", help="folder for compare.md, compare.json and compare.png")
     co.add_argument("--rho-min", type=_positive_float, default=defaults.RHO_MIN)
     co.set_defaults(func=cmd_compare)
+
+    re_ = sub.add_parser("render", help="render what every camera sees (offscreen, pyrender)")
+    re_.add_argument("file")
+    re_.add_argument("--result", help="a result.json of ptz3d solve: render its pan, tilt and zoom")
+    re_.add_argument("-o", "--output", required=True, help="folder for <camera>.png (and <camera>.depth.npy)")
+    re_.add_argument("--depth", action="store_true", help="also write depth (float32 metres along the optical axis, NaN where nothing was hit)")
+    re_.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform to try first (default egl; the other is the fallback)")
+    re_.set_defaults(func=cmd_render)
 
     from ptz3d.experiments.scene_coverage import add_parser as add_experiment_parser
 

@@ -1,0 +1,137 @@
+"""Camera views rendered with pyrender: colour and depth per camera."""
+
+from __future__ import annotations
+
+import os
+from typing import Literal, NamedTuple, Sequence
+
+import numpy as np
+import trimesh
+
+from ptz3d.camera import PTZCamera
+from ptz3d.scene import Scene
+
+Backend = Literal["egl", "osmesa"]
+BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
+
+GROUND_COLOUR = (150, 150, 140, 255)
+BUILDING_COLOUR = (170, 120, 95, 255)
+SKY_COLOUR = (200, 220, 240)
+
+
+class RenderError(RuntimeError):
+    """No offscreen OpenGL platform works on this machine; the text says what was tried."""
+
+
+class View(NamedTuple):
+    """One camera's rendering.
+
+    camera : str
+        The camera's name.
+    color : (height, width, 3) uint8
+    depth : (height, width) float32 or None
+        Metres along the optical axis; NaN where nothing was hit.
+    backend : str
+        The OpenGL platform that rendered it.
+    """
+
+    camera: str
+    color: np.ndarray
+    depth: np.ndarray | None
+    backend: str
+
+
+def _import_pyrender(backend: Backend):
+    """Import pyrender on ``backend``; pyrender binds its platform on first import."""
+    current = os.environ.get("PYOPENGL_PLATFORM")
+    if current is not None and current != backend and "pyrender" in __import__("sys").modules:
+        raise RenderError(f"pyrender is already bound to {current!r} in this process; render with backend={current!r}")
+    os.environ["PYOPENGL_PLATFORM"] = backend
+    import pyrender
+
+    return pyrender
+
+
+def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
+    """What is drawn: the scene's occluders plus, on a flat scene, the ground of the ROI at z = 0."""
+    parts = []
+    if mesh is not None:
+        m = mesh.copy()
+        if not isinstance(m.visual, trimesh.visual.ColorVisuals) or m.visual.kind is None:
+            m.visual = trimesh.visual.ColorVisuals(m, face_colors=BUILDING_COLOUR)
+        parts.append(m)
+    if scene.mesh is None:
+        sx, sy = scene.size
+        ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])
+        ground.visual = trimesh.visual.ColorVisuals(ground, face_colors=GROUND_COLOUR)
+        parts.append(ground)
+    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+
+
+def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
+                 backend: Backend = "egl", depth: bool = False, fallback: bool = True) -> list[View]:
+    """Render every camera's view.
+
+    Parameters
+    ----------
+    scene : Scene
+    cameras : sequence of PTZCamera
+        With the pan, tilt and zoom to render.
+    mesh : trimesh.Trimesh or None
+        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+    backend : "egl" or "osmesa"
+        OpenGL platform to try first.
+    depth : bool
+        Also return the depth maps.
+    fallback : bool
+        Try the other platform when ``backend`` does not work.
+
+    Raises
+    ------
+    RenderError
+        When no platform can render.
+    """
+    tried = [backend] + ([b for b in BACKENDS if b != backend] if fallback else [])
+    errors = []
+    for b in tried:
+        try:
+            return _render(scene, cameras, mesh, b, depth)
+        except RenderError:
+            raise
+        except Exception as err:  # the platform's own errors vary by driver
+            errors.append(f"{b}: {type(err).__name__}: {err}".splitlines()[0])
+            if "pyrender" in __import__("sys").modules:
+                break  # bound to a failing platform: the other cannot be tried in this process
+    raise RenderError("no offscreen OpenGL platform works (" + "; ".join(errors)
+                      + "); install Mesa's EGL (libegl1) or OSMesa (libosmesa6)")
+
+
+def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
+            with_depth: bool) -> list[View]:
+    pyrender = _import_pyrender(backend)
+    world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
+    world.add(pyrender.Mesh.from_trimesh(render_mesh(scene, mesh), smooth=False))
+    sun = np.eye(4)
+    sun[:3, :3] = trimesh.transformations.euler_matrix(np.radians(-50), np.radians(25), 0)[:3, :3]
+    world.add(pyrender.DirectionalLight(intensity=3.0), pose=sun)
+    views = []
+    renderers: dict[tuple[int, int], object] = {}
+    try:
+        for cam in cameras:
+            w, h = cam.resolution
+            if (w, h) not in renderers:
+                renderers[w, h] = pyrender.OffscreenRenderer(w, h)
+            f = cam.focal_px
+            far = cam.range(zoom=cam.zoom_range[1]) * 1.5
+            node = world.add(pyrender.IntrinsicsCamera(fx=f, fy=f, cx=w / 2, cy=h / 2, znear=0.05, zfar=far), pose=cam.pose)
+            color, depth = renderers[w, h].render(world)
+            world.remove_node(node)
+            d = None
+            if with_depth:
+                d = depth.astype(np.float32)
+                d[d <= 0] = np.nan
+            views.append(View(cam.name, np.ascontiguousarray(color[..., :3]), d, backend))
+    finally:
+        for r in renderers.values():
+            r.delete()
+    return views

@@ -1,0 +1,75 @@
+"""Offscreen rendering agrees with the camera model and the raycaster (marked slow: OpenGL)."""
+
+import numpy as np
+import pytest
+
+from ptz3d.camera import PTZCamera, project_points, unproject_pixels
+from ptz3d.mesh import scene_mesh
+from ptz3d.render import render_views
+from ptz3d.render.views import render_mesh
+from ptz3d.scene import Building, Scene
+from ptz3d.visibility import _raycasting_scene
+
+pytestmark = pytest.mark.slow
+
+
+def test_depth_back_projects_onto_the_mesh_where_a_raycast_hits():
+    cam = PTZCamera("C1", (5.0, 20.0, 10.0), resolution=(320, 240)).aimed_at(np.array([30.0, 20.0, 0.0]))
+    scene = Scene("r", (60.0, 40.0), 1.0, buildings=(Building((35.0, 10.0), (6.0, 20.0, 12.0)),), cameras=(cam,))
+    view = render_views(scene, [cam], scene_mesh(scene), depth=True)[0]
+    assert view.color.shape == (240, 320, 3) and view.backend in ("egl", "osmesa")
+    v, u = np.mgrid[4:240:8, 4:320:8]
+    uv = np.column_stack([u.ravel() + 0.5, v.ravel() + 0.5])
+    d = view.depth[v.ravel(), u.ravel()]
+    ok = np.isfinite(d)
+    assert ok.mean() > 0.5
+    world = unproject_pixels(uv[ok], d[ok], cam)
+    # The raycaster's first hit along each pixel ray, on the same geometry.
+    import open3d as o3d
+
+    rc = _raycasting_scene(render_mesh(scene, scene_mesh(scene)))
+    dirs = world - cam.center
+    dist = np.linalg.norm(dirs, axis=1)
+    rays = np.column_stack([np.broadcast_to(cam.center, dirs.shape), dirs / dist[:, None]]).astype(np.float32)
+    hit = rc.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    agree = np.abs(hit - dist) <= 0.01 * dist
+    # Within 1 % of range, but for the odd pixel on a silhouette edge, where the
+    # rasteriser and the ray can fall on different sides.
+    assert agree.mean() >= 0.99
+
+
+def test_a_box_spans_the_predicted_pixels():
+    # A 2 m wide, 3 m tall box 20 m in front of a horizontal camera against the sky.
+    cam = PTZCamera("C1", (0.0, 20.0, 1.5), tilt=0.0, resolution=(640, 480))
+    box = Building((19.0, 19.0), (2.0, 2.0, 3.0))
+    scene = Scene("b", (40.0, 40.0), 1.0, buildings=(box,), cameras=(cam,), mesh=None)
+    view = render_views(scene, [cam], scene_mesh(scene), depth=True)[0]
+    # The front face x = 19: its corners project to these pixels.
+    corners = np.array([[19.0, 21.0, 3.0], [19.0, 19.0, 0.0]])
+    (u0, v0), (u1, v1) = project_points(corners, cam).uv
+    # Above the box's bottom edge nothing but the box lies at 19 m (the ground meets it there).
+    box_px = np.isfinite(view.depth) & (np.abs(view.depth - 19.0) < 1e-2)
+    box_px[int(np.floor(v1)) - 2:] = False
+    rows, cols = np.nonzero(box_px)
+    assert abs(cols.min() - u0) <= 1.0 and abs(cols.max() + 1 - u1) <= 1.0
+    assert abs(rows.min() - v0) <= 1.0
+
+
+def test_render_cli_writes_one_png_and_depth_per_camera(tmp_path, capsys):
+    from pathlib import Path
+
+    from ptz3d.cli import main
+
+    asset = Path(__file__).resolve().parents[1] / "assets" / "intersection.toml"
+    assert main(["solve", str(asset), "--method", "pq-vpf", "--iterations", "3", "-o", str(tmp_path / "solved")]) == 0
+    out = tmp_path / "views"
+    assert main(["render", str(asset), "--result", str(tmp_path / "solved" / "result.json"), "-o", str(out), "--depth"]) == 0
+    assert "rendered 4 views with" in capsys.readouterr().out
+    for name in ("C1", "C2", "C3", "C4"):
+        assert (out / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+        d = np.load(out / f"{name}.depth.npy")
+        assert d.shape == (960, 1280) and d.dtype == np.float32 and np.isfinite(d).any()
+    # A result that is not one: one line, exit 2, nothing written.
+    (tmp_path / "bad.json").write_text("{}")
+    assert main(["render", str(asset), "--result", str(tmp_path / "bad.json"), "-o", str(tmp_path / "never")]) == 2
+    assert not (tmp_path / "never").exists()
