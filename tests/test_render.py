@@ -73,3 +73,23 @@ def test_render_cli_writes_one_png_and_depth_per_camera(tmp_path, capsys):
     (tmp_path / "bad.json").write_text("{}")
     assert main(["render", str(asset), "--result", str(tmp_path / "bad.json"), "-o", str(tmp_path / "never")]) == 2
     assert not (tmp_path / "never").exists()
+
+
+def test_rendered_ground_footprint_matches_the_camera_model():
+    # Per pixel: where the camera model says the pixel's ray meets the ROI's ground,
+    # against where the render drew ground at that depth. IoU >= 0.98 (one projection).
+    cam = PTZCamera("C1", (10.0, 15.0, 8.0), resolution=(400, 300)).aimed_at(np.array([25.0, 22.0, 0.0]))
+    scene = Scene("f", (60.0, 40.0), 0.5, cameras=(cam,))
+    view = render_views(scene, [cam], None, depth=True)[0]
+    v, u = np.mgrid[0:300, 0:400]
+    uv = np.column_stack([u.ravel() + 0.5, v.ravel() + 0.5])
+    at_one = unproject_pixels(uv, np.ones(len(uv)), cam)       # each pixel's ray at depth 1
+    dz = at_one[:, 2] - cam.center[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dz < 0, -cam.center[2] / dz, np.inf)       # axis depth where it meets z = 0
+    hit = cam.center + (at_one - cam.center) * t[:, None]
+    model = np.isfinite(t) & (hit[:, 0] >= 0) & (hit[:, 0] <= 60) & (hit[:, 1] >= 0) & (hit[:, 1] <= 40)
+    d = view.depth.ravel()
+    rendered = np.isfinite(d) & (np.abs(d - t) <= 0.01 * t)
+    iou = (model & rendered).sum() / (model | rendered).sum()
+    assert model.sum() > 20000 and iou >= 0.98
