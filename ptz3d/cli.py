@@ -330,7 +330,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.file}: cameras: the scene has no camera to render; add one")
     try:
         with _console().status(f"rendering {len(cams)} camera views..."):
-            views = render_views(scene, cams, _mesh(scene), backend=args.backend, depth=args.depth)
+            views = render_views(scene, cams, _mesh(scene), backend=args.backend, depth=args.depth,
+                                 segmentation=args.segmentation)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)
@@ -341,7 +342,14 @@ def cmd_render(args: argparse.Namespace) -> int:
             with atomic_path(out / f"{view.camera}.depth.npy") as tmp:
                 with open(tmp, "wb") as fh:
                     np.save(fh, view.depth)
+        if view.segmentation is not None:
+            with atomic_path(out / f"{view.camera}.seg.png") as tmp:
+                Image.fromarray(view.segmentation).save(tmp, format="PNG")
     print(f"rendered {len(views)} views with {views[0].backend} into {out}/ ({', '.join(v.camera for v in views)})")
+    if args.segmentation:
+        from ptz3d.render.views import LABELS
+
+        print("segmentation labels: 0 nothing, " + ", ".join(f"{v} {k}" for k, v in LABELS.items()))
     return 0
 
 
@@ -445,6 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     re_.add_argument("--result", help="a result.json of ptz3d solve: render its pan, tilt and zoom")
     re_.add_argument("-o", "--output", required=True, help="folder for <camera>.png (and <camera>.depth.npy)")
     re_.add_argument("--depth", action="store_true", help="also write depth (float32 metres along the optical axis, NaN where nothing was hit)")
+    re_.add_argument("--segmentation", action="store_true", help="also write <camera>.seg.png: 0 nothing, 1 ground, 2 building, 3 pedestrian")
     re_.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform to try first (default egl; the other is the fallback)")
     re_.set_defaults(func=cmd_render)
 

@@ -93,3 +93,24 @@ def test_rendered_ground_footprint_matches_the_camera_model():
     rendered = np.isfinite(d) & (np.abs(d - t) <= 0.01 * t)
     iou = (model & rendered).sum() / (model | rendered).sum()
     assert model.sum() > 20000 and iou >= 0.98
+
+
+def test_segmentation_labels_ground_buildings_and_pedestrians():
+    from ptz3d.render.views import LABELS
+    from ptz3d.scene import Pedestrian
+
+    cam = PTZCamera("C1", (0.0, 20.0, 1.5), tilt=0.0, resolution=(320, 240))
+    scene = Scene("s", (40.0, 40.0), 1.0, buildings=(Building((25.0, 10.0), (2.0, 20.0, 6.0)),),
+                  pedestrians=(Pedestrian("P1", (10.0, 20.0)),), cameras=(cam,))
+    view = render_views(scene, [cam], scene_mesh(scene), depth=True, segmentation=True)[0]
+    seg = view.segmentation
+    assert seg.dtype == np.uint8 and set(np.unique(seg)) == {0, 1, 2, 3}
+    # The pedestrian stands on the optical axis 10 m ahead: its box spans
+    # 0.4 m x 1.8 m, i.e. about 11 x 50 px at f = 277 px, centred on column 160.
+    rows, cols = np.nonzero(seg == LABELS["pedestrian"])
+    assert abs(cols.mean() - 160) < 1.5 and abs((cols.max() - cols.min() + 1) - 0.4 * cam.focal_px / 9.8) <= 2
+    # Sky above the horizon where no building stands; ground below it.
+    assert seg[0, 0] == 0 and seg[-1, 0] == LABELS["ground"]
+    # Labels agree with depth (nothing hit where the label is 0) but for a few
+    # pixels on silhouette edges, where the two passes may rasterise differently.
+    assert ((seg == 0) != np.isnan(view.depth)).mean() < 1e-3

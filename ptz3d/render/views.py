@@ -31,6 +31,8 @@ class View(NamedTuple):
     color : (height, width, 3) uint8
     depth : (height, width) float32 or None
         Metres along the optical axis; NaN where nothing was hit.
+    segmentation : (height, width) uint8 or None
+        :data:`LABELS` per pixel (0 where nothing was hit).
     backend : str
         The OpenGL platform that rendered it.
     """
@@ -38,6 +40,7 @@ class View(NamedTuple):
     camera: str
     color: np.ndarray
     depth: np.ndarray | None
+    segmentation: np.ndarray | None
     backend: str
 
 
@@ -52,24 +55,65 @@ def _import_pyrender(backend: Backend):
     return pyrender
 
 
-def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
-    """What is drawn: the scene's occluders plus, on a flat scene, the ground of the ROI at z = 0."""
-    parts = []
+# Labels of the segmentation image (uint8): 0 is nothing (sky).
+LABELS = {"ground": 1, "building": 2, "pedestrian": 3}
+PEDESTRIAN_COLOUR = (40, 90, 200, 255)
+
+
+def _coloured(m: trimesh.Trimesh, colour) -> trimesh.Trimesh:
+    m = m.copy()
+    if not isinstance(m.visual, trimesh.visual.ColorVisuals) or m.visual.kind is None:
+        m.visual = trimesh.visual.ColorVisuals(m, face_colors=colour)
+    return m
+
+
+def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trimesh.Trimesh]:
+    """What is drawn, split by segmentation label: ground, buildings, pedestrian proxies.
+
+    A flat scene gets the ROI's ground at z = 0. A mesh's faces are split by
+    the scene's terrain (:func:`ptz3d.grid.make_grid`): a face whose centroid
+    stands more than the obstacle height above the terrain under it is a
+    building. Pedestrians are upright boxes (width x width x height) turned to
+    their heading.
+    """
+    from ptz3d import defaults
+
+    parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
     if mesh is not None:
-        m = mesh.copy()
-        if not isinstance(m.visual, trimesh.visual.ColorVisuals) or m.visual.kind is None:
-            m.visual = trimesh.visual.ColorVisuals(m, face_colors=BUILDING_COLOUR)
-        parts.append(m)
+        if scene.mesh is None:
+            parts["building"].append(_coloured(mesh, BUILDING_COLOUR))
+        else:
+            from ptz3d.grid import make_grid
+
+            grid = make_grid(scene, mesh)
+            centroids = mesh.triangles_center
+            c = np.clip(np.floor(centroids[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
+            r = np.clip(np.floor(centroids[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+            tall = centroids[:, 2] > grid.height[r, c] + defaults.OBSTACLE_HEIGHT
+            coloured = _coloured(mesh, BUILDING_COLOUR)
+            for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
+                if len(faces):
+                    parts[label].append(coloured.submesh([faces], append=True))
     if scene.mesh is None:
         sx, sy = scene.size
         ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])
-        ground.visual = trimesh.visual.ColorVisuals(ground, face_colors=GROUND_COLOUR)
-        parts.append(ground)
-    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+        parts["ground"].append(_coloured(ground, GROUND_COLOUR))
+    for p in scene.pedestrians:
+        body = trimesh.creation.box(extents=(p.width, p.width, p.height))
+        turn = trimesh.transformations.rotation_matrix(np.radians(p.heading), (0, 0, 1))
+        body.apply_transform(trimesh.transformations.translation_matrix((*p.position, p.height / 2)) @ turn)
+        parts["pedestrian"].append(_coloured(body, PEDESTRIAN_COLOUR))
+    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in parts.items() if v}
+
+
+def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
+    """Everything drawn, as one mesh (see :func:`labelled_parts`)."""
+    return trimesh.util.concatenate(list(labelled_parts(scene, mesh).values()))
 
 
 def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
-                 backend: Backend = "egl", depth: bool = False, fallback: bool = True) -> list[View]:
+                 backend: Backend = "egl", depth: bool = False, segmentation: bool = False,
+                 fallback: bool = True) -> list[View]:
     """Render every camera's view.
 
     Parameters
@@ -83,6 +127,8 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
         OpenGL platform to try first.
     depth : bool
         Also return the depth maps.
+    segmentation : bool
+        Also return the label images (ground, building, pedestrian).
     fallback : bool
         Try the other platform when ``backend`` does not work.
 
@@ -95,7 +141,7 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     errors = []
     for b in tried:
         try:
-            return _render(scene, cameras, mesh, b, depth)
+            return _render(scene, cameras, mesh, b, depth, segmentation)
         except RenderError:
             raise
         except Exception as err:  # the platform's own errors vary by driver
@@ -107,10 +153,13 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
 
 
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
-            with_depth: bool) -> list[View]:
+            with_depth: bool, with_segmentation: bool) -> list[View]:
     pyrender = _import_pyrender(backend)
     world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
-    world.add(pyrender.Mesh.from_trimesh(render_mesh(scene, mesh), smooth=False))
+    seg_colours = {}
+    for label, part in labelled_parts(scene, mesh).items():
+        node = world.add(pyrender.Mesh.from_trimesh(part, smooth=False))
+        seg_colours[node] = np.full(3, LABELS[label], dtype=np.uint8)
     sun = np.eye(4)
     sun[:3, :3] = trimesh.transformations.euler_matrix(np.radians(-50), np.radians(25), 0)[:3, :3]
     world.add(pyrender.DirectionalLight(intensity=3.0), pose=sun)
@@ -125,12 +174,16 @@ def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | 
             far = cam.range(zoom=cam.zoom_range[1]) * 1.5
             node = world.add(pyrender.IntrinsicsCamera(fx=f, fy=f, cx=w / 2, cy=h / 2, znear=0.05, zfar=far), pose=cam.pose)
             color, depth = renderers[w, h].render(world)
+            seg = None
+            if with_segmentation:
+                labels, _ = renderers[w, h].render(world, flags=pyrender.RenderFlags.SEG, seg_node_map=seg_colours)
+                seg = np.ascontiguousarray(labels[..., 0])
             world.remove_node(node)
             d = None
             if with_depth:
                 d = depth.astype(np.float32)
                 d[d <= 0] = np.nan
-            views.append(View(cam.name, np.ascontiguousarray(color[..., :3]), d, backend))
+            views.append(View(cam.name, np.ascontiguousarray(color[..., :3]), d, seg, backend))
     finally:
         for r in renderers.values():
             r.delete()
