@@ -82,6 +82,18 @@ def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
 # heightmap: the ground and the obstacles of a mesh, on the sampling grid
 # --------------------------------------------------------------------------
 
+def raycasting_scene(mesh: trimesh.Trimesh):
+    """An Open3D ``RaycastingScene`` (Embree) of a mesh's triangles, float32 world metres."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
+    )
+    return scene
+
+
 class Heightmap(NamedTuple):
     """What downward raycasts see of a mesh on a grid of cells, ``(ny, nx)`` each.
 
@@ -124,9 +136,7 @@ def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: 
 
     top_z, low_z = float(mesh.bounds[1, 2]) + 1.0, float(mesh.bounds[0, 2]) - 1.0
     x, y = np.meshgrid(xs, ys)
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
-                        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+    scene = raycasting_scene(mesh)
 
     def first_hit(z0: float, dz: float) -> np.ndarray:
         rays = np.zeros((x.size, 6), dtype=np.float32)

@@ -17,6 +17,7 @@ import trimesh
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.grid import GroundGrid
+from ptz3d.mesh import raycasting_scene
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -60,7 +61,7 @@ class Visibility:
         self.grid = grid
         self.rho_min = rho_min
         self._cache: dict[tuple, CameraVisibility] = {}
-        self._raycaster = _raycasting_scene(mesh) if mesh is not None and len(mesh.faces) else None
+        self._raycaster = raycasting_scene(mesh) if mesh is not None and len(mesh.faces) else None
 
     @property
     def raycaster(self):
@@ -110,17 +111,6 @@ class Visibility:
                 visible[in_range] = clear[start:start + n]
                 start += n
             self._cache[key] = CameraVisibility(rows, cols, visible)
-
-
-def _raycasting_scene(mesh: trimesh.Trimesh):
-    import open3d as o3d
-
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
-        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
-    )
-    return scene
 
 
 def line_of_sight(raycaster, origins: np.ndarray, targets: np.ndarray, eps: float = defaults.LOS_EPS) -> np.ndarray:

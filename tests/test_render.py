@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 from ptz3d.camera import PTZCamera, project_points, unproject_pixels
-from ptz3d.mesh import scene_mesh
+from ptz3d.mesh import raycasting_scene, scene_mesh
 from ptz3d.render import render_views
 from ptz3d.render.views import render_mesh
 from ptz3d.scene import Building, Scene
-from ptz3d.visibility import _raycasting_scene
 
 pytestmark = pytest.mark.slow
 
@@ -27,7 +26,7 @@ def test_depth_back_projects_onto_the_mesh_where_a_raycast_hits():
     # The raycaster's first hit along each pixel ray, on the same geometry.
     import open3d as o3d
 
-    rc = _raycasting_scene(render_mesh(scene, scene_mesh(scene)))
+    rc = raycasting_scene(render_mesh(scene, scene_mesh(scene)))
     dirs = world - cam.center
     dist = np.linalg.norm(dirs, axis=1)
     rays = np.column_stack([np.broadcast_to(cam.center, dirs.shape), dirs / dist[:, None]]).astype(np.float32)

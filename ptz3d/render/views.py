@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from typing import Literal, NamedTuple, Sequence
 
 import numpy as np
@@ -47,7 +48,7 @@ class View(NamedTuple):
 def _import_pyrender(backend: Backend):
     """Import pyrender on ``backend``; pyrender binds its platform on first import."""
     current = os.environ.get("PYOPENGL_PLATFORM")
-    if current is not None and current != backend and "pyrender" in __import__("sys").modules:
+    if current is not None and current != backend and "pyrender" in sys.modules:
         raise RenderError(f"pyrender is already bound to {current!r} in this process; render with backend={current!r}")
     os.environ["PYOPENGL_PLATFORM"] = backend
     import pyrender
@@ -146,7 +147,7 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
             raise
         except Exception as err:  # the platform's own errors vary by driver
             errors.append(f"{b}: {type(err).__name__}: {err}".splitlines()[0])
-            if "pyrender" in __import__("sys").modules:
+            if "pyrender" in sys.modules:
                 break  # bound to a failing platform: the other cannot be tried in this process
     raise RenderError("no offscreen OpenGL platform works (" + "; ".join(errors)
                       + "); install Mesa's EGL (libegl1) or OSMesa (libosmesa6)")
