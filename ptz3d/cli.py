@@ -172,6 +172,15 @@ def cmd_plot(args: argparse.Namespace) -> int:
         fig = viz.coverage_figure(scene, grid, cov)
     elif args.layer == "quality":
         fig = viz.quality_figure(scene, grid, cov)
+    elif args.layer == "overview":
+        from ptz3d.render import RenderError
+        from ptz3d.render.views import render_overview
+
+        try:
+            top = render_overview(scene, _mesh(scene), backend=args.backend)
+        except RenderError as err:
+            raise UsageError(f"--backend: {err}") from None
+        fig = viz.overview_figure(scene, top.color, top.extent, grid=grid, cov=cov, rho_min=args.rho_min)
     else:
         cam = next(c for c in scene.cameras if args.camera in (None, c.name))
         fig = viz.potential_figure(scene, grid, vis, cam)
@@ -423,6 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", required=True, help="image to write (.png, .pdf, .svg)")
     pl.add_argument("--layer", choices=LAYERS, default="coverage")
     pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
+    pl.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform of the overview layer's top-down render (default egl, osmesa the fallback)")
     pl.add_argument("--rho-min", type=_positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
     pl.set_defaults(func=cmd_plot)
 

@@ -367,6 +367,16 @@ def _deg(rad: float) -> float:
     return round(math.degrees(rad), 9)
 
 
+def _file_path(path: str | Path, relative_to: Path | None) -> str:
+    """How a written scene names a file it refers to: relative to the scene's folder
+    when the file lies inside it, else absolute (a reader refuses relative paths
+    that leave the folder)."""
+    path = Path(path).resolve()
+    if relative_to is not None and path.is_relative_to(Path(relative_to).resolve()):
+        return os.path.relpath(path, Path(relative_to).resolve())
+    return str(path)
+
+
 def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str, Any]:
     """One camera as a file table (degrees); a panorama path relative to ``relative_to``."""
     doc = {
@@ -381,7 +391,7 @@ def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str,
         "tilt_range": [_deg(t) for t in cam.tilt_range],
     }
     if cam.panorama is not None:
-        doc["panorama"] = os.path.relpath(cam.panorama, relative_to) if relative_to is not None else cam.panorama
+        doc["panorama"] = _file_path(cam.panorama, relative_to)
         doc["pano_yaw_offset"] = _deg(cam.pano_yaw_offset)
     return doc
 
@@ -390,8 +400,7 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
     """The file form of a scene (schema v1, degrees); the mesh path relative to ``relative_to``."""
     head: dict[str, Any] = {"name": scene.name, "size": list(scene.size), "interval": scene.interval}
     if scene.mesh is not None:
-        mesh = Path(scene.mesh)
-        head["mesh"] = os.path.relpath(mesh, relative_to) if relative_to is not None else str(mesh)
+        head["mesh"] = _file_path(scene.mesh, relative_to)
         head.update(up=scene.up, units=scene.units, origin=list(scene.origin))
     doc: dict[str, Any] = {"version": SCHEMA_VERSION, "scene": head}
     if scene.buildings:

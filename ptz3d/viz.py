@@ -30,7 +30,7 @@ from ptz3d.visibility import Visibility
 # Cell classes of the coverage layer, and their colours.
 COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
 COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
-LAYERS = ("coverage", "quality", "potential")
+LAYERS = ("coverage", "quality", "potential", "overview")
 
 
 def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
@@ -84,6 +84,55 @@ def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_m
     if scene.pedestrians:
         handles.append(Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def overview_figure(scene: Scene, image: np.ndarray, extent: tuple[float, float, float, float],
+                    cameras: list[PTZCamera] | None = None, grid: GroundGrid | None = None,
+                    cov: Coverage | None = None, rho_min: float = defaults.RHO_MIN,
+                    title: str | None = None) -> Figure:
+    """A top-down render of the scene (``image`` over ``extent``, north up) with the cameras drawn on it.
+
+    Each camera gets its position, name, aim line and footprint polygon (the
+    image's ground trace within range, before occlusion). With ``grid`` and
+    ``cov``, the cells actually covered (line of sight included) are tinted:
+    green once, orange by two or more cameras.
+    """
+    cameras = list(scene.cameras) if cameras is None else cameras
+    fig = Figure(figsize=(9.6, 7.0 * (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(image, extent=extent, origin="upper", interpolation="bilinear")
+    handles = []
+    if grid is not None and cov is not None:
+        tint = np.zeros((*grid.shape, 4))
+        counts = np.zeros(grid.shape, dtype=int)
+        counts[grid.ground] = cov.counts
+        tint[counts == 1] = (0.18, 0.62, 0.25, 0.45)
+        tint[counts > 1] = (0.96, 0.49, 0.0, 0.55)
+        ax.imshow(tint, origin="lower", extent=_extent(grid), interpolation="nearest")
+        handles += [Patch(fc=(0.18, 0.62, 0.25, 0.45), label="covered once"),
+                    Patch(fc=(0.96, 0.49, 0.0, 0.55), label="covered twice or more")]
+    for i, cam in enumerate(cameras):
+        colour = f"C{i % 10}"
+        poly = footprint_polygon(cam, rho_min)
+        if not poly.is_empty:
+            x, y = poly.exterior.xy
+            ax.plot(x, y, color=colour, lw=1.1)
+        aim = cam.aim_point()
+        if aim is not None:
+            ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], color=colour, lw=1.0, ls="--")
+        ax.plot(*cam.position[:2], "^", ms=8, mfc=colour, mec="white", mew=0.8)
+        ax.annotate(cam.name, cam.position[:2], xytext=(5, 5), textcoords="offset points", fontsize=9,
+                    color="white", bbox=dict(boxstyle="round,pad=0.15", fc=colour, ec="none", alpha=0.85))
+    handles += [Line2D([], [], color="#444444", lw=1.1, label="footprint, before occlusion"),
+                Line2D([], [], color="#444444", lw=1.0, ls="--", label="to the aim point")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.set_title(title or f"{scene.name}: cameras over a top-down render")
+    return fig
 
 
 def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None) -> Figure:

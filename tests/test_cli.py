@@ -131,7 +131,7 @@ def test_evaluate_text_output(capsys):
 # plot
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("layer", ["coverage", "quality", "potential"])
+@pytest.mark.parametrize("layer", ["coverage", "quality", "potential", "overview"])
 def test_plot_writes_png(tmp_path, capsys, layer):
     out_png = tmp_path / "map.png"
     rc, out, err = run_main(capsys, "plot", ASSET, "--layer", layer, "-o", out_png)

@@ -9,6 +9,7 @@ names the file and the field.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -194,6 +195,22 @@ def test_round_trip_protocol_scene(tmp_path, suffix):
     back = read_scene(write_scene(original, tmp_path / f"protocol.{suffix}"))
     assert len(back.buildings) == 3 and len(back.cameras) == 20
     assert_scenes_equal(original, back)
+
+
+def test_round_trip_mesh_scene_written_elsewhere(tmp_path):
+    """A solved mesh scene written to another folder still finds its mesh (absolute
+    path), and one written beside the mesh keeps a relative one."""
+    original = read_scene(ASSET.parent / "intersection.toml")
+    elsewhere = write_scene(original, tmp_path / "out" / "scene.toml")
+    back = read_scene(elsewhere)
+    assert back.mesh == original.mesh and Path(back.mesh).is_file()
+    assert str(original.mesh) in elsewhere.read_text(encoding="utf-8")
+    copy_of_mesh = tmp_path / "meshes" / "intersection.glb"
+    copy_of_mesh.parent.mkdir()
+    copy_of_mesh.write_bytes(Path(original.mesh).read_bytes())
+    beside = write_scene(dataclasses.replace(original, mesh=str(copy_of_mesh)), tmp_path / "beside.toml")
+    assert 'mesh = "meshes/intersection.glb"' in beside.read_text(encoding="utf-8")
+    assert Path(read_scene(beside).mesh) == copy_of_mesh.resolve()
 
 
 def test_write_is_atomic_no_temp_files(tmp_path):

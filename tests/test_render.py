@@ -113,3 +113,18 @@ def test_segmentation_labels_ground_buildings_and_pedestrians():
     # Labels agree with depth (nothing hit where the label is 0) but for a few
     # pixels on silhouette edges, where the two passes may rasterise differently.
     assert ((seg == 0) != np.isnan(view.depth)).mean() < 1e-3
+
+
+def test_overview_puts_a_building_where_its_footprint_is():
+    # Orthographic from above at 10 px/m over a 40 m x 30 m ROI, north up: the
+    # building's roof spans columns 10*x and rows 10*(30 - y), exactly.
+    from ptz3d.render.views import render_overview
+
+    scene = Scene("o", (40.0, 30.0), 1.0, buildings=(Building((10.0, 5.0), (8.0, 6.0, 5.0)),))
+    top = render_overview(scene, scene_mesh(scene), pixels_per_metre=10.0)
+    assert top.color.shape == (300, 400, 3) and top.extent == (0.0, 40.0, 0.0, 30.0)
+    rgb = top.color.astype(int)
+    reddish = rgb[..., 0] - rgb[..., 2] > 30  # building colour; the ground is grey
+    rows, cols = np.nonzero(reddish)
+    assert abs(cols.min() - 100) <= 1 and abs(cols.max() + 1 - 180) <= 1
+    assert abs(rows.min() - 190) <= 1 and abs(rows.max() + 1 - 250) <= 1

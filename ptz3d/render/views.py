@@ -138,11 +138,16 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     RenderError
         When no platform can render.
     """
+    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation), backend, fallback)
+
+
+def _with_fallback(draw, backend: Backend, fallback: bool):
+    """Call ``draw(backend)`` on ``backend``, then on the other platform if that fails."""
     tried = [backend] + ([b for b in BACKENDS if b != backend] if fallback else [])
     errors = []
     for b in tried:
         try:
-            return _render(scene, cameras, mesh, b, depth, segmentation)
+            return draw(b)
         except RenderError:
             raise
         except Exception as err:  # the platform's own errors vary by driver
@@ -153,9 +158,8 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
                       + "); install Mesa's EGL (libegl1) or OSMesa (libosmesa6)")
 
 
-def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
-            with_depth: bool, with_segmentation: bool) -> list[View]:
-    pyrender = _import_pyrender(backend)
+def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None):
+    """The pyrender scene (parts, ambient light and a sun) and each part's segmentation colour."""
     world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
     seg_colours = {}
     for label, part in labelled_parts(scene, mesh).items():
@@ -164,6 +168,13 @@ def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | 
     sun = np.eye(4)
     sun[:3, :3] = trimesh.transformations.euler_matrix(np.radians(-50), np.radians(25), 0)[:3, :3]
     world.add(pyrender.DirectionalLight(intensity=3.0), pose=sun)
+    return world, seg_colours
+
+
+def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
+            with_depth: bool, with_segmentation: bool) -> list[View]:
+    pyrender = _import_pyrender(backend)
+    world, seg_colours = _world(pyrender, scene, mesh)
     views = []
     renderers: dict[tuple[int, int], object] = {}
     try:
@@ -189,3 +200,50 @@ def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | 
         for r in renderers.values():
             r.delete()
     return views
+
+
+class Overview(NamedTuple):
+    """A top-down orthographic render of the whole scene.
+
+    color : (height, width, 3) uint8
+        North up, east right.
+    extent : (x0, x1, y0, y1)
+        World metres covered by the image (matplotlib ``imshow`` order).
+    backend : str
+    """
+
+    color: np.ndarray
+    extent: tuple[float, float, float, float]
+    backend: str
+
+
+def render_overview(scene: Scene, mesh: trimesh.Trimesh | None, pixels_per_metre: float = 10.0,
+                    max_pixels: int = 2000, backend: Backend = "egl", fallback: bool = True) -> Overview:
+    """Render the scene from straight above with an orthographic camera over the ROI.
+
+    The image covers the ROI exactly, at ``pixels_per_metre`` unless its longer
+    side would exceed ``max_pixels``.
+    """
+    sx, sy = scene.size
+    scale = min(pixels_per_metre, max_pixels / max(sx, sy))
+    w, h = max(int(round(sx * scale)), 1), max(int(round(sy * scale)), 1)
+
+    def draw(b: Backend) -> Overview:
+        pyrender = _import_pyrender(b)
+        world, _ = _world(pyrender, scene, mesh)
+        # pyrender's Scene.bounds uses np.infty, gone in NumPy 2: take the mesh's own.
+        bottom, top = (float(mesh.bounds[0, 2]), float(mesh.bounds[1, 2])) if mesh is not None else (0.0, 0.0)
+        top = max(top, max((p.height for p in scene.pedestrians), default=0.0))
+        # OpenGL cameras look along their -z: the identity rotation looks down, x east, y north.
+        pose = np.eye(4)
+        pose[:3, 3] = (sx / 2, sy / 2, top + 10.0)
+        world.add(pyrender.OrthographicCamera(xmag=sx / 2, ymag=sy / 2, znear=0.1,
+                                              zfar=top - bottom + 20.0), pose=pose)
+        renderer = pyrender.OffscreenRenderer(w, h)
+        try:
+            color, _ = renderer.render(world)
+        finally:
+            renderer.delete()
+        return Overview(np.ascontiguousarray(color[..., :3]), (0.0, float(sx), 0.0, float(sy)), b)
+
+    return _with_fallback(draw, backend, fallback)
