@@ -8,12 +8,14 @@ OUT := out
 setup:
 	@bash tools/setup.sh
 
+# The sample intersection: solve with pq-vpf from the cameras' installed pointing,
+# render every camera's view, the coverage map and a top-down overview.
 demo: setup
-	$(VENV)/bin/ptz3d scene check assets/sample_plaza.toml
-	$(VENV)/bin/ptz3d evaluate assets/sample_plaza.toml
-	$(VENV)/bin/ptz3d solve assets/sample_plaza.toml --method pq-vpf -o $(OUT)/sample_plaza
-	$(VENV)/bin/ptz3d plot $(OUT)/sample_plaza/scene.toml --layer quality -o $(OUT)/sample_plaza/quality.png
-	@echo "outputs in $(OUT)/sample_plaza/: result.json, scene.toml (the solved cameras), map.png, quality.png"
+	$(VENV)/bin/ptz3d scene check assets/intersection.toml
+	$(VENV)/bin/ptz3d solve assets/intersection.toml --method pq-vpf --set init=current -o $(OUT)/intersection
+	$(VENV)/bin/ptz3d render $(OUT)/intersection/scene.toml -o $(OUT)/intersection/views
+	$(VENV)/bin/ptz3d plot $(OUT)/intersection/scene.toml --layer overview -o $(OUT)/intersection/overview.png
+	@echo "outputs in $(OUT)/intersection/: result.json, scene.toml (the solved cameras), map.png, overview.png, views/<camera>.png"
 
 test: setup
 	$(VENV)/bin/python -m pytest -q

@@ -467,6 +467,10 @@ def build_parser() -> argparse.ArgumentParser:
     re_.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform to try first (default egl; the other is the fallback)")
     re_.set_defaults(func=cmd_render)
 
+    from ptz3d.cli_pano import add_parsers as add_pano_parsers
+
+    add_pano_parsers(sub)
+
     from ptz3d.experiments.scene_coverage import add_parser as add_experiment_parser
 
     add_experiment_parser(sub)

@@ -128,3 +128,34 @@ def test_overview_puts_a_building_where_its_footprint_is():
     rows, cols = np.nonzero(reddish)
     assert abs(cols.min() - 100) <= 1 and abs(cols.max() + 1 - 180) <= 1
     assert abs(rows.min() - 190) <= 1 and abs(rows.max() + 1 - 250) <= 1
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = np.mean((a.astype(float) - b.astype(float)) ** 2)
+    return float(10 * np.log10(255.0 ** 2 / mse))
+
+
+def test_view_extracted_from_a_rendered_panorama_matches_the_direct_render():
+    """Round trip: pyrender's own view of a camera, and the same PTZ cut from the
+    panorama rendered at its position, agree at PSNR >= 25 dB (also straight up
+    and down, where the cube map's top and bottom faces meet the sides)."""
+    import dataclasses
+    from pathlib import Path
+
+    from ptz3d.io import read_scene
+    from ptz3d.render.panorama import extract_view, pinhole_of
+    from ptz3d.render.views import render_panorama
+
+    scene = read_scene(Path(__file__).resolve().parents[1] / "assets" / "intersection.toml")
+    mesh = scene_mesh(scene)
+    cam = dataclasses.replace(scene.cameras[0], resolution=(480, 360), pano_yaw_offset=np.radians(30.0),
+                              tilt_range=(-np.pi / 2, np.pi / 2))
+    pano = render_panorama(scene, cam, mesh, width=2048)
+    assert pano.color.shape == (1024, 2048, 3) and pano.yaw_offset == cam.pano_yaw_offset
+    settings = [(cam.pan, cam.tilt, 1.0), (cam.pan + 1.0, 0.6, 2.0), (np.radians(200.0), -0.3, 1.0),
+                (0.3, np.pi / 2, 1.0), (2.0, -np.pi / 2 + 0.01, 1.0)]
+    for pan, tilt, zoom in settings:
+        view_cam = cam.with_ptz(pan=pan % (2 * np.pi), tilt=tilt, zoom=zoom)
+        direct = render_views(scene, [view_cam], mesh)[0].color
+        cut = extract_view(pano.color, pinhole_of(view_cam), yaw_offset=pano.yaw_offset)
+        assert psnr(direct, cut) >= 25.0, (pan, tilt, zoom, psnr(direct, cut))

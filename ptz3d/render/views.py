@@ -171,6 +171,15 @@ def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None):
     return world, seg_colours
 
 
+def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
+    """A far clipping distance that cuts off neither the camera's range nor any of the mesh."""
+    far = cam.range(zoom=cam.zoom_range[1]) * 1.5
+    if mesh is not None:
+        corners = trimesh.bounds.corners(mesh.bounds)
+        far = max(far, float(np.linalg.norm(corners - cam.center, axis=1).max()) + 1.0)
+    return far
+
+
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
             with_depth: bool, with_segmentation: bool) -> list[View]:
     pyrender = _import_pyrender(backend)
@@ -183,7 +192,7 @@ def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | 
             if (w, h) not in renderers:
                 renderers[w, h] = pyrender.OffscreenRenderer(w, h)
             f = cam.focal_px
-            far = cam.range(zoom=cam.zoom_range[1]) * 1.5
+            far = _far_plane(cam, mesh)
             node = world.add(pyrender.IntrinsicsCamera(fx=f, fy=f, cx=w / 2, cy=h / 2, znear=0.05, zfar=far), pose=cam.pose)
             color, depth = renderers[w, h].render(world)
             seg = None
@@ -247,3 +256,62 @@ def render_overview(scene: Scene, mesh: trimesh.Trimesh | None, pixels_per_metre
         return Overview(np.ascontiguousarray(color[..., :3]), (0.0, float(sx), 0.0, float(sy)), b)
 
     return _with_fallback(draw, backend, fallback)
+
+
+# Cube-map faces of a rendered panorama: a little wider than 90 degrees so
+# that neighbouring faces overlap and the stitch can feather across the seams.
+CUBE_FACE_HFOV = np.radians(100.0)
+
+
+class Panorama(NamedTuple):
+    """An equirectangular panorama rendered from a camera's position.
+
+    color : (width / 2, width, 3) uint8
+        360 x 180 degrees, conventions of :mod:`ptz3d.render.panorama`.
+    yaw_offset : float
+        Radians, the world pan of the centre column (the camera's ``pano_yaw_offset``).
+    backend : str
+    """
+
+    color: np.ndarray
+    yaw_offset: float
+    backend: str
+
+
+def cube_faces(camera: PTZCamera, width: int) -> list[PTZCamera]:
+    """Six square views from ``camera``'s centre covering the sphere, for a panorama ``width`` wide.
+
+    Four look at the horizon every 90 degrees from the panorama's centre
+    column, two straight up and down. Their focal length matches the
+    panorama's pixels at the horizon, ``width / (2 pi)`` pixels per radian.
+    """
+    import dataclasses
+
+    f = width / (2.0 * np.pi)
+    n = int(np.ceil(2.0 * f * np.tan(CUBE_FACE_HFOV / 2)))
+    hfov = 2.0 * float(np.arctan(n / (2.0 * f)))
+    yaw = camera.pano_yaw_offset
+    angles = [(yaw + k * np.pi / 2, 0.0) for k in range(4)] + [(yaw, -np.pi / 2), (yaw, np.pi / 2)]
+    return [dataclasses.replace(camera, name=f"{camera.name}-face{k}", pan=float(pan % (2 * np.pi)), tilt=tilt,
+                                zoom=1.0, zoom_range=(1.0, 1.0), hfov=hfov, resolution=(n, n),
+                                tilt_range=(-np.pi / 2, np.pi / 2))
+            for k, (pan, tilt) in enumerate(angles)]
+
+
+def render_panorama(scene: Scene, camera: PTZCamera, mesh: trimesh.Trimesh | None, width: int = 4096,
+                    backend: Backend = "egl", fallback: bool = True) -> Panorama:
+    """Render the equirectangular panorama seen from ``camera``'s centre.
+
+    Six cube-map faces (:func:`cube_faces`) rendered with pyrender, remapped
+    and blended onto the sphere by :func:`ptz3d.render.panorama.stitch`.
+    ``width`` must be even; the height is ``width / 2``.
+    """
+    from ptz3d.render.panorama import pinhole_of, stitch
+
+    if width < 8 or width % 2:
+        raise ValueError(f"panorama width {width} must be an even number of pixels >= 8")
+    faces = cube_faces(camera, width)
+    views = render_views(scene, faces, mesh, backend=backend, fallback=fallback)
+    color, _ = stitch([v.color for v in views], [pinhole_of(c) for c in faces], (width, width // 2),
+                      yaw_offset=camera.pano_yaw_offset)
+    return Panorama(color, camera.pano_yaw_offset, views[0].backend)
