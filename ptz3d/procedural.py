@@ -94,13 +94,39 @@ def intersection_scene(mesh_path: Path) -> Scene:
                  pedestrians=pedestrians, mesh=Path(mesh_path).resolve(), up="y", units=1.0)
 
 
-def write_intersection(folder: str | Path) -> tuple[Path, Path]:
-    """Write ``intersection.glb`` (y-up, as glTF is) and ``intersection.toml`` into ``folder``."""
+def write_intersection(folder: str | Path, panorama_width: int | None = 2048) -> tuple[Path, Path]:
+    """Write ``intersection.glb`` (y-up, as glTF is) and ``intersection.toml`` into ``folder``.
+
+    With ``panorama_width``, also render each camera's equirectangular
+    panorama (:func:`ptz3d.render.views.render_panorama`, centre column at the
+    camera's initial pan) into ``intersection_panoramas/<camera>.jpg`` and name
+    it in the scene file: stand-ins for the real panoramas a site survey would
+    take, so ``ptz3d views`` has something to cut from.
+    """
+    import dataclasses
+
     folder = Path(folder)
     mesh = intersection_mesh()
     mesh.apply_transform(np.linalg.inv(Y_UP_TO_Z_UP))  # z-up world to glTF's y-up
     glb = folder / "intersection.glb"
     with atomic_path(glb) as tmp:
         tmp.write_bytes(mesh.export(file_type="glb"))
-    toml = write_scene(intersection_scene(glb), folder / "intersection.toml")
+    scene = intersection_scene(glb)
+    if panorama_width is not None:
+        from PIL import Image
+
+        from ptz3d.mesh import scene_mesh
+        from ptz3d.render.views import render_panorama
+
+        occluders = scene_mesh(scene)
+        cameras = []
+        for cam in scene.cameras:
+            cam = dataclasses.replace(cam, pano_yaw_offset=cam.pan)
+            pano = render_panorama(scene, cam, occluders, width=panorama_width)
+            path = folder / "intersection_panoramas" / f"{cam.name}.jpg"
+            with atomic_path(path) as tmp:
+                Image.fromarray(pano.color).save(tmp, format="JPEG", quality=90)
+            cameras.append(dataclasses.replace(cam, panorama=str(path.resolve())))
+        scene = scene.with_cameras(cameras)
+    toml = write_scene(scene, folder / "intersection.toml")
     return glb, toml

@@ -213,10 +213,17 @@ def test_solve_on_real_meshes(tmp_path, capsys, name, origin, size, cams):
     assert doc["coverage"] > start["coverage"] and 0 < doc["samples"] < size[0] * size[1] / 16
 
 
+@pytest.mark.slow
 def test_intersection_asset_is_what_the_tool_writes(tmp_path):
+    from PIL import Image
+
     from ptz3d.procedural import write_intersection
 
     glb, toml = write_intersection(tmp_path)
     assets = Path(__file__).resolve().parents[1] / "assets"
     assert toml.read_text() == (assets / "intersection.toml").read_text()
     assert glb.read_bytes() == (assets / "intersection.glb").read_bytes()
+    # The panoramas are renders: the same up to the rasteriser (PSNR >= 40 dB).
+    for name in ("C1", "C2", "C3", "C4"):
+        a, b = (np.asarray(Image.open(d / "intersection_panoramas" / f"{name}.jpg"), dtype=float) for d in (tmp_path, assets))
+        assert 10 * np.log10(255.0 ** 2 / max(np.mean((a - b) ** 2), 1e-12)) >= 40.0
