@@ -3,21 +3,28 @@
 
     .venv/bin/python tools/make_docs_figures.py [-o docs/figures]
 
-Writes camera_frustum.png (docs/conventions.md) and sample_plaza_coverage.png,
-sample_plaza_quality.png (README).
+Writes camera_frustum.png (docs/conventions.md), sample_plaza_coverage.png,
+sample_plaza_quality.png, and for the sample intersection solved with pq-vpf from the
+installed pointing (as `make demo` does): intersection_overview.png and
+intersection_panorama.png (README).
 """
 
 import argparse
 import math
 from pathlib import Path
 
+import numpy as np
 from matplotlib.figure import Figure
+from PIL import Image
 
 from ptz3d import PTZCamera, read_scene
 from ptz3d.coverage import covered_samples
 from ptz3d.grid import make_grid
 from ptz3d.mesh import scene_mesh
-from ptz3d.viz import coverage_figure, plot_camera_frustum, quality_figure, save_figure
+from ptz3d.control import Problem, solve
+from ptz3d.render.panorama import equirect_coords, extract_view, pinhole_of
+from ptz3d.render.views import render_overview, render_views
+from ptz3d.viz import coverage_figure, overview_figure, plot_camera_frustum, quality_figure, save_figure
 from ptz3d.visibility import Visibility
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,6 +44,52 @@ def frustum_figure() -> Figure:
     return fig
 
 
+def view_outline(cam, pano_size) -> list[np.ndarray]:
+    """The border of ``cam``'s image traced on its panorama, split where it wraps around."""
+    w, h = cam.resolution
+    t = np.linspace(0.0, 1.0, 200)
+    border = np.concatenate([np.column_stack([t * w, 0 * t]), np.column_stack([w + 0 * t, t * h]),
+                             np.column_stack([(1 - t) * w, h + 0 * t]), np.column_stack([0 * t, (1 - t) * h])])
+    rays = np.column_stack([(border - [w / 2, h / 2]) / cam.focal_px, np.ones(len(border))]) @ cam.rotation.T
+    x, y = equirect_coords(rays, pano_size, cam.pano_yaw_offset)
+    cuts = np.flatnonzero(np.abs(np.diff(x)) > pano_size[0] / 2) + 1
+    return [np.column_stack(part) for part in zip(np.split(x, cuts), np.split(y, cuts))]
+
+
+def panorama_figure(scene, cam, mesh) -> Figure:
+    """A camera's panorama with its solved view outlined, the view cut from it, and the direct render."""
+    pano = np.asarray(Image.open(cam.panorama).convert("RGB"))
+    cut = extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset)
+    direct = render_views(scene, [cam], mesh)[0].color
+    fig = Figure(figsize=(10, 8.2), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1.05, 1])
+    ax = top.subplots()
+    ax.imshow(pano)
+    for part in view_outline(cam, (pano.shape[1], pano.shape[0])):
+        ax.plot(part[:, 0], part[:, 1], color="#ffd600", lw=1.6)
+    ax.set_title(f"{cam.name}'s panorama ({pano.shape[1]} x {pano.shape[0]}), the solved view outlined", fontsize=10)
+    ax.set_axis_off()
+    left, right = bottom.subplots(1, 2)
+    left.imshow(cut)
+    left.set_title("cut from the panorama (ptz3d views)", fontsize=10)
+    right.imshow(direct)
+    right.set_title("rendered directly (ptz3d render)", fontsize=10)
+    for a in (left, right):
+        a.set_axis_off()
+    return fig
+
+
+def intersection_figures(out: Path) -> None:
+    scene = read_scene(ROOT / "assets" / "intersection.toml")
+    mesh = scene_mesh(scene)
+    problem = Problem.from_scene(scene, mesh=mesh)
+    solved = scene.with_cameras(solve(problem, "pq-vpf", init="current").cameras)
+    top = render_overview(solved, mesh)
+    save_figure(overview_figure(solved, top.color, top.extent, grid=problem.grid, cov=problem.coverage(solved.cameras)),
+                out / "intersection_overview.png")
+    save_figure(panorama_figure(solved, solved.cameras[1], mesh), out / "intersection_panorama.png")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "figures")
@@ -47,6 +100,7 @@ def main() -> None:
     cov = covered_samples(scene.cameras, grid, Visibility(grid, scene_mesh(scene)))
     save_figure(coverage_figure(scene, grid, cov), out / "sample_plaza_coverage.png")
     save_figure(quality_figure(scene, grid, cov), out / "sample_plaza_quality.png")
+    intersection_figures(out)
     print(f"wrote figures to {out}")
 
 
