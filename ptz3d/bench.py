@@ -109,3 +109,65 @@ def run_controller_benchmark(method: str = "pq-vpf", intervals=(1.0, 2.0, 3.0, 4
                     "iterations": result.iterations, "solve_ms": _median_ms(run, repeat),
                     "coverage": result.evaluation.coverage})
     return out
+
+
+def run_extraction_benchmark(pano: np.ndarray, n_views: int = 20, size=(1280, 960), repeat: int = 3,
+                             seed: int = 0) -> dict[str, Any]:
+    """Perspective extraction from one panorama: ptz3d against py360convert, milliseconds.
+
+    Views have seeded random pan in [0, 2 pi), tilt in [-20, 60] degrees and
+    zoom in [1, 4] (hfov 60 degrees at zoom 1), at ``size`` (width, height).
+    Every timing starts cold: ptz3d's caches (pixel offsets, maps) and
+    py360convert's sampler cache are cleared before it, so a timing includes
+    building the map. Reported as medians over ``repeat``, after one warm-up:
+
+    * ``ptz3d_one_ms``: :func:`~ptz3d.render.panorama.extract_view` of the first view;
+    * ``py360convert_one_ms``: ``py360convert.e2p(..., mode="bilinear")`` of the same
+      view (arguments from :func:`~ptz3d.render.panorama.e2p_kwargs`, the same rays);
+    * ``ptz3d_batch_ms``: :func:`~ptz3d.render.panorama.extract_views` of all ``n_views``;
+    * ``py360convert_batch_ms``: ``n_views`` calls of ``e2p``;
+    * ``one_ratio``, ``batch_ratio``: py360convert time over ptz3d time (> 1: ptz3d faster).
+
+    The py360convert entries are None when it is not importable.
+    """
+    import math
+
+    from ptz3d.render import panorama
+
+    rng = np.random.default_rng(seed)
+    views = [panorama.pinhole(rng.uniform(0.0, 2.0 * np.pi), math.radians(rng.uniform(-20.0, 60.0)),
+                              rng.uniform(1.0, 4.0), size=size) for _ in range(n_views)]
+    try:
+        import py360convert
+        from py360convert.utils import EquirecSampler
+    except ImportError:
+        py360convert = None
+
+    def cold_median_ms(fn: Callable[[], Any]) -> float:
+        def clear():
+            panorama.clear_caches()
+            if py360convert is not None:
+                EquirecSampler.from_perspective.cache_clear()
+        clear()
+        fn()  # warm-up: imports, thread pool, allocator
+        times = []
+        for _ in range(repeat):
+            clear()
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return 1000.0 * statistics.median(times)
+
+    out: dict[str, Any] = {"pano": [int(pano.shape[1]), int(pano.shape[0])], "size": list(size),
+                           "n_views": n_views, "repeat": repeat}
+    out["ptz3d_one_ms"] = cold_median_ms(lambda: panorama.extract_view(pano, views[0]))
+    out["ptz3d_batch_ms"] = cold_median_ms(lambda: panorama.extract_views(pano, views))
+    if py360convert is None:
+        out.update(py360convert_one_ms=None, py360convert_batch_ms=None, one_ratio=None, batch_ratio=None)
+        return out
+    args = [panorama.e2p_kwargs(v) for v in views]
+    out["py360convert_one_ms"] = cold_median_ms(lambda: py360convert.e2p(pano, mode="bilinear", **args[0]))
+    out["py360convert_batch_ms"] = cold_median_ms(lambda: [py360convert.e2p(pano, mode="bilinear", **a) for a in args])
+    out["one_ratio"] = out["py360convert_one_ms"] / out["ptz3d_one_ms"]
+    out["batch_ratio"] = out["py360convert_batch_ms"] / out["ptz3d_batch_ms"]
+    return out

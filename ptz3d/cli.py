@@ -367,6 +367,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.repeat < 1:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
+    if args.render:
+        return _bench_render(args)
     con = _console()
     with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
         res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
@@ -382,6 +384,36 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for r in res["controller"]:
         con.print(f"  {r['method']}, {r['iterations']} iterations, interval {r['interval']:g} ({r['samples']} samples), "
                   f"visibility included  {r['solve_ms']:8.1f} ms" + ("   (goal <= 300 ms)" if r["interval"] == 1 else ""))
+    return 0
+
+
+def _bench_render(args: argparse.Namespace) -> int:
+    from ptz3d.bench_render import run_render_benchmark
+    from ptz3d.render import RenderError
+
+    con = _console()
+    try:
+        with con.status("benchmarking mesh, rendering and panoramas...") if not args.json else contextlib.nullcontext():
+            res = run_render_benchmark(repeat=min(args.repeat, 5))
+    except RenderError as err:
+        raise UsageError(f"--render: {err}") from None
+    if args.json:
+        _print_json(res)
+        return 0
+    w, h = res["resolution"]
+    con.print(f"{res['scene']}: {res['triangles']} triangles, {res['samples']} samples, {res['cameras']} cameras, "
+              f"{res['backend']}, medians of {res['repeat']} runs")
+    con.print(f"  mesh load + heightmap + visibility  {res['prepare_ms']:8.1f} ms   (first in this process {res['prepare_first_ms']:.1f} ms)")
+    con.print(f"  one view {w}x{h}                  {res['one_view_ms']:8.1f} ms")
+    con.print(f"  all {res['cameras']} views                        {res['all_views_ms']:8.1f} ms   (goal < 1000 ms; "
+              f"first in this process, OpenGL start-up included, {res['all_views_first_ms']:.1f} ms)")
+    con.print(f"  panorama render {res['pano_width']}x{res['pano_width'] // 2}           {res['pano_render_ms']:8.1f} ms")
+    ex = res["extraction"]
+    peer = ex.get("py360convert_one_ms") is not None
+    con.print(f"  extraction, one view                {ex['ptz3d_one_ms']:8.1f} ms"
+              + (f"   py360convert {ex['py360convert_one_ms']:.1f} ms, ratio {ex['one_ratio']:.1f}x" if peer else "   (py360convert not installed)"))
+    con.print(f"  extraction, {ex['n_views']} views               {ex['ptz3d_batch_ms']:8.1f} ms"
+              + (f"   py360convert {ex['py360convert_batch_ms']:.1f} ms, ratio {ex['batch_ratio']:.1f}x" if peer else ""))
     return 0
 
 
@@ -480,6 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--seed", type=int, default=0)
     be.add_argument("--interval", type=_positive_float, default=1.0)
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
+    be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)
     return p

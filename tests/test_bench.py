@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from ptz3d.bench import aimed_cameras, run_benchmark, run_controller_benchmark
 from ptz3d.experiments.protocol import protocol_scene
 
@@ -31,5 +33,19 @@ def test_aimed_cameras_are_seeded():
 
 def test_docs_figures_tool_writes_its_figures(tmp_path):
     subprocess.run([sys.executable, str(ROOT / "tools" / "make_docs_figures.py"), "-o", str(tmp_path)], check=True, capture_output=True)
-    for name in ("camera_frustum.png", "sample_plaza_coverage.png", "sample_plaza_quality.png"):
+    for name in ("camera_frustum.png", "sample_plaza_coverage.png", "sample_plaza_quality.png",
+                 "intersection_overview.png", "intersection_panorama.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_render_benchmark_reports_every_number():
+    from ptz3d.bench_render import run_render_benchmark
+
+    res = run_render_benchmark(repeat=1, pano_width=256, n_views=2)
+    assert res["cameras"] == 4 and res["backend"] in ("egl", "osmesa")
+    for key in ("prepare_ms", "prepare_first_ms", "one_view_ms", "all_views_ms", "all_views_first_ms", "pano_render_ms"):
+        assert res[key] > 0, key
+    ex = res["extraction"]
+    assert ex["n_views"] == 2 and ex["ptz3d_one_ms"] > 0 and ex["ptz3d_batch_ms"] > 0
+    assert ex["py360convert_one_ms"] > 0 and ex["batch_ratio"] > 0  # py360convert is a test extra
