@@ -36,6 +36,17 @@ ALPHA_SB = 1.0                     # weight of the layout term in Q_s (eq. 12)
 ALPHA_ST = 1.0                     # weight of the target term in Q_s (eq. 12)
 SPM_SIGMA = 2.0                    # metres, low-pass of the ICME potential map (eq. 2)
 
+# --- pedestrians (2026 paper section 3.1.3, DESIGN.md section 4) ----------------
+PEDESTRIAN_HEIGHT = 1.8            # metres
+PEDESTRIAN_WIDTH = 0.4             # metres, shoulder width
+PEDESTRIAN_SPEED = 0.5             # m/s along a path
+K_PR = 10.0                        # steepness of Q_pr (eq. 19)
+RHO_0 = 0.5                        # occupancy at Q_pr's midpoint (eq. 19)
+K_PV = 10.0                        # steepness of Q_pv (eq. 22)
+D_0 = 0.8                          # centre distance / half diagonal at Q_pv's midpoint (eq. 22)
+ALPHA_PR = 0.5                     # weight of Q_pr in Q_p (eq. 23); the paper gives none
+ALPHA_PV = 0.5                     # weight of Q_pv in Q_p (eq. 23)
+
 # --- metrics -----------------------------------------------------------------
 TARGET_SUCCESS = 0.9               # a target succeeds when >= 90 % of its disk is covered
 RHO_WEIGHTS = (1.0, 1.0, 1.0)      # alpha_1..3 of the objective rho (2026 eq. 5)
