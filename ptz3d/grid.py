@@ -89,8 +89,8 @@ class GroundGrid:
         """(h, w, 3) world coordinates of the cells of a window (ground or not); a view."""
         return self.cells[rows, cols]
 
-    def nearest_sample(self, xy: np.ndarray) -> np.ndarray:
-        """Sample number of the cell containing each ground point; -1 off the grid or off the ground.
+    def cell_of(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column of the cell containing each point (may lie off the grid).
 
         xy : (m, 2) float, metres.
         """
@@ -100,8 +100,16 @@ class GroundGrid:
         # A point on the far ROI border belongs to the last cell.
         c = np.where(c == len(self.xs), c - 1, c)
         r = np.where(r == len(self.ys), r - 1, r)
+        return r, c
+
+    def nearest_sample(self, xy: np.ndarray) -> np.ndarray:
+        """Sample number of the cell containing each ground point; -1 off the grid or off the ground.
+
+        xy : (m, 2) float, metres.
+        """
+        r, c = self.cell_of(xy)
         ok = (c >= 0) & (c < len(self.xs)) & (r >= 0) & (r < len(self.ys))
-        out = np.full(len(xy), -1, dtype=np.int64)
+        out = np.full(len(r), -1, dtype=np.int64)
         out[ok] = self.index[r[ok], c[ok]]
         return out
 

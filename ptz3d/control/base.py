@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,9 +28,26 @@ from ptz3d.metrics import (
     Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
     target_coverage, target_sets,
 )
+from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
 from ptz3d.quality import scene_quality
 from ptz3d.scene import Scene
 from ptz3d.visibility import Visibility
+
+
+class PedestrianViews(NamedTuple):
+    """How the cameras see the pedestrians (see :meth:`Problem.pedestrian_views`).
+
+    boxes : (n_cam, n_ped, 4) float
+        ``(u, v, w, h)`` pixels, NaN where the body misses the image.
+    quality : (n_cam, n_ped) float
+        Q_p, 0 where the camera does not cover the pedestrian.
+    seen : (n_cam, n_ped) bool
+        The pedestrian's sample is in the camera's X_ci.
+    """
+
+    boxes: np.ndarray
+    quality: np.ndarray
+    seen: np.ndarray
 
 
 @dataclasses.dataclass(eq=False)
@@ -84,6 +101,43 @@ class Problem:
     def pedestrian_samples(self) -> np.ndarray:
         """(np,) sample number of each pedestrian (-1 off the ground)."""
         return pedestrian_samples(self.grid, self.scene)
+
+    @functools.cached_property
+    def pedestrian_ground(self) -> np.ndarray:
+        """(np,) ground height under each pedestrian, metres (0 off the ground)."""
+        s = self.pedestrian_samples
+        return np.where(s >= 0, self.grid.points[np.maximum(s, 0), 2], 0.0) if len(s) else np.zeros(0)
+
+    def pedestrian_views(self, cameras, covered: tuple[np.ndarray, ...] | None = None) -> PedestrianViews:
+        """Every pedestrian's box and Q_p in every camera (analytic boxes, 2026 eq. 18-23).
+
+        A camera sees a pedestrian (the papers' P_j in X_ci) when the coverage
+        model holds at the pedestrian's feet: the point projects into the image
+        with at least rho_min px/m, and the line of sight to the sample of its
+        cell is clear (line of sight is cached per sample). Elsewhere its
+        quality is 0. ``covered`` is accepted for symmetry and unused: the
+        feet, not the cell centre, decide, so a zoomed camera keeps a
+        pedestrian whose cell centre falls just outside the image.
+        """
+        from ptz3d.camera import in_view
+
+        peds = self.scene.pedestrians
+        samples = self.pedestrian_samples
+        feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), self.pedestrian_ground])
+        seen = np.zeros((len(cameras), len(peds)), dtype=bool)
+        if len(peds):
+            r, c = self.grid.cell_of(feet[:, :2])
+            for i, cam in enumerate(cameras):
+                vis = self.visibility(cam)
+                rr, cc = r - vis.rows.start, c - vis.cols.start
+                inside = (samples >= 0) & (rr >= 0) & (rr < vis.visible.shape[0]) & (cc >= 0) & (cc < vis.visible.shape[1])
+                clear = np.zeros(len(peds), dtype=bool)
+                clear[inside] = vis.visible[rr[inside], cc[inside]]
+                seen[i] = clear & in_view(feet, cam, self.rho_min)
+        boxes = analytic_boxes(cameras, peds, self.pedestrian_ground)
+        seen &= ~np.isnan(boxes[..., 0])
+        quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0) if len(cameras) else np.zeros((0, len(peds)))
+        return PedestrianViews(boxes, quality, seen)
 
     @functools.cached_property
     def target_mask(self) -> np.ndarray:

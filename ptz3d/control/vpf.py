@@ -103,6 +103,26 @@ class VPFOptions(CommonOptions):
         scores at every iteration anyway) rather than the last one; the
         particles oscillate around their equilibrium, and the last iterate is
         often not the best.
+    pedestrian_iterations : int
+        Iterations of the pedestrian stage (2026 Algorithm 2) after the scene
+        stage; 0 (the scene-coverage default) skips it, and so does a scene
+        without pedestrians. ``pq-vpf`` with pedestrians sets it (see
+        :class:`PedestrianVPFOptions`).
+    alpha_p : float
+        Weight of the pedestrian attraction F_p (Algorithm 2).
+    k_p : float
+        Constant of F_p = k_p Q_p / d^2 (eq. 31), m^2 (empirical in the paper: large
+        enough to move a camera whose coverage centroid is 30 m from its pedestrian).
+    gain_p : float
+        Metres moved per unit of F_p.
+    eps_p : float
+        Q_p threshold: a selected camera whose pedestrian has Q_p > eps_p stays
+        put; at or below, it is attracted and zooms (eq. 32). The paper gives
+        no value; 0.6 needs a centred pedestrian (Q_pv near 1) to fill at
+        least a third of the image (Q_pr > 0.2).
+    selection : tuple of (pedestrian, camera) names
+        Cameras already following pedestrians (a tracker's previous step):
+        kept while they still cover their pedestrian.
     """
 
     potential: Potential = "pq"
@@ -122,6 +142,12 @@ class VPFOptions(CommonOptions):
     init_radius: tuple[float, float] = (5.0, 25.0)
     keep_best: bool = True
     repel: Literal["aim", "centroid"] = "centroid"
+    pedestrian_iterations: int = 0
+    alpha_p: float = 1.0
+    k_p: float = 5000.0
+    gain_p: float = 1.0
+    eps_p: float = 0.6
+    selection: tuple[tuple[str, str], ...] = ()
 
 
 # --------------------------------------------------------------------------
@@ -342,7 +368,122 @@ class VPFEngine:
         if options.zoom_step > 0:
             cams = region_partition_zoom(problem, cams, covered, options.zoom_step)
             history.append(history_entry(problem, t, cams, float("nan"), stage="zoom"))
-        return finish(self.name, problem, cams, history, started, options, t, aims=aims.tolist())
+        extra: dict = {}
+        if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
+            cams, aims, extra = pedestrian_stage(problem, options, cams, aims, reach, history)
+        return finish(self.name, problem, cams, history, started, options, t, aims=aims.tolist(), **extra)
+
+
+# --------------------------------------------------------------------------
+# the pedestrian stage (2026 Algorithm 2)
+# --------------------------------------------------------------------------
+
+def select_cameras(quality: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """(n_ped,) the camera following each pedestrian, -1 for none.
+
+    A pedestrian keeps its previous camera while that camera still sees it;
+    otherwise (a hand-off, or a first pick) it takes the camera with the best
+    Q_p, if any sees it.
+    """
+    n_ped = quality.shape[1]
+    sel = np.full(n_ped, -1)
+    if quality.shape[0] == 0:
+        return sel
+    best = quality.argmax(axis=0)
+    has = quality.max(axis=0) > 0.0
+    keep = (previous >= 0) & (quality[np.maximum(previous, 0), np.arange(n_ped)] > 0.0)
+    sel[has] = best[has]
+    sel[keep] = previous[keep]
+    return sel
+
+
+def follow_zoom(cam: PTZCamera, boxes: np.ndarray) -> float:
+    """The zoom of a camera following pedestrians with these boxes (rows of (u, v, w, h)).
+
+    Eq. 32 per pedestrian, the smallest over them, and no more than keeps
+    every box inside the image (zooming scales offsets from the image centre,
+    and eq. 32 assumes a centred pedestrian).
+    """
+    from ptz3d.pedestrians import zoom_for_box
+
+    W, H = cam.resolution
+    zoom = cam.zoom_range[1]
+    for b in boxes:
+        zoom = min(zoom, zoom_for_box(b, (W, H), cam.zoom, cam.zoom_range))
+        # Furthest box edge from the centre, as a fraction of the half image.
+        reach = max(abs(b[0] - W / 2), abs(b[0] + b[2] - W / 2)) / (W / 2), max(abs(b[1] - H / 2), abs(b[1] + b[3] - H / 2)) / (H / 2)
+        edge = max(reach)
+        if edge > 0:
+            zoom = min(zoom, cam.zoom / edge)
+    return float(np.clip(np.floor(zoom * 1e6) / 1e6, *cam.zoom_range))
+
+
+def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera], aims: np.ndarray,
+                     reach: np.ndarray, history: list[dict]):
+    """Algorithm 2's pedestrian forces, after the scene stage has placed every camera.
+
+    Each pedestrian is followed by one camera (:func:`select_cameras`). A
+    following camera whose pedestrians all have Q_p > eps_p stays put; one
+    with a pedestrian at or below eps_p is pulled toward those pedestrians by
+    F_p (eq. 31: k_p Q_p / d^2, d from its coverage centroid X_cen, applied
+    at the aim point) and zoomed by eq. 32 (:func:`follow_zoom`). Cameras
+    following nobody keep the scene stage's pose and zoom: that stage already
+    kept its best configuration, and moving them on would only lose coverage.
+    (Algorithm 2 adds F_p to the scene forces of every camera; for a following
+    camera the scene forces would pull it off its pedestrian, so we apply F_p
+    alone there. This is an interpretation.)
+    """
+    peds = problem.scene.pedestrians
+    ped_xy = np.array([p.position for p in peds], dtype=float)
+    names = {c.name: i for i, c in enumerate(cams)}
+    index = {p.name: j for j, p in enumerate(peds)}
+    sel = np.full(len(peds), -1)
+    for ped, cam in options.selection:
+        if ped in index and cam in names:
+            sel[index[ped]] = names[cam]
+    cams = list(cams)
+    pts = problem.grid.points[:, :2]
+    n = len(cams)
+    for t in range(options.pedestrian_iterations):
+        covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+        seen = problem.pedestrian_views(cams, covered)
+        sel = select_cameras(seen.quality, sel)
+        q_sel = np.where(sel >= 0, seen.quality[np.maximum(sel, 0), np.arange(len(peds))], 0.0)
+        attraction = np.zeros((n, 2))
+        moving = []
+        for i in range(n):
+            under = np.flatnonzero((sel == i) & (q_sel <= options.eps_p))
+            if not len(under):
+                continue
+            moving.append(i)
+            centre = pts[covered[i]].mean(axis=0) if len(covered[i]) else aims[i]
+            d2 = np.maximum(np.sum((ped_xy[under] - centre) ** 2, axis=1), 1e-6)
+            toward = ped_xy[under] - aims[i]
+            unit = toward / np.maximum(np.linalg.norm(toward, axis=1), 1e-12)[:, None]
+            attraction[i] = (options.k_p * q_sel[under] / d2) @ unit
+        cov = Coverage.from_indices(covered, problem.grid.n_samples)
+        history.append(history_entry(problem, t, cams, float(np.linalg.norm(attraction, axis=1).max(initial=0.0)), cov,
+                                     stage="pedestrians", mean_qp=float(q_sel.mean()),
+                                     followed=int((sel >= 0).sum())))
+        if not moving:
+            break
+        move = options.alpha_p * options.gain_p * attraction
+        length = np.linalg.norm(move, axis=1)
+        move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
+        aims = _clamp_aims(aims + move, problem, reach)
+        for i in moving:
+            cam = _aimed(cams[i], aims[i], cams[i].zoom)
+            boxes = problem.pedestrian_views([cam]).boxes[0, sel == i]
+            boxes = boxes[~np.isnan(boxes[:, 0])]
+            cams[i] = cam.with_ptz(zoom=follow_zoom(cam, boxes)) if len(boxes) else cam
+    seen = problem.pedestrian_views(cams)
+    sel = select_cameras(seen.quality, sel)
+    q = seen.quality
+    history.append(history_entry(problem, options.pedestrian_iterations, cams, float("nan"), stage="pedestrians-done"))
+    rows = [{"name": p.name, "camera": cams[sel[j]].name if sel[j] >= 0 else None,
+             "qp": float(q[sel[j], j]) if sel[j] >= 0 else 0.0,
+             "best_qp": float(q[:, j].max(initial=0.0))} for j, p in enumerate(peds)]
+    return cams, aims, {"pedestrians": rows, "mean_qp": float(np.mean([r["qp"] for r in rows]))}
 
 
 class PQVPF(VPFEngine):
