@@ -1,5 +1,6 @@
 """Equirectangular panoramas against truths derived by hand (module header of ptz3d.render.panorama)."""
 
+import importlib.util
 import math
 from pathlib import Path
 
@@ -237,10 +238,12 @@ def test_py360convert_samples_where_perspective_map_says(yaw):
         peer = py360convert.e2p(ramp, mode="bilinear", **kw)
         mx, my = perspective_map((W, H), view, yaw)
         # Away from the wrap and the poles (where the two pad differently) the
-        # ramp reads off the sampling coordinate: equal within 1e-2 px.
+        # ramp reads off the sampling coordinate: equal within 1e-2 px, or 1/32 px
+        # when py360convert samples with OpenCV's remap (5 fractional bits).
+        tol = 1.0 / 32.0 if importlib.util.find_spec("cv2") else 1e-2
         ok = (mx > 2) & (mx < W - 2) & (my > 2) & (my < H - 2)
         assert ok.mean() > 0.5
-        assert np.abs(peer[..., 0] - mx)[ok].max() < 1e-2 and np.abs(peer[..., 1] - my)[ok].max() < 1e-2
+        assert np.abs(peer[..., 0] - mx)[ok].max() < tol and np.abs(peer[..., 1] - my)[ok].max() < tol
 
 
 @pytest.mark.realdata

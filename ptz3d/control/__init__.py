@@ -24,6 +24,8 @@ CONTROLLERS: dict[str, str] = {
     "pba": "ptz3d.control.pba:PBA",
     "milp": "ptz3d.control.milp:MILP",
     "greedy": "ptz3d.control.milp:Greedy",
+    "vsntmt": "ptz3d.control.vsntmt:VSNTMT",
+    "csdvsn": "ptz3d.control.csdvsn:CSDVSN",
 }
 
 

@@ -108,6 +108,22 @@ class Problem:
         s = self.pedestrian_samples
         return np.where(s >= 0, self.grid.points[np.maximum(s, 0), 2], 0.0) if len(s) else np.zeros(0)
 
+    def pedestrian_reachable(self, cameras) -> np.ndarray:
+        """(n_cam, n_ped) bool: the line of sight from the camera to the pedestrian's cell is
+        clear within its range at full zoom, so that some pan, tilt and zoom could show it."""
+        peds = self.scene.pedestrians
+        samples = self.pedestrian_samples
+        out = np.zeros((len(cameras), len(peds)), dtype=bool)
+        if not len(peds):
+            return out
+        r, c = self.grid.cell_of(np.array([p.position for p in peds], dtype=float))
+        for i, cam in enumerate(cameras):
+            vis = self.visibility(cam)
+            rr, cc = r - vis.rows.start, c - vis.cols.start
+            inside = (samples >= 0) & (rr >= 0) & (rr < vis.visible.shape[0]) & (cc >= 0) & (cc < vis.visible.shape[1])
+            out[i, inside] = vis.visible[rr[inside], cc[inside]]
+        return out
+
     def pedestrian_views(self, cameras, covered: tuple[np.ndarray, ...] | None = None) -> PedestrianViews:
         """Every pedestrian's box and Q_p in every camera (analytic boxes, 2026 eq. 18-23).
 
@@ -122,18 +138,10 @@ class Problem:
         from ptz3d.camera import in_view
 
         peds = self.scene.pedestrians
-        samples = self.pedestrian_samples
         feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), self.pedestrian_ground])
-        seen = np.zeros((len(cameras), len(peds)), dtype=bool)
-        if len(peds):
-            r, c = self.grid.cell_of(feet[:, :2])
-            for i, cam in enumerate(cameras):
-                vis = self.visibility(cam)
-                rr, cc = r - vis.rows.start, c - vis.cols.start
-                inside = (samples >= 0) & (rr >= 0) & (rr < vis.visible.shape[0]) & (cc >= 0) & (cc < vis.visible.shape[1])
-                clear = np.zeros(len(peds), dtype=bool)
-                clear[inside] = vis.visible[rr[inside], cc[inside]]
-                seen[i] = clear & in_view(feet, cam, self.rho_min)
+        seen = self.pedestrian_reachable(cameras)
+        for i, cam in enumerate(cameras):
+            seen[i] &= in_view(feet, cam, self.rho_min)
         boxes = analytic_boxes(cameras, peds, self.pedestrian_ground)
         seen &= ~np.isnan(boxes[..., 0])
         quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0) if len(cameras) else np.zeros((0, len(peds)))

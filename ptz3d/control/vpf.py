@@ -123,6 +123,13 @@ class VPFOptions(CommonOptions):
     selection : tuple of (pedestrian, camera) names
         Cameras already following pedestrians (a tracker's previous step):
         kept while they still cover their pedestrian.
+    follow_margin : float
+        A following camera zooms no further than keeps its pedestrians' boxes
+        within this fraction of the half image (room for the next step).
+    hold : tuple of camera names
+        Cameras the scene stage leaves where they are (pose and zoom), still
+        counted in the coverage and the repulsion: a tracker holds the cameras
+        that follow pedestrians while the others re-cover the scene.
     """
 
     potential: Potential = "pq"
@@ -148,6 +155,8 @@ class VPFOptions(CommonOptions):
     gain_p: float = 1.0
     eps_p: float = 0.6
     selection: tuple[tuple[str, str], ...] = ()
+    hold: tuple[str, ...] = ()
+    follow_margin: float = 0.85
 
 
 # --------------------------------------------------------------------------
@@ -329,11 +338,16 @@ class VPFEngine:
         potentials = _potentials(problem, options)
         reach = np.array([_reach(c, problem.rho_min) for c in cams0])
         aims = _clamp_aims(initial_aims(problem, options), problem, reach) if n else np.zeros((0, 2))
+        held = np.array([c.name in options.hold for c in cams0], dtype=bool)
+        if held.any():
+            aims[held] = initial_aims(problem, dataclasses.replace(options, init="current"))[held]
+        # The forces see every camera at zoom 1, except held ones, which keep theirs.
+        force_zoom = [c.zoom if h else c.zoom_range[0] for c, h in zip(cams0, held)]
         history = []
         best = None  # (objective, aims, iteration) of the best configuration visited
         t = 0
         for t in range(1, options.iterations + 1):
-            cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+            cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
             views = [covered_in_frame(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams]
             covered = tuple(v.indices for v in views)
             if options.potential == "pq":
@@ -344,6 +358,8 @@ class VPFEngine:
             move = options.alpha_g * options.gain_g * gravity + options.alpha_q * options.gain_q * repulsion
             length = np.linalg.norm(move, axis=1)
             move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
+            move[held] = 0.0
+            length[held] = 0.0
             force = np.linalg.norm(options.alpha_g * gravity + options.alpha_q * repulsion, axis=1)
             cov = Coverage.from_indices(covered, problem.grid.n_samples)
             history.append(history_entry(problem, t - 1, cams, float(force.max(initial=0.0)), cov,
@@ -355,18 +371,19 @@ class VPFEngine:
             aims = _clamp_aims(aims + move, problem, reach)
         else:
             # The last move has not been scored yet.
-            cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+            cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
             history.append(history_entry(problem, t, cams, float("nan")))
             if best is None or history[-1]["objective"] > best[0]:
                 best = (history[-1]["objective"], aims.copy(), t)
         if options.keep_best and best is not None:
             aims = best[1]
-        cams = [_aimed(c, a, c.zoom_range[0]) for c, a in zip(cams0, aims)]
+        cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
         covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
         history.append(history_entry(problem, t, cams, float("nan"), stage="forces",
                                      best_iteration=best[2] if best else 0))
         if options.zoom_step > 0:
-            cams = region_partition_zoom(problem, cams, covered, options.zoom_step)
+            zoomed = region_partition_zoom(problem, cams, covered, options.zoom_step)
+            cams = [c if h else z for c, z, h in zip(cams, zoomed, held)]
             history.append(history_entry(problem, t, cams, float("nan"), stage="zoom"))
         extra: dict = {}
         if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
@@ -381,28 +398,37 @@ class VPFEngine:
 def select_cameras(quality: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """(n_ped,) the camera following each pedestrian, -1 for none.
 
-    A pedestrian keeps its previous camera while that camera still sees it;
-    otherwise (a hand-off, or a first pick) it takes the camera with the best
-    Q_p, if any sees it.
+    A pedestrian keeps its previous camera while that camera still sees it.
+    Otherwise (a hand-off, or a first pick) it takes the camera with the best
+    Q_p among those that see it, preferring one that follows nobody yet, so
+    that one camera is not torn between pedestrians when another could serve.
+    Pedestrians pick in order of their best Q_p, highest first.
     """
-    n_ped = quality.shape[1]
+    n_cam, n_ped = quality.shape
     sel = np.full(n_ped, -1)
-    if quality.shape[0] == 0:
+    if n_cam == 0:
         return sel
-    best = quality.argmax(axis=0)
-    has = quality.max(axis=0) > 0.0
-    keep = (previous >= 0) & (quality[np.maximum(previous, 0), np.arange(n_ped)] > 0.0)
-    sel[has] = best[has]
+    cols = np.arange(n_ped)
+    keep = (previous >= 0) & (quality[np.maximum(previous, 0), cols] > 0.0)
     sel[keep] = previous[keep]
+    busy = np.zeros(n_cam, dtype=bool)
+    busy[sel[keep]] = True
+    for j in sorted(np.flatnonzero(~keep & (quality.max(axis=0) > 0.0)), key=lambda k: -quality[:, k].max()):
+        q = quality[:, j]
+        free = (q > 0.0) & ~busy
+        i = int(np.argmax(np.where(free, q, -1.0))) if free.any() else int(np.argmax(q))
+        sel[j] = i
+        busy[i] = True
     return sel
 
 
-def follow_zoom(cam: PTZCamera, boxes: np.ndarray) -> float:
+def follow_zoom(cam: PTZCamera, boxes: np.ndarray, margin: float = 1.0) -> float:
     """The zoom of a camera following pedestrians with these boxes (rows of (u, v, w, h)).
 
     Eq. 32 per pedestrian, the smallest over them, and no more than keeps
-    every box inside the image (zooming scales offsets from the image centre,
-    and eq. 32 assumes a centred pedestrian).
+    every box within ``margin`` of the half image from the centre (zooming
+    scales offsets from the image centre, and eq. 32 assumes a centred
+    pedestrian; a margin below 1 leaves room for the pedestrian's next step).
     """
     from ptz3d.pedestrians import zoom_for_box
 
@@ -414,8 +440,36 @@ def follow_zoom(cam: PTZCamera, boxes: np.ndarray) -> float:
         reach = max(abs(b[0] - W / 2), abs(b[0] + b[2] - W / 2)) / (W / 2), max(abs(b[1] - H / 2), abs(b[1] + b[3] - H / 2)) / (H / 2)
         edge = max(reach)
         if edge > 0:
-            zoom = min(zoom, cam.zoom / edge)
+            zoom = min(zoom, margin * cam.zoom / edge)
     return float(np.clip(np.floor(zoom * 1e6) / 1e6, *cam.zoom_range))
+
+
+def reacquire(problem: Problem, cams: list[PTZCamera], aims: np.ndarray, sel: np.ndarray):
+    """Give every pedestrian that no camera sees, but some free camera could, to the nearest such camera.
+
+    The paper: "If the target position for the subsequent adjustment exceeds
+    the FoV range of the PTZ camera, a new camera must be selected". The
+    chosen camera (one following nobody, with a clear line of sight within
+    its full-zoom range) is aimed at the pedestrian's feet at zoom 1; the
+    stage's iterations then refine it. One pedestrian per camera here.
+    """
+    seen = problem.pedestrian_views(cams)
+    sel = select_cameras(seen.quality, sel)
+    reachable = problem.pedestrian_reachable(cams)
+    busy = set(sel[sel >= 0].tolist())
+    aims = aims.copy()
+    for j in np.flatnonzero(sel < 0):
+        ped = problem.scene.pedestrians[j]
+        free = [i for i in np.flatnonzero(reachable[:, j]) if i not in busy]
+        if not free:
+            continue
+        i = min(free, key=lambda k: float(np.hypot(*(np.asarray(cams[k].position[:2]) - ped.position))))
+        aims[i] = ped.position
+        cams[i] = _aimed(cams[i], aims[i], cams[i].zoom_range[0])
+        if problem.pedestrian_views([cams[i]]).seen[0, j]:
+            sel[j] = i
+            busy.add(i)
+    return cams, aims, sel
 
 
 def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera], aims: np.ndarray,
@@ -445,9 +499,9 @@ def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera
     pts = problem.grid.points[:, :2]
     n = len(cams)
     for t in range(options.pedestrian_iterations):
+        cams, aims, sel = reacquire(problem, cams, aims, sel)
         covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
         seen = problem.pedestrian_views(cams, covered)
-        sel = select_cameras(seen.quality, sel)
         q_sel = np.where(sel >= 0, seen.quality[np.maximum(sel, 0), np.arange(len(peds))], 0.0)
         attraction = np.zeros((n, 2))
         moving = []
@@ -475,7 +529,7 @@ def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera
             cam = _aimed(cams[i], aims[i], cams[i].zoom)
             boxes = problem.pedestrian_views([cam]).boxes[0, sel == i]
             boxes = boxes[~np.isnan(boxes[:, 0])]
-            cams[i] = cam.with_ptz(zoom=follow_zoom(cam, boxes)) if len(boxes) else cam
+            cams[i] = cam.with_ptz(zoom=follow_zoom(cam, boxes, options.follow_margin)) if len(boxes) else cam
     seen = problem.pedestrian_views(cams)
     sel = select_cameras(seen.quality, sel)
     q = seen.quality

@@ -653,8 +653,12 @@ def scene_coverage_files(kinds: Sequence[str], runtime: bool = False, alpha_swee
 # the command line: ptz3d experiment scene-coverage
 # --------------------------------------------------------------------------
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``experiment`` (with ``scene-coverage``) to a ``ptz3d`` sub-parser set; returns its parser."""
+def add_parser(subparsers):
+    """Add ``experiment`` (with ``scene-coverage``) to a ``ptz3d`` sub-parser set.
+
+    Returns the ``experiment`` command's own sub-parser set, where other
+    experiments add themselves.
+    """
     exp = subparsers.add_parser("experiment", help="reproduce the papers' experiments: runs, tables and figures")
     esub = exp.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
     sc = esub.add_parser(
@@ -677,7 +681,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="an option of one method, for example --set milp.time_limit=20 (repeatable)")
     sc.add_argument("--json", action="store_true", help="print one JSON summary object")
     sc.set_defaults(func=cmd_experiment)
-    return exp
+    return esub
 
 
 def _names(text: str) -> list[str]:

@@ -1,16 +1,19 @@
-"""Camera views rendered with pyrender: colour and depth per camera."""
+"""Camera views rendered with pyrender: colour, depth, labels and pedestrian instances per camera."""
 
 from __future__ import annotations
 
 import os
 import sys
-from typing import Literal, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Literal, NamedTuple, Sequence
 
 import numpy as np
 import trimesh
 
 from ptz3d.camera import PTZCamera
-from ptz3d.scene import Scene
+from ptz3d.scene import Pedestrian, Scene
+
+if TYPE_CHECKING:
+    from ptz3d.grid import GroundGrid
 
 Backend = Literal["egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
@@ -36,6 +39,9 @@ class View(NamedTuple):
         :data:`LABELS` per pixel (0 where nothing was hit).
     backend : str
         The OpenGL platform that rendered it.
+    instances : (height, width) uint16 or None
+        ``k + 1`` where pedestrian ``k`` (its index in ``scene.pedestrians``)
+        is the nearest surface, 0 elsewhere.
     """
 
     camera: str
@@ -43,6 +49,7 @@ class View(NamedTuple):
     depth: np.ndarray | None
     segmentation: np.ndarray | None
     backend: str
+    instances: np.ndarray | None = None
 
 
 def _import_pyrender(backend: Backend):
@@ -68,18 +75,74 @@ def _coloured(m: trimesh.Trimesh, colour) -> trimesh.Trimesh:
     return m
 
 
-def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trimesh.Trimesh]:
-    """What is drawn, split by segmentation label: ground, buildings, pedestrian proxies.
+def _cells(grid: "GroundGrid", xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the grid cell containing each point ``(m, 2+)``, clipped to the ROI."""
+    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
+    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+    return r, c
 
-    A flat scene gets the ROI's ground at z = 0. A mesh's faces are split by
-    the scene's terrain (:func:`ptz3d.grid.make_grid`): a face whose centroid
-    stands more than the obstacle height above the terrain under it is a
-    building. Pedestrians are upright boxes (width x width x height) turned to
-    their heading.
+
+def pedestrian_ground(scene: Scene, mesh: trimesh.Trimesh | None, pedestrians: Sequence[Pedestrian] | None = None,
+                      grid: "GroundGrid | None" = None) -> np.ndarray:
+    """(n,) float: the ground height (metres) that each pedestrian proxy stands on.
+
+    0 on a flat scene (no mesh file: the ground is z = 0). On a mesh scene the
+    terrain height ``grid.height`` of the grid cell containing the pedestrian's
+    position, ``grid`` being :func:`ptz3d.grid.make_grid` of the scene unless
+    given. Pass it as ``ground_z`` to :func:`ptz3d.pedestrians.analytic_boxes`
+    to get the boxes of the bodies that are drawn.
+
+    Parameters
+    ----------
+    pedestrians : sequence of Pedestrian, optional
+        Default: the scene's.
+    grid : GroundGrid, optional
+        The scene's grid, to avoid building it again.
     """
+    peds = scene.pedestrians if pedestrians is None else pedestrians
+    if scene.mesh is None or not len(peds):
+        return np.zeros(len(peds))
+    if grid is None:
+        from ptz3d.grid import make_grid
+
+        grid = make_grid(scene, mesh)
+    r, c = _cells(grid, np.array([p.position for p in peds], dtype=float))
+    return grid.height[r, c].astype(float)
+
+
+def _body_faces() -> np.ndarray:
+    """(12, 3) outward-wound triangles over the 8 corners of :func:`ptz3d.pedestrians.body_corners`.
+
+    Corner k there is ``4 * forward + 2 * side + top`` (each 0 or 1), a
+    right-handed (forward, side, up) frame, so the faces of trimesh's box
+    (corners at +-1) carry over with the same winding.
+    """
+    template = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    k = (template.vertices > 0).astype(int) @ np.array([4, 2, 1])
+    return k[template.faces]
+
+
+_BODY_FACES = _body_faces()
+
+
+def pedestrian_bodies(pedestrians: Sequence[Pedestrian], ground_z: float | np.ndarray = 0.0) -> list[trimesh.Trimesh]:
+    """Each pedestrian's proxy: a box mesh whose vertices are exactly its :func:`~ptz3d.pedestrians.body_corners`.
+
+    ``ground_z`` is the ground height under each pedestrian (scalar or (n,)),
+    see :func:`pedestrian_ground`.
+    """
+    from ptz3d.pedestrians import body_corners
+
+    return [_coloured(trimesh.Trimesh(vertices=c, faces=_BODY_FACES, process=False), PEDESTRIAN_COLOUR)
+            for c in body_corners(pedestrians, ground_z)]
+
+
+def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh.Trimesh]]:
+    """The pieces of :func:`labelled_parts` before joining: one mesh per pedestrian, in scene order."""
     from ptz3d import defaults
 
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
+    grid = None
     if mesh is not None:
         if scene.mesh is None:
             parts["building"].append(_coloured(mesh, BUILDING_COLOUR))
@@ -88,8 +151,7 @@ def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trim
 
             grid = make_grid(scene, mesh)
             centroids = mesh.triangles_center
-            c = np.clip(np.floor(centroids[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
-            r = np.clip(np.floor(centroids[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+            r, c = _cells(grid, centroids)
             tall = centroids[:, 2] > grid.height[r, c] + defaults.OBSTACLE_HEIGHT
             coloured = _coloured(mesh, BUILDING_COLOUR)
             for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
@@ -99,12 +161,21 @@ def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trim
         sx, sy = scene.size
         ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])
         parts["ground"].append(_coloured(ground, GROUND_COLOUR))
-    for p in scene.pedestrians:
-        body = trimesh.creation.box(extents=(p.width, p.width, p.height))
-        turn = trimesh.transformations.rotation_matrix(np.radians(p.heading), (0, 0, 1))
-        body.apply_transform(trimesh.transformations.translation_matrix((*p.position, p.height / 2)) @ turn)
-        parts["pedestrian"].append(_coloured(body, PEDESTRIAN_COLOUR))
-    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in parts.items() if v}
+    parts["pedestrian"] = pedestrian_bodies(scene.pedestrians, pedestrian_ground(scene, mesh, grid=grid))
+    return parts
+
+
+def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trimesh.Trimesh]:
+    """What is drawn, split by segmentation label: ground, buildings, pedestrian proxies.
+
+    A flat scene gets the ROI's ground at z = 0. A mesh's faces are split by
+    the scene's terrain (:func:`ptz3d.grid.make_grid`): a face whose centroid
+    stands more than the obstacle height above the terrain under it is a
+    building. Pedestrians are the bodies of :func:`ptz3d.pedestrians.body_corners`
+    (upright boxes width x width x height turned to their heading), standing
+    on the terrain under them (:func:`pedestrian_ground`).
+    """
+    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in _parts(scene, mesh).items() if v}
 
 
 def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
@@ -114,7 +185,7 @@ def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
 
 def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  backend: Backend = "egl", depth: bool = False, segmentation: bool = False,
-                 fallback: bool = True) -> list[View]:
+                 fallback: bool = True, instances: bool = False) -> list[View]:
     """Render every camera's view.
 
     Parameters
@@ -132,13 +203,27 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
         Also return the label images (ground, building, pedestrian).
     fallback : bool
         Try the other platform when ``backend`` does not work.
+    instances : bool
+        Also return the pedestrian instance images (one more flat pass per camera).
 
     Raises
     ------
     RenderError
         When no platform can render.
     """
-    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation), backend, fallback)
+    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation, instances), backend, fallback)
+
+
+def render_instances(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
+                     backend: Backend = "egl", fallback: bool = True) -> list[np.ndarray]:
+    """Only the instance images of :func:`render_views`: ``(height, width)`` uint16 per camera.
+
+    One flat pass per camera and no shaded colour pass, for box extraction
+    (:mod:`ptz3d.render.boxes`) where the colour is not looked at.
+    """
+    views = _with_fallback(lambda b: _render(scene, cameras, mesh, b, False, False, True, with_color=False),
+                           backend, fallback)
+    return [v.instances for v in views]
 
 
 def _with_fallback(draw, backend: Backend, fallback: bool):
@@ -158,17 +243,47 @@ def _with_fallback(draw, backend: Backend, fallback: bool):
                       + "); install Mesa's EGL (libegl1) or OSMesa (libosmesa6)")
 
 
+def instance_colour(k: np.ndarray) -> np.ndarray:
+    """SEG colour ``(..., 3)`` uint8 of pedestrian ``k``: ``k + 1`` in red (low byte) and green (high byte)."""
+    k = np.asarray(k) + 1
+    return np.stack([k & 0xFF, k >> 8, np.zeros_like(k)], axis=-1).astype(np.uint8)
+
+
+def decode_instances(seg: np.ndarray) -> np.ndarray:
+    """``(h, w)`` uint16 instance image from a SEG pass ``(h, w, 3)`` of :func:`instance_colour`."""
+    return seg[..., 0].astype(np.uint16) | (seg[..., 1].astype(np.uint16) << 8)
+
+
+MAX_INSTANCES = 0xFFFF - 1  # k + 1 must fit the uint16 instance image
+
+
 def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None):
-    """The pyrender scene (parts, ambient light and a sun) and each part's segmentation colour."""
+    """The pyrender scene (parts, ambient light and a sun) and two SEG colour maps.
+
+    Returns ``(world, labels, instances)``: each node's :data:`LABELS` colour,
+    and each node's instance colour (0 for ground and buildings, which must
+    still be drawn in that pass so that they occlude). Every pedestrian is
+    its own node so that the instance pass can tell them apart.
+    """
     world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
-    seg_colours = {}
-    for label, part in labelled_parts(scene, mesh).items():
-        node = world.add(pyrender.Mesh.from_trimesh(part, smooth=False))
-        seg_colours[node] = np.full(3, LABELS[label], dtype=np.uint8)
+    seg_colours, instance_colours = {}, {}
+    parts = _parts(scene, mesh)
+    if len(parts["pedestrian"]) > MAX_INSTANCES:
+        raise ValueError(f"{len(parts['pedestrian'])} pedestrians: instance images hold at most {MAX_INSTANCES}")
+    for label in ("ground", "building"):
+        if parts[label]:
+            part = trimesh.util.concatenate(parts[label]) if len(parts[label]) > 1 else parts[label][0]
+            node = world.add(pyrender.Mesh.from_trimesh(part, smooth=False))
+            seg_colours[node] = np.full(3, LABELS[label], dtype=np.uint8)
+            instance_colours[node] = np.zeros(3, dtype=np.uint8)
+    for k, body in enumerate(parts["pedestrian"]):
+        node = world.add(pyrender.Mesh.from_trimesh(body, smooth=False))
+        seg_colours[node] = np.full(3, LABELS["pedestrian"], dtype=np.uint8)
+        instance_colours[node] = instance_colour(k)
     sun = np.eye(4)
     sun[:3, :3] = trimesh.transformations.euler_matrix(np.radians(-50), np.radians(25), 0)[:3, :3]
     world.add(pyrender.DirectionalLight(intensity=3.0), pose=sun)
-    return world, seg_colours
+    return world, seg_colours, instance_colours
 
 
 def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
@@ -181,33 +296,44 @@ def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
 
 
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
-            with_depth: bool, with_segmentation: bool) -> list[View]:
+            with_depth: bool, with_segmentation: bool, with_instances: bool = False,
+            with_color: bool = True) -> list[View]:
+    """The views; without ``with_color`` (internal, for :func:`render_instances`) color is None."""
     pyrender = _import_pyrender(backend)
-    world, seg_colours = _world(pyrender, scene, mesh)
+    world, seg_colours, instance_colours = _world(pyrender, scene, mesh)
     views = []
-    renderers: dict[tuple[int, int], object] = {}
+    if not len(cameras):
+        return views
+    # One renderer resized per camera: the world's meshes live in the GL context
+    # that first drew them, so a second renderer (context) could not draw them.
+    renderer = pyrender.OffscreenRenderer(*cameras[0].resolution)
     try:
         for cam in cameras:
             w, h = cam.resolution
-            if (w, h) not in renderers:
-                renderers[w, h] = pyrender.OffscreenRenderer(w, h)
+            renderer.viewport_width, renderer.viewport_height = w, h
             f = cam.focal_px
             far = _far_plane(cam, mesh)
             node = world.add(pyrender.IntrinsicsCamera(fx=f, fy=f, cx=w / 2, cy=h / 2, znear=0.05, zfar=far), pose=cam.pose)
-            color, depth = renderers[w, h].render(world)
-            seg = None
+            color = depth = None
+            if with_color or with_depth:
+                color, depth = renderer.render(world)
+            seg = inst = None
             if with_segmentation:
-                labels, _ = renderers[w, h].render(world, flags=pyrender.RenderFlags.SEG, seg_node_map=seg_colours)
+                labels, _ = renderer.render(world, flags=pyrender.RenderFlags.SEG, seg_node_map=seg_colours)
                 seg = np.ascontiguousarray(labels[..., 0])
+            if with_instances:
+                # SEG passes draw flat colours without multisampling: exact per pixel, depth-tested.
+                ids, _ = renderer.render(world, flags=pyrender.RenderFlags.SEG, seg_node_map=instance_colours)
+                inst = decode_instances(ids)
             world.remove_node(node)
             d = None
             if with_depth:
                 d = depth.astype(np.float32)
                 d[d <= 0] = np.nan
-            views.append(View(cam.name, np.ascontiguousarray(color[..., :3]), d, seg, backend))
+            rgb = np.ascontiguousarray(color[..., :3]) if with_color else None
+            views.append(View(cam.name, rgb, d, seg, backend, inst))
     finally:
-        for r in renderers.values():
-            r.delete()
+        renderer.delete()
     return views
 
 
@@ -239,7 +365,7 @@ def render_overview(scene: Scene, mesh: trimesh.Trimesh | None, pixels_per_metre
 
     def draw(b: Backend) -> Overview:
         pyrender = _import_pyrender(b)
-        world, _ = _world(pyrender, scene, mesh)
+        world, _, _ = _world(pyrender, scene, mesh)
         # pyrender's Scene.bounds uses np.infty, gone in NumPy 2: take the mesh's own.
         bottom, top = (float(mesh.bounds[0, 2]), float(mesh.bounds[1, 2])) if mesh is not None else (0.0, 0.0)
         top = max(top, max((p.height for p in scene.pedestrians), default=0.0))

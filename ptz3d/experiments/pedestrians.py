@@ -1,0 +1,298 @@
+"""The 2026 paper's pedestrian experiments (section 4.2, Appendix E): ``ptz3d experiment pedestrians``.
+
+Three parts, each writing into its own folder of ``OUT``:
+
+* ``static/`` (section 4.2, Figures 7-8): the static scene solved for scene
+  coverage (``pq-vpf``), then from there by each pedestrian method; Q_p of
+  every pedestrian in its best camera per method (``static.md``, ``static.csv``),
+  the coverage maps (``maps.png``) and the image strip of Figure 8
+  (``figure8.png``: each pedestrian cut from its best camera's rendered view);
+* ``crowds/`` (section 4.2, Figure 9): 50 and 100 pedestrians, scene and
+  pedestrian coverage and the time after 0, 20, 50 and 100 iterations
+  (``crowds.md``, ``crowds.csv``, ``figure9.png``);
+* ``tracking/`` (Appendix E): ``ptz3d track`` on the street with one walker on
+  the centre line and with three walking a circle (``line/`` and ``circle/``,
+  each with ``steps.jsonl``, ``summary.json`` and ``animation.gif``) and a
+  summary table ``tracking.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ptz3d.control import Problem, solve
+from ptz3d.experiments.pedestrian_scenes import crowd_scene, static_scene, street_scene
+from ptz3d.io import atomic_write_text
+
+PARTS = ("static", "crowds", "tracking")
+# The methods of the static table, in order: the scene-only start, then the pedestrian methods from it.
+STATIC_METHODS = ("scene only (pq-vpf)", "pq-vpf + pedestrians", "vsntmt", "csdvsn")
+CROWD_ITERATIONS = (0, 20, 50, 100)
+
+
+def _csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _best(problem: Problem, cams) -> tuple[np.ndarray, np.ndarray]:
+    """Each pedestrian's best camera index (-1 if none) and its Q_p, one rule for every method."""
+    q = problem.pedestrian_views(cams).quality
+    best = q.argmax(axis=0) if len(cams) else np.full(q.shape[1], -1)
+    value = q.max(axis=0, initial=0.0)
+    return np.where(value > 0, best, -1), value
+
+
+# --------------------------------------------------------------------------
+# static pedestrians
+# --------------------------------------------------------------------------
+
+def run_static(scene_iterations: int = 150, pedestrian_iterations: int = 50, seed: int = 0) -> dict[str, Any]:
+    """Solve the static scene for scene coverage, then with each pedestrian method from there."""
+    scene = static_scene()
+    problem = Problem.from_scene(scene)
+    t0 = time.perf_counter()
+    start = solve(problem, "pq-vpf", iterations=scene_iterations, seed=seed)
+    results = {STATIC_METHODS[0]: (start.cameras, time.perf_counter() - t0)}
+    from_start = Problem.from_scene(scene.with_cameras(start.cameras))
+    runs = {
+        STATIC_METHODS[1]: ("pq-vpf", dict(init="current", iterations=0, pedestrian_iterations=pedestrian_iterations)),
+        STATIC_METHODS[2]: ("vsntmt", dict(iterations=pedestrian_iterations)),
+        STATIC_METHODS[3]: ("csdvsn", dict(iterations=pedestrian_iterations)),
+    }
+    for label, (method, options) in runs.items():
+        t0 = time.perf_counter()
+        r = solve(from_start, method, **options)
+        results[label] = (r.cameras, time.perf_counter() - t0)
+    rows = []
+    for label, (cams, seconds) in results.items():
+        best, qp = _best(problem, cams)
+        ev = problem.evaluate(cams)
+        row = {"method": label, "coverage": ev.coverage, "overlap": ev.overlap, "time_s": seconds}
+        for j, p in enumerate(scene.pedestrians):
+            row[f"{p.name}_qp"] = float(qp[j])
+            row[f"{p.name}_camera"] = cams[best[j]].name if best[j] >= 0 else ""
+        row["mean_qp"] = float(qp.mean())
+        rows.append(row)
+    return {"scene": scene, "problem": problem, "rows": rows, "cameras": {k: v[0] for k, v in results.items()}}
+
+
+def static_table(rows: list[dict], names: list[str]) -> str:
+    head = "| method | " + " | ".join(f"Q_p {n}" for n in names) + " | mean Q_p | scene coverage | time (s) |"
+    lines = [head, "|" + "---|" * (len(names) + 4)]
+    for r in rows:
+        cells = [f"{r[f'{n}_qp']:.3f} ({r[f'{n}_camera'] or '-'})" for n in names]
+        lines.append(f"| {r['method']} | " + " | ".join(cells) + f" | {r['mean_qp']:.3f} | {100 * r['coverage']:.1f} % | {r['time_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int, int] = (150, 220)):
+    """Figure 8: each pedestrian (columns) cut from its best camera's rendered view, per method (rows)."""
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from ptz3d.mesh import scene_mesh
+    from ptz3d.render import render_views
+
+    mesh = scene_mesh(scene)
+    peds = scene.pedestrians
+    fig = Figure(figsize=(2.0 * len(peds) + 1.4, 2.9 * len(cameras)), layout="constrained")
+    axes = fig.subplots(len(cameras), len(peds), squeeze=False)
+    for r, (label, cams) in enumerate(cameras.items()):
+        best, qp = _best(problem, cams)
+        boxes = problem.pedestrian_views(cams).boxes
+        used = sorted({int(b) for b in best if b >= 0})
+        views = dict(zip(used, render_views(scene, [cams[i] for i in used], mesh))) if used else {}
+        for j, p in enumerate(peds):
+            ax = axes[r, j]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if best[j] < 0:
+                ax.imshow(np.full((tile[1], tile[0], 3), 200, np.uint8))
+                ax.set_title(f"{p.name}: not seen", fontsize=8)
+            else:
+                u, v, w, h = boxes[best[j], j]
+                side = max(w, h) * 1.4 + 8
+                cu, cv = u + w / 2, v + h / 2
+                img = views[int(best[j])].color
+                x0, y0 = int(max(cu - side * 0.35, 0)), int(max(cv - side / 2, 0))
+                x1, y1 = int(min(cu + side * 0.35, img.shape[1])), int(min(cv + side / 2, img.shape[0]))
+                crop = Image.fromarray(img[y0:max(y1, y0 + 1), x0:max(x1, x0 + 1)]).resize(tile)
+                ax.imshow(np.asarray(crop))
+                ax.set_title(f"{p.name} in {cams[best[j]].name}: Q_p {qp[j]:.2f}", fontsize=8)
+            if j == 0:
+                ax.set_ylabel(label, fontsize=8)
+    return fig
+
+
+# --------------------------------------------------------------------------
+# crowds
+# --------------------------------------------------------------------------
+
+def run_crowds(sizes=(50, 100), iterations=CROWD_ITERATIONS, seed: int = 0) -> list[dict[str, Any]]:
+    """pq-vpf with pedestrians on each crowd, stopped after each number of iterations (both stages)."""
+    rows = []
+    for n in sizes:
+        scene = crowd_scene(n, seed)
+        for it in iterations:
+            t0 = time.perf_counter()
+            problem = Problem.from_scene(scene)
+            r = solve(problem, "pq-vpf", iterations=it, pedestrian_iterations=it, seed=seed)
+            seconds = time.perf_counter() - t0
+            seen = problem.pedestrian_views(r.cameras).seen.any(axis=0)
+            rows.append({"pedestrians": n, "iterations": it, "coverage": r.evaluation.coverage,
+                         "overlap": r.evaluation.overlap, "pedestrian_coverage": r.evaluation.pedestrian_coverage,
+                         "pedestrians_seen": float(seen.mean()), "time_s": seconds,
+                         "_scene": scene, "_problem": problem, "_cameras": r.cameras})
+    return rows
+
+
+def crowd_table(rows: list[dict]) -> str:
+    lines = ["| pedestrians | iterations | scene coverage | overlap | pedestrian coverage (eq. 4) | seen by a camera | time (s) |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['pedestrians']} | {r['iterations']} | {100 * r['coverage']:.1f} % | {100 * r['overlap']:.1f} % | "
+                     f"{100 * r['pedestrian_coverage']:.1f} % | {100 * r['pedestrians_seen']:.1f} % | {r['time_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def figure9(rows: list[dict]):
+    """Figure 9: the coverage map of each crowd (rows) after each number of iterations (columns)."""
+    from matplotlib.figure import Figure
+
+    from ptz3d.viz import plot_coverage
+
+    sizes = sorted({r["pedestrians"] for r in rows})
+    its = sorted({r["iterations"] for r in rows})
+    fig = Figure(figsize=(3.4 * len(its), 3.3 * len(sizes)), layout="constrained")
+    axes = fig.subplots(len(sizes), len(its), squeeze=False)
+    for r in rows:
+        ax = axes[sizes.index(r["pedestrians"]), its.index(r["iterations"])]
+        scene = r["_scene"].with_cameras(r["_cameras"])
+        plot_coverage(ax, scene, r["_problem"].grid, r["_problem"].coverage(r["_cameras"]))
+        ax.get_legend().remove()
+        ax.set_title(f"{r['pedestrians']} pedestrians, {r['iterations']} it.: {100 * r['coverage']:.0f} % / "
+                     f"{100 * r['pedestrian_coverage']:.0f} %, {r['time_s']:.2f} s", fontsize=8)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    return fig
+
+
+# --------------------------------------------------------------------------
+# tracking
+# --------------------------------------------------------------------------
+
+def write_track(scene, options, out: Path, animation: bool = True, every: int = 2,
+                progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Run :func:`ptz3d.sim.tracking.track` and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``)."""
+    from ptz3d.io import to_jsonable
+    from ptz3d.sim.tracking import track
+
+    t0 = time.perf_counter()
+    result = track(scene, options, progress=progress)
+    summary = dict(result.summary, time_s=time.perf_counter() - t0, dt=options.dt, duration=options.duration,
+                   alpha=list(options.alpha))
+    atomic_write_text(out / "steps.jsonl", "".join(json.dumps(to_jsonable(s)) + "\n" for s in result.steps))
+    atomic_write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    if animation:
+        from ptz3d.mesh import scene_mesh
+        from ptz3d.sim.animation import write_animation
+
+        write_animation(Problem.from_scene(scene), result, out / "animation.gif", mesh=scene_mesh(scene), every=every)
+    return summary
+
+
+def tracking_table(summaries: dict[str, dict]) -> str:
+    lines = ["| run | pedestrian | covered | covered when visible | hand-offs | mean Q_p | min Q_p | mean scene coverage | scene only | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for run, s in summaries.items():
+        for p in s["pedestrians"]:
+            lines.append(f"| {run} | {p['name']} | {100 * p['covered_fraction']:.1f} % | {100 * p['covered_when_visible']:.1f} % | "
+                         f"{p['handoffs']} | {p['mean_qp']:.3f} | {p['min_qp']:.3f} | {100 * s['mean_scene_coverage']:.1f} % | "
+                         f"{100 * s['scene_only_coverage']:.1f} % | {s['time_s']:.1f} |")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# the command
+# --------------------------------------------------------------------------
+
+def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[str, Any]:
+    """Run the chosen parts into ``out``; ``reduced`` shrinks every part for tests."""
+    from ptz3d.viz import save_figure
+
+    report: dict[str, Any] = {}
+    if "static" in parts:
+        progress("static pedestrians...")
+        st = run_static(scene_iterations=20 if reduced else 150, pedestrian_iterations=10 if reduced else 50)
+        names = [p.name for p in st["scene"].pedestrians]
+        table = static_table(st["rows"], names)
+        atomic_write_text(out / "static" / "static.md", "# Static pedestrians (2026 section 4.2)\n\n" + table + "\n")
+        atomic_write_text(out / "static" / "static.csv", _csv(st["rows"]))
+        from ptz3d.viz import comparison_figure
+
+        panels = [(label, st["problem"].coverage(cams), list(cams)) for label, cams in st["cameras"].items()]
+        save_figure(comparison_figure(st["scene"], st["problem"].grid, panels), out / "static" / "maps.png")
+        save_figure(figure8(st["scene"], st["problem"], st["cameras"]), out / "static" / "figure8.png")
+        report["static"] = st["rows"]
+    if "crowds" in parts:
+        progress("crowds...")
+        rows = run_crowds(sizes=(20,) if reduced else (50, 100), iterations=(0, 5) if reduced else CROWD_ITERATIONS)
+        atomic_write_text(out / "crowds" / "crowds.md", "# Crowds (2026 section 4.2, Figure 9)\n\n" + crowd_table(rows) + "\n")
+        plain = [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
+        atomic_write_text(out / "crowds" / "crowds.csv", _csv(plain))
+        save_figure(figure9(rows), out / "crowds" / "figure9.png")
+        report["crowds"] = plain
+    if "tracking" in parts:
+        from ptz3d.sim.tracking import TrackOptions
+
+        summaries = {}
+        for trajectory, duration in (("line", 118.0), ("circle", 120.0)):
+            progress(f"tracking, {trajectory}...")
+            summaries[trajectory] = write_track(street_scene(trajectory), TrackOptions(duration=8.0 if reduced else duration),
+                                                out / "tracking" / trajectory, animation=True, every=4 if reduced else 2)
+        atomic_write_text(out / "tracking" / "tracking.md", "# Tracking with hand-off (2026 Appendix E)\n\n"
+                          + tracking_table(summaries) + "\n")
+        report["tracking"] = summaries
+    return report
+
+
+def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
+    from ptz3d.cli import UsageError
+
+    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
+    bad = [p for p in parts if p not in PARTS]
+    if bad or not parts:
+        raise UsageError(f"--parts: unknown part {bad[0] if bad else '(none)'!r}; use some of: {', '.join(PARTS)}")
+    out = Path(args.output)
+    report = run(out, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
+    if "static" in report:
+        names = [k[:-3] for k in report["static"][0] if k.endswith("_qp") and k != "mean_qp"]
+        print(static_table(report["static"], names))
+    if "crowds" in report:
+        print(crowd_table(report["crowds"]))
+    if "tracking" in report:
+        print(tracking_table(report["tracking"]))
+    print(f"wrote {out}/ ({', '.join(parts)})")
+    return 0
+
+
+def add_parser(esub) -> None:
+    """Add ``pedestrians`` to the ``experiment`` command's sub-parsers."""
+    pe = esub.add_parser("pedestrians", help="2026 paper section 4.2 and Appendix E: static pedestrians, crowds, tracking",
+                         description="Run the pedestrian experiments and write their tables, figures and tracking logs.")
+    pe.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated parts (default {','.join(PARTS)})")
+    pe.add_argument("--reduced", action="store_true", help="small sizes and few iterations (what the tests run)")
+    pe.add_argument("-o", "--output", required=True, metavar="OUT", help="folder for static/, crowds/ and tracking/")
+    pe.set_defaults(func=cmd_experiment_pedestrians)

@@ -1,0 +1,1 @@
+"""Simulations over time: pedestrians walking, cameras tracking them with hand-off."""
