@@ -7,6 +7,11 @@ camera model of ``ptz3d.camera``: a camera at C with pan p and tilt t puts a
 ground point X at camera-frame ``x = (X - C) . (sin p, -cos p, 0)`` and depth
 ``z = (X - C) . (cos t cos p, cos t sin p, -sin t)``; it is in the image when
 ``|x| <= z tan(hfov / 2)`` (hfov 60 deg at zoom 1, f = 640 / tan 30 deg = 1108.5 px).
+
+Both methods see pedestrians by the project's single rule,
+``Problem.pedestrian_views`` (coverage model at the feet, line of sight to the
+cell, box in the image); where a pedestrian stands at its cell centre that is
+the coverage model's X_ci at its sample.
 """
 
 import math
@@ -17,7 +22,6 @@ import pytest
 from ptz3d.camera import PTZCamera, project_points
 from ptz3d.control import CONTROLLERS, Problem, options_for, solve
 from ptz3d.control.csdvsn import in_front
-from ptz3d.control.vsntmt import pedestrian_context, pedestrians_in_view
 from ptz3d.pedestrians import analytic_boxes, centre_distance
 from ptz3d.scene import Pedestrian, Scene
 
@@ -28,11 +32,11 @@ def make_problem(cameras, pedestrians=()) -> Problem:
     return Problem.from_scene(Scene("peds", (40.0, 40.0), 1.0, pedestrians=tuple(pedestrians), cameras=tuple(cameras)))
 
 
-def in_xci(problem: Problem, cameras, name: str, pedestrian: str) -> bool:
-    """The X_ci rule through the coverage model itself: the pedestrian's sample is covered by the camera."""
+def sees(problem: Problem, cameras, name: str, pedestrian: str) -> bool:
+    """The shared rule: camera ``name`` sees ``pedestrian`` (``Problem.pedestrian_views``)."""
     i = [c.name for c in cameras].index(name)
     j = [p.name for p in problem.scene.pedestrians].index(pedestrian)
-    return bool(np.isin(problem.pedestrian_samples[j], problem.coverage(list(cameras)).indices[i]))
+    return bool(problem.pedestrian_views(list(cameras)).seen[i, j])
 
 
 def d_over_dI(cam: PTZCamera, ped: Pedestrian) -> float:
@@ -70,10 +74,10 @@ def test_registered_solvable_and_deterministic(method):
     assert a.extra["mean_qp"] == pytest.approx(np.mean([r["qp"] for r in rows]))
     for r in rows:
         assert 0.0 <= r["qp"] <= 1.0
-        # A best camera is named exactly where the pedestrian is in its X_ci.
+        # A best camera is named exactly where it sees the pedestrian.
         assert (r["camera"] is None) == (r["qp"] == 0.0)
         if r["camera"] is not None:
-            assert in_xci(p, a.cameras, r["camera"], r["name"])
+            assert sees(p, a.cameras, r["camera"], r["name"])
 
 
 @pytest.mark.parametrize("method", ["vsntmt", "csdvsn"])
@@ -82,14 +86,30 @@ def test_both_raise_the_mean_pedestrian_quality_of_the_mixed_scene(method):
     assert r.extra["mean_qp"] > r.extra["mean_qp_start"]
 
 
-def test_the_fast_view_test_is_the_coverage_models_x_ci():
+@pytest.mark.parametrize("method", ["vsntmt", "csdvsn"])
+def test_the_reported_qp_is_the_shared_rules(method):
+    # Q_p in Result.extra is Problem.pedestrian_views' Q_p of the returned cameras, best camera first,
+    # so the baselines and pq-vpf are scored alike (start and end).
     p = mixed_problem()
-    ctx = pedestrian_context(p)
+    r = solve(p, method)
+    for cams, mean in ((p.cameras, r.extra["mean_qp_start"]), (r.cameras, r.extra["mean_qp"])):
+        q = p.pedestrian_views(list(cams)).quality
+        assert mean == pytest.approx(q.max(axis=0).mean(), abs=1e-12)
+    q = p.pedestrian_views(list(r.cameras)).quality
+    for j, row in enumerate(r.extra["pedestrians"]):
+        assert row["qp"] == pytest.approx(q[:, j].max(), abs=1e-12)
+        if row["camera"] is not None:
+            assert row["camera"] == r.cameras[int(q[:, j].argmax())].name
+
+
+def test_at_cell_centres_the_shared_rule_is_the_coverage_models_x_ci():
+    p = mixed_problem()
     for method in ("initial", "vsntmt", "csdvsn"):
-        cams = solve(p, method).cameras
-        cov = p.coverage(list(cams))
-        for i, cam in enumerate(cams):
-            assert np.array_equal(pedestrians_in_view(ctx, i, cam, p.rho_min), np.isin(ctx.samples, cov.indices[i]))
+        cams = list(solve(p, method).cameras)
+        cov = p.coverage(cams)
+        seen = p.pedestrian_views(cams).seen
+        for i in range(len(cams)):
+            assert np.array_equal(seen[i], np.isin(p.pedestrian_samples, cov.indices[i]))
 
 
 @pytest.mark.parametrize("method", ["vsntmt", "csdvsn"])
@@ -130,7 +150,7 @@ def test_vsntmt_centres_a_pedestrian_near_the_border():
     # One pan or tilt step (2 deg) moves the image by 1108.5 tan 2 deg = 39 px = 0.05 d_I:
     # the climb stops within about a step of the centre.
     assert after < 0.1 < before
-    assert in_xci(p, r.cameras, "A", "P")
+    assert sees(p, r.cameras, "A", "P")
     assert r.extra["pedestrians"][0]["qp"] > r.extra["mean_qp_start"]
     assert r.iterations < r.options["iterations"]  # it stopped because no camera moved
 
@@ -138,9 +158,9 @@ def test_vsntmt_centres_a_pedestrian_near_the_border():
 def test_vsntmt_turns_to_a_pedestrian_one_step_out_of_view():
     ped = Pedestrian("P", (22.5, 32.5))
     p = make_problem([CAM_A], [ped])
-    assert not in_xci(p, p.cameras, "A", "P")
+    assert not sees(p, p.cameras, "A", "P")
     r = solve(p, "vsntmt", pan_step_deg=5.0)
-    assert in_xci(p, r.cameras, "A", "P")
+    assert sees(p, r.cameras, "A", "P")
     assert r.extra["pedestrians"][0]["camera"] == "A"
     assert r.extra["mean_qp_start"] == 0.0 < r.extra["mean_qp"]
     # With 2 deg steps it is two moves away, and a one-move climb sees no gain: A stays.
@@ -176,12 +196,12 @@ EAST = PTZCamera("E", (35.0, 21.0, 10.0), pan=R(90), tilt=R(30))
 def test_csdvsn_hands_a_back_view_to_the_camera_in_front():
     ped = Pedestrian("P", (20.5, 20.5), heading=0.0)
     p = make_problem([WEST, EAST], [ped])
-    assert in_xci(p, p.cameras, "W", "P") and not in_xci(p, p.cameras, "E", "P")
+    assert sees(p, p.cameras, "W", "P") and not sees(p, p.cameras, "E", "P")
     r = solve(p, "csdvsn")
     east = r.cameras[1]
     assert r.extra["assignment"] == {"P": "E"}
     assert r.extra["faces_seen"] == ["P"]
-    assert in_xci(p, r.cameras, "E", "P")
+    assert sees(p, r.cameras, "E", "P")
     assert r.cameras[0] == WEST  # the camera left without a pedestrian keeps its pose
     # The optical axis passes through the body centre (20.5, 20.5, 0.9).
     centre = np.array([20.5, 20.5, 0.9])
@@ -218,10 +238,27 @@ def test_csdvsn_gives_each_pedestrian_its_own_camera_where_it_can():
     peds = (Pedestrian("P", (20.5, 20.5), heading=0.0), Pedestrian("S", (20.5, 23.5), heading=0.0))
     p = make_problem([WEST, EAST], peds)
     start = solve(p, "initial")
-    assert in_xci(p, start.cameras, "W", "S")
+    assert sees(p, start.cameras, "W", "S")
     r = solve(p, "csdvsn")
     assert r.extra["assignment"] == {"P": "E", "S": "W"}
     assert r.extra["faces_seen"] == ["P"]
     assert r.cameras[0] == WEST
-    assert in_xci(p, r.cameras, "W", "S")
+    assert sees(p, r.cameras, "W", "S")
     assert r.iterations == 2  # one round of reassignment, one that changes nothing
+
+
+def test_csdvsn_takes_a_walkers_heading_along_its_path():
+    # The record says heading 180 (facing W), but the walker's path leads east, so at time 0 it
+    # faces east (ptz3d.pedestrians.at_time) and E, not W, is in front of it. A 180 deg turn
+    # leaves the square body's box as it was, so the rest is the back-view case above.
+    ped = Pedestrian("P", (20.5, 20.5), heading=180.0, path=((30.5, 20.5),))
+    p = make_problem([WEST, EAST], [ped])
+    r = solve(p, "csdvsn")
+    assert r.extra["assignment"] == {"P": "E"}
+    assert r.extra["faces_seen"] == ["P"]
+    assert r.cameras[0] == WEST
+    # Standing with the record's heading (no path), it faces W: W already sees its face, nothing moves.
+    still = make_problem([WEST, EAST], [Pedestrian("P", (20.5, 20.5), heading=180.0)])
+    r = solve(still, "csdvsn")
+    assert r.cameras == still.cameras
+    assert r.extra["assignment"] == {"P": "W"} and r.extra["faces_seen"] == ["P"]

@@ -15,16 +15,22 @@ coverage and observation quality of pedestrian targets deteriorated."
 
 The interpretation implemented here
 -----------------------------------
-*Face.* Camera i sees pedestrian j's face when j is in X_ci (the coverage
-model at the sample of j's cell: image, line of sight, pixel density) and the
-camera stands in front of j: the angle between j's heading (degrees
-counter-clockwise from +x, at time 0) and the horizontal direction from j to
+*Seen.* Whether camera i sees pedestrian j, its box and its Q_p (2026 eq.
+23) are the project's single rule, :meth:`ptz3d.control.base.Problem.pedestrian_views`
+(shared with ``vsntmt``, ``pq-vpf`` and the experiments): the coverage model
+holds at j's feet (in the image with at least rho_min px/m, clear line of
+sight to the sample of j's cell) and j's analytic box is in the image.
+
+*Face.* Camera i sees pedestrian j's face when it sees j and the camera
+stands in front of j (:func:`in_front`): the angle between j's heading
+(degrees counter-clockwise from +x, at time 0: a walker faces along its path,
+:func:`ptz3d.pedestrians.at_time`) and the horizontal direction from j to
 the camera is at most ``face_angle_deg``. A camera straight above a
 pedestrian is not in front of it.
 
 *Assignment.* Each pedestrian keeps an assigned camera. At the start it is the
-camera with the highest Q_p (2026 eq. 23) among those that see its face, else
-among those that have it in X_ci, else none. Every iteration then
+camera with the highest Q_p among those that see its face, else among those
+that see it, else none. Every iteration then
 
 1. checks each pedestrian: its assigned camera still sees its face, or it
    needs a new camera. The cameras of the satisfied pedestrians are busy;
@@ -33,15 +39,16 @@ among those that have it in X_ci, else none. Every iteration then
    a. if some camera already sees its face, it takes the one with the highest
       Q_p (no camera moves; "collaborative": the network already serves it);
    b. else it takes the nearest (camera centre to body centre) free camera in
-      front of it within reach, reach meaning its sample is in the camera's
-      visibility domain (line of sight, within ``R(L_max)``). That camera is
-      aimed at the body centre (:meth:`PTZCamera.aimed_at`, tilt clamped),
-      and its zoom is eq. 32 (:func:`ptz3d.pedestrians.zoom_for_box`) applied
-      to its analytic box of the pedestrian at the widest zoom ``zoom_range[0]``
-      (zoom 1 in the protocol). Should the pedestrian's sample then fall out
-      of X_ci (its cell centre is not its position, so the feet can leave a
-      tight frame), the zoom steps down by 1 until it is in; a camera that
-      cannot have it in X_ci at any zoom is passed over for the next nearest;
+      front of it within reach, reach meaning :meth:`Problem.pedestrian_reachable`
+      (clear line of sight to its cell within ``R(L_max)``). That camera is
+      aimed at the body centre (:func:`ptz3d.pedestrians.body_centres`,
+      :meth:`PTZCamera.aimed_at`, tilt clamped), and its zoom is eq. 32
+      (:func:`ptz3d.pedestrians.zoom_for_box`) applied to the shared rule's
+      box of the pedestrian at the widest zoom ``zoom_range[0]`` (zoom 1 in
+      the protocol). Should the camera then not see the pedestrian (a tight
+      frame on the body centre can leave the feet out of the image), the zoom
+      steps down by 1 until it does; a camera that cannot see it at any zoom
+      is passed over for the next nearest;
    c. else nothing changes for it: it keeps its camera (unless (b) gave that
       camera to another pedestrian this iteration), and no camera moves.
 
@@ -64,9 +71,9 @@ import time
 import numpy as np
 
 from ptz3d.camera import PTZCamera
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
-from ptz3d.control.vsntmt import PedestrianContext, pedestrian_context, pedestrian_report, pedestrians_in_view
-from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality, zoom_for_box
+from ptz3d.control.base import CommonOptions, PedestrianViews, Problem, Result, finish, history_entry
+from ptz3d.control.vsntmt import qp_report
+from ptz3d.pedestrians import body_centres, pedestrians_at, zoom_for_box
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,32 +119,23 @@ def in_front(camera_xy: np.ndarray, pedestrian_xy: np.ndarray, heading_deg: np.n
     return (dist > 1e-3) & (cos_angle >= math.cos(math.radians(face_angle_deg)) - 1e-12)
 
 
-def aim_at_pedestrian(problem: Problem, ctx: PedestrianContext, i: int, cam: PTZCamera, j: int) -> PTZCamera | None:
-    """Camera ``i`` aimed at pedestrian ``j``'s body centre, zoomed by eq. 32; None if j cannot be in its X_ci.
+def aim_at_pedestrian(problem: Problem, cam: PTZCamera, j: int, centre: np.ndarray) -> PTZCamera | None:
+    """``cam`` aimed at pedestrian ``j``'s body centre ``centre``, zoomed by eq. 32; None if it cannot see j.
 
-    The box for eq. 32 is the analytic box at the widest zoom; the zoom then
-    steps down by 1 while j's sample is out of X_ci (see the module docstring).
+    The box for eq. 32 is the shared rule's box at the widest zoom; the zoom
+    then steps down by 1 while the camera does not see j (module docstring).
     """
     lo, _ = cam.zoom_range
-    wide = cam.aimed_at(ctx.centres[j], zoom=lo)
-    box = analytic_boxes([wide], [ctx.pedestrians[j]], ctx.ground_z[j:j + 1])[0, 0]
+    wide = cam.aimed_at(centre, zoom=lo)
+    box = problem.pedestrian_views([wide]).boxes[0, j]
     zoom = zoom_for_box(box, wide.resolution, lo, cam.zoom_range)
     while True:
         new = wide.with_ptz(zoom=zoom)
-        if pedestrians_in_view(ctx, i, new, problem.rho_min)[j]:
+        if problem.pedestrian_views([new]).seen[0, j]:
             return new
         if zoom <= lo:
             return None
         zoom = max(lo, zoom - 1.0)
-
-
-def views(problem: Problem, ctx: PedestrianContext, cams) -> tuple[np.ndarray, np.ndarray]:
-    """(n_cam, np) X_ci membership and (n_cam, np) Q_p, 0 outside X_ci, of the cameras as posed."""
-    n_ped = len(ctx.pedestrians)
-    seen = np.array([pedestrians_in_view(ctx, i, c, problem.rho_min) for i, c in enumerate(cams)],
-                    dtype=bool).reshape(len(cams), n_ped)
-    q = camera_pedestrian_quality(cams, analytic_boxes(cams, ctx.pedestrians, ctx.ground_z))
-    return seen, np.where(seen, q, 0.0)
 
 
 def best_of(mask: np.ndarray, q: np.ndarray) -> int:
@@ -145,8 +143,8 @@ def best_of(mask: np.ndarray, q: np.ndarray) -> int:
     return int(np.argmax(np.where(mask, q, -1.0))) if mask.any() else -1
 
 
-def reassign(problem: Problem, ctx: PedestrianContext, cams: list[PTZCamera], assigned: list[int],
-             front: np.ndarray, dist: np.ndarray) -> tuple[list[PTZCamera], list[int]]:
+def reassign(problem: Problem, cams: list[PTZCamera], assigned: list[int], front: np.ndarray, reach: np.ndarray,
+             centres: np.ndarray, views: PedestrianViews | None = None) -> tuple[list[PTZCamera], list[int]]:
     """One round of steps 1-2 of the module docstring: the new poses and assignments (-1: none).
 
     Parameters
@@ -155,12 +153,19 @@ def reassign(problem: Problem, ctx: PedestrianContext, cams: list[PTZCamera], as
         Camera of each pedestrian, -1 for none.
     front : (n_cam, np) bool
         Camera i stands in front of pedestrian j (:func:`in_front`).
-    dist : (n_cam, np) float
-        Camera centre to body centre, metres.
+    reach : (n_cam, np) bool
+        :meth:`Problem.pedestrian_reachable` of the cameras (poses do not change it).
+    centres : (np, 3) float
+        Body centres, metres.
+    views : PedestrianViews, optional
+        ``problem.pedestrian_views(cams)``, computed when not given.
     """
     cams, assigned = list(cams), list(assigned)
-    seen, q = views(problem, ctx, cams)
-    faces = front & seen
+    views = problem.pedestrian_views(cams) if views is None else views
+    q = views.quality
+    faces = front & views.seen
+    dist = np.linalg.norm(np.array([c.position for c in cams], dtype=float).reshape(-1, 1, 3)
+                          - centres[None, :, :], axis=-1)
     ok = [a >= 0 and bool(faces[a, j]) for j, a in enumerate(assigned)]
     busy = {a for a, good in zip(assigned, ok) if good}
     taken: dict[int, int] = {}  # camera re-aimed this round -> the pedestrian it serves
@@ -174,9 +179,9 @@ def reassign(problem: Problem, ctx: PedestrianContext, cams: list[PTZCamera], as
             continue
         for i in np.argsort(dist[:, j], kind="stable"):   # (b) the nearest free camera in front
             i = int(i)
-            if i in busy or not (front[i, j] and ctx.reach[i, j]):
+            if i in busy or not (front[i, j] and reach[i, j]):
                 continue
-            new = aim_at_pedestrian(problem, ctx, i, cams[i], j)
+            new = aim_at_pedestrian(problem, cams[i], j, centres[j])
             if new is None:
                 continue
             cams[i], assigned[j], taken[i] = new, i, j
@@ -194,37 +199,37 @@ class CSDVSN:
     def solve(self, problem: Problem, options: CSDVSNOptions) -> Result:
         started = time.perf_counter()
         cams = list(problem.cameras)
-        ctx = pedestrian_context(problem)
-        cov = problem.coverage(cams)
-        rows, mean_qp = pedestrian_report(problem, ctx, cams, cov)
-        start_qp = mean_qp
+        peds = problem.scene.pedestrians
+        centres = body_centres(peds, problem.pedestrian_ground)
+        reach = problem.pedestrian_reachable(cams)
         front = in_front(np.array([c.position[:2] for c in cams], dtype=float).reshape(-1, 2),
-                         np.array([p.position for p in ctx.pedestrians], dtype=float).reshape(-1, 2),
-                         np.array([p.heading for p in ctx.pedestrians], dtype=float), options.face_angle_deg)
-        dist = np.linalg.norm(np.array([c.position for c in cams], dtype=float).reshape(-1, 1, 3)
-                              - ctx.centres[None, :, :], axis=-1)
-        seen, q = views(problem, ctx, cams)
-        faces = front & seen
-        assigned = [best_of(faces[:, j], q[:, j]) if faces[:, j].any() else best_of(seen[:, j], q[:, j])
-                    for j in range(len(ctx.pedestrians))]
+                         np.array([p.position for p in peds], dtype=float).reshape(-1, 2),
+                         np.array([p.heading for p in pedestrians_at(peds, 0.0)], dtype=float), options.face_angle_deg)
+        cov = problem.coverage(cams)
+        views = problem.pedestrian_views(cams)
+        rows, mean_qp = qp_report(peds, cams, views.quality)
+        start_qp = mean_qp
+        faces = front & views.seen
+        assigned = [best_of(faces[:, j] if faces[:, j].any() else views.seen[:, j], views.quality[:, j])
+                    for j in range(len(peds))]
         history = [history_entry(problem, 0, cams, cov=cov, mean_qp=mean_qp, faces=int(faces.any(axis=0).sum()),
                                  changed=0)]
         t = 0
-        if ctx.pedestrians:
+        if peds:
             for t in range(1, options.iterations + 1):
-                new_cams, new_assigned = reassign(problem, ctx, cams, assigned, front, dist)
+                new_cams, new_assigned = reassign(problem, cams, assigned, front, reach, centres, views)
                 changed = sum(a != b for a, b in zip(new_cams, cams)) + sum(
                     a != b for a, b in zip(new_assigned, assigned))
                 if changed == 0:
                     break
                 cams, assigned = new_cams, new_assigned
                 cov = problem.coverage(cams)
-                rows, mean_qp = pedestrian_report(problem, ctx, cams, cov)
-                faces = front & views(problem, ctx, cams)[0]
+                views = problem.pedestrian_views(cams)
+                rows, mean_qp = qp_report(peds, cams, views.quality)
+                faces = front & views.seen
                 history.append(history_entry(problem, t, cams, cov=cov, mean_qp=mean_qp,
                                              faces=int(faces.any(axis=0).sum()), changed=changed))
-        faces = front & views(problem, ctx, cams)[0]
         return finish(self.name, problem, cams, history, started, options, t,
                       pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp,
-                      assignment={p.name: cams[a].name if a >= 0 else None for p, a in zip(ctx.pedestrians, assigned)},
-                      faces_seen=[p.name for p, f in zip(ctx.pedestrians, faces.any(axis=0)) if f])
+                      assignment={p.name: cams[a].name if a >= 0 else None for p, a in zip(peds, assigned)},
+                      faces_seen=[p.name for p, f in zip(peds, faces.any(axis=0)) if f])

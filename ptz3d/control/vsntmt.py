@@ -31,8 +31,9 @@ pedestrians camera i sees (below), a move m scores
            - w_step   * (|dpan|/pan_step + |dtilt|/tilt_step + |dzoom|/zoom_step)
 
 * d_j / d_I is :func:`ptz3d.pedestrians.centre_distance` of the pedestrian's
-  analytic box (eq. 20-21), so the first term is the "distance between
-  pedestrian bounding boxes and the center of the image".
+  analytic box (eq. 20-21, the box of the shared rule below), so the first
+  term is the "distance between pedestrian bounding boxes and the center of
+  the image".
 * "The view quality of the camera" is the camera perception quality Q_c
   (perspective x resolution, 2026 eq. 15-17, :func:`ptz3d.quality.camera_quality`)
   at the pedestrian's body centre: a camera-side quality, not the pedestrian
@@ -44,14 +45,19 @@ pedestrians camera i sees (below), a move m scores
   camera only moves when the gain pays for the move; the stay move costs
   nothing and wins ties.
 
-A pedestrian j is in S_i when it is in X_ci (the sample of the cell it stands
-on is covered by camera i: image, line of sight and pixel density, the
-coverage model of :mod:`ptz3d.coverage`) and its analytic box exists. Each
-camera's utility depends only on its own view, so the cameras are updated all
-at once (taking them one after another would make the same moves). Every
-accepted move raises its camera's utility by more than its step cost, so the
-climb cannot cycle; it stops when no camera moves or after ``iterations``.
-A camera that sees no pedestrian and cannot gain one in one step keeps its pose.
+
+S_i is the set of pedestrians that camera i sees by the project's single
+rule, :meth:`ptz3d.control.base.Problem.pedestrian_views` (the rule of
+``csdvsn``, ``pq-vpf`` and the experiments too): the coverage model of
+:mod:`ptz3d.coverage` holds at the pedestrian's feet (in the image with at
+least rho_min px/m, and a clear line of sight to the sample of its cell) and
+its analytic box is in the image. The Q_p reported in ``Result.extra`` is that
+rule's Q_p, so every method is scored alike. Each camera's utility depends
+only on its own view, so the cameras are updated all at once (taking them
+one after another would make the same moves). Every accepted move raises its
+camera's utility by more than its step cost, so the climb cannot cycle; it
+stops when no camera moves or after ``iterations``. A camera that sees no
+pedestrian and cannot gain one in one step keeps its pose.
 
 The weights and steps are not in the 2026 paper (nor its Giordano citation's
 numbers); the defaults make the three rewards comparable (each in [0, 1] per
@@ -60,10 +66,10 @@ pedestrian) and the step cost small against one pan step's centring gain
 
 Shared with ``csdvsn``
 ----------------------
-The pedestrian bookkeeping both baselines need lives here: the pedestrians
-at time 0 with the ground under them (:func:`pedestrian_context`), the X_ci
-rule for pedestrians (:func:`pedestrians_in_view`) and the per-pedestrian
-report put in ``Result.extra`` (:func:`pedestrian_report`).
+Neither baseline defines what a camera sees of a pedestrian: both ask
+:meth:`Problem.pedestrian_views` (boxes, Q_p, seen) and
+:meth:`Problem.pedestrian_reachable`. Only the report put in ``Result.extra``
+(:func:`qp_report`) is shared from this module.
 """
 
 from __future__ import annotations
@@ -71,119 +77,28 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from ptz3d.camera import PTZCamera, in_view
+from ptz3d.camera import PTZCamera
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
-from ptz3d.coverage import Coverage
-from ptz3d.pedestrians import (
-    analytic_boxes, best_cameras, body_centres, camera_pedestrian_quality, centre_distance, pedestrians_at,
-)
+from ptz3d.pedestrians import best_cameras, body_centres, centre_distance
 from ptz3d.quality import camera_quality
-from ptz3d.scene import Pedestrian
 
 
-# --------------------------------------------------------------------------
-# pedestrians on the grid (shared with csdvsn)
-# --------------------------------------------------------------------------
+def qp_report(pedestrians, cameras, quality: np.ndarray) -> tuple[list[dict[str, Any]], float]:
+    """Each pedestrian's best camera by Q_p and that Q_p, and their mean (0 without pedestrians).
 
-class PedestrianContext(NamedTuple):
-    """The pedestrians of a problem as the pedestrian baselines see them; fixed for a solve.
-
-    pedestrians : tuple of Pedestrian
-        The scene's pedestrians at time 0 (a walker faces along its path).
-    samples : (np,) int64
-        Sample of the cell each one stands in (``problem.pedestrian_samples``), -1 off the ground.
-    ground_z : (np,) float
-        Ground height under each, metres (0 off the ground).
-    feet : (np, 3) float
-        World point of each one's sample, metres (its position at z 0 off the ground).
-    centres : (np, 3) float
-        Body centres, half the body height above the ground, metres.
-    reach : (n_cam, np) bool
-        The sample lies in camera i's visibility domain: in line of sight and
-        within ``R(L_max) = cam.range(rho_min, zoom=zoom_range[1])``. Positions
-        never move, so this holds for every pan, tilt and zoom.
+    ``quality`` is ``problem.pedestrian_views(cameras).quality``. Returns
+    ``([{"name", "camera", "qp"}, ...], mean_qp)``; ``camera`` is None where
+    no camera sees the pedestrian.
     """
-
-    pedestrians: tuple[Pedestrian, ...]
-    samples: np.ndarray
-    ground_z: np.ndarray
-    feet: np.ndarray
-    centres: np.ndarray
-    reach: np.ndarray
-
-
-def pedestrian_context(problem: Problem) -> PedestrianContext:
-    """Gather the pedestrians, the ground under them and each camera's reach (see :class:`PedestrianContext`)."""
-    grid = problem.grid
-    peds = pedestrians_at(problem.scene.pedestrians, 0.0)
-    samples = np.asarray(problem.pedestrian_samples, dtype=np.int64)
-    on = samples >= 0
-    ground_z = np.where(on, grid.points[np.maximum(samples, 0), 2] if len(grid.points) else 0.0, 0.0)
-    xy = np.array([p.position for p in peds], dtype=float).reshape(-1, 2)
-    feet = np.column_stack([xy, np.zeros(len(peds))])
-    feet[on] = grid.points[samples[on]]
-    # Row and column of every ground sample (samples are numbered row-major over the ground cells).
-    cells = np.argwhere(grid.ground)
-    reach = np.zeros((len(problem.cameras), len(peds)), dtype=bool)
-    if on.any():
-        rc = cells[samples[on]]
-        for i, cam in enumerate(problem.cameras):
-            vis = problem.visibility(cam)
-            r, c = rc[:, 0] - vis.rows.start, rc[:, 1] - vis.cols.start
-            inside = (r >= 0) & (r < vis.visible.shape[0]) & (c >= 0) & (c < vis.visible.shape[1])
-            hit = np.zeros(len(rc), dtype=bool)
-            hit[inside] = vis.visible[r[inside], c[inside]]
-            reach[i, on] = hit
-    return PedestrianContext(peds, samples, ground_z, feet, body_centres(peds, ground_z), reach)
-
-
-def pedestrians_in_view(ctx: PedestrianContext, i: int, cam: PTZCamera, rho_min: float) -> np.ndarray:
-    """(np,) bool: pedestrians in X_ci of camera ``i`` posed as ``cam``.
-
-    The coverage model's test (:func:`ptz3d.coverage.covered_by_camera`) at
-    the pedestrians' samples only: line of sight (``ctx.reach``) and
-    :func:`ptz3d.camera.in_view` (image and pixel density), without the whole footprint.
-    """
-    return ctx.reach[i] & in_view(ctx.feet, cam, rho_min)
-
-
-def pedestrian_quality_matrix(problem: Problem, ctx: PedestrianContext, cameras,
-                              cov: Coverage | None = None) -> np.ndarray:
-    """(n_cam, np) Q_p (2026 eq. 18-23) of each pedestrian in each camera, 0 where it is not in X_ci.
-
-    Boxes are the analytic ones; X_ci comes from ``cov`` (computed when not given).
-    """
-    cameras = list(cameras)
-    cov = problem.coverage(cameras) if cov is None else cov
-    seen = np.zeros((len(cameras), len(ctx.pedestrians)), dtype=bool)
-    for i, idx in enumerate(cov.indices):
-        seen[i] = (ctx.samples >= 0) & np.isin(ctx.samples, idx)
-    boxes = analytic_boxes(cameras, ctx.pedestrians, ctx.ground_z)
-    return np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0)
-
-
-def pedestrian_report(problem: Problem, ctx: PedestrianContext, cameras,
-                      cov: Coverage | None = None) -> tuple[list[dict[str, Any]], float]:
-    """Each pedestrian's best camera and best Q_p, and the mean best Q_p (0 without pedestrians).
-
-    Returns ``([{"name", "camera", "qp"}, ...], mean_qp)``; ``camera`` is None
-    where no camera has the pedestrian in X_ci.
-    """
-    cameras = list(cameras)
-    q = pedestrian_quality_matrix(problem, ctx, cameras, cov)
-    best, qp = best_cameras(q)
+    best, qp = best_cameras(quality)
     rows = [{"name": p.name, "camera": cameras[b].name if b >= 0 else None, "qp": float(v)}
-            for p, b, v in zip(ctx.pedestrians, best, qp)]
+            for p, b, v in zip(pedestrians, best, qp)]
     return rows, float(np.mean(qp)) if len(qp) else 0.0
 
-
-# --------------------------------------------------------------------------
-# the controller
-# --------------------------------------------------------------------------
 
 @dataclasses.dataclass(frozen=True)
 class VSNTMTOptions(CommonOptions):
@@ -226,19 +141,18 @@ class VSNTMTOptions(CommonOptions):
 MOVES = ((0, 0, 0), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 
 
-def camera_utility(problem: Problem, ctx: PedestrianContext, i: int, cam: PTZCamera, options: VSNTMTOptions) -> float:
-    """U_i of camera ``i`` posed as ``cam``, without the step cost (module docstring)."""
-    seen = pedestrians_in_view(ctx, i, cam, problem.rho_min)
+def camera_utility(problem: Problem, cam: PTZCamera, centres: np.ndarray, options: VSNTMTOptions) -> float:
+    """U_i of a camera posed as ``cam``, without the step cost (module docstring).
+
+    ``centres`` are the pedestrians' body centres, (np, 3) metres.
+    """
+    views = problem.pedestrian_views([cam])
+    seen = views.seen[0]
     if not seen.any():
         return 0.0
-    peds = [p for p, s in zip(ctx.pedestrians, seen) if s]
-    boxes = analytic_boxes([cam], peds, ctx.ground_z[seen])[0]
-    ok = ~np.isnan(boxes[:, 0])
-    if not ok.any():
-        return 0.0
-    d = centre_distance(boxes[ok], cam.resolution)
-    q_c = camera_quality(ctx.centres[seen][ok], cam).total
-    return float(options.w_centre * np.sum(1.0 - d) + options.w_view * np.mean(q_c) + options.w_count * ok.sum())
+    d = centre_distance(views.boxes[0, seen], cam.resolution)
+    q_c = camera_quality(centres[seen], cam).total
+    return float(options.w_centre * np.sum(1.0 - d) + options.w_view * np.mean(q_c) + options.w_count * seen.sum())
 
 
 def neighbours(cam: PTZCamera, options: VSNTMTOptions) -> list[tuple[PTZCamera, float]]:
@@ -255,11 +169,11 @@ def neighbours(cam: PTZCamera, options: VSNTMTOptions) -> list[tuple[PTZCamera, 
     return out
 
 
-def best_move(problem: Problem, ctx: PedestrianContext, i: int, cam: PTZCamera, options: VSNTMTOptions) -> PTZCamera:
+def best_move(problem: Problem, cam: PTZCamera, centres: np.ndarray, options: VSNTMTOptions) -> PTZCamera:
     """The pose of the neighbourhood with the highest ``U - w_step * steps``; ``cam`` itself on ties."""
-    best, score = cam, camera_utility(problem, ctx, i, cam, options)
+    best, score = cam, camera_utility(problem, cam, centres, options)
     for new, steps in neighbours(cam, options)[1:]:
-        s = camera_utility(problem, ctx, i, new, options) - options.w_step * steps
+        s = camera_utility(problem, new, centres, options) - options.w_step * steps
         if s > score + 1e-12:
             best, score = new, s
     return best
@@ -272,21 +186,22 @@ class VSNTMT:
     def solve(self, problem: Problem, options: VSNTMTOptions) -> Result:
         started = time.perf_counter()
         cams = list(problem.cameras)
-        ctx = pedestrian_context(problem)
+        peds = problem.scene.pedestrians
+        centres = body_centres(peds, problem.pedestrian_ground)
         cov = problem.coverage(cams)
-        rows, mean_qp = pedestrian_report(problem, ctx, cams, cov)
+        rows, mean_qp = qp_report(peds, cams, problem.pedestrian_views(cams).quality)
         start_qp = mean_qp
         history = [history_entry(problem, 0, cams, cov=cov, mean_qp=mean_qp, moved=0)]
         t = 0
-        if ctx.pedestrians:
+        if peds:
             for t in range(1, options.iterations + 1):
-                new = [best_move(problem, ctx, i, c, options) for i, c in enumerate(cams)]
+                new = [best_move(problem, c, centres, options) for c in cams]
                 moved = sum(a != b for a, b in zip(new, cams))
                 if moved == 0:
                     break
                 cams = new
                 cov = problem.coverage(cams)
-                rows, mean_qp = pedestrian_report(problem, ctx, cams, cov)
+                rows, mean_qp = qp_report(peds, cams, problem.pedestrian_views(cams).quality)
                 history.append(history_entry(problem, t, cams, cov=cov, mean_qp=mean_qp, moved=moved))
         return finish(self.name, problem, cams, history, started, options, t,
                       pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp)
