@@ -248,7 +248,7 @@ def test_pedestrian_experiment_reduced_writes_every_output(tmp_path, capsys):
     rc = main(["experiment", "pedestrians", "--reduced", "-o", str(tmp_path)])
     assert rc == 0
     for rel in ("static/static.md", "static/static.csv", "static/figure8.png", "static/maps.png",
-                "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
+                "static/cameras.json", "static/hog.md", "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
                 "tracking/line/steps.jsonl", "tracking/circle/summary.json", "tracking/circle/animation.gif"):
         assert (tmp_path / rel).stat().st_size > 0, rel
     rows = (tmp_path / "static" / "static.csv").read_text().splitlines()

@@ -136,6 +136,30 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
     return fig
 
 
+def hog_table(scene, cameras: dict[str, tuple]) -> str | None:
+    """How OpenCV's HOG people detector does on each method's views (None without OpenCV).
+
+    Default detector settings and a permissive one (SVM threshold -1, no
+    grouping); a detection counts when its IoU with the pedestrian's analytic
+    box is at least 0.3.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("cv2") is None:
+        return None
+    from ptz3d.mesh import scene_mesh
+    from ptz3d.render.detectors import detection_report
+
+    mesh = scene_mesh(scene)
+    lines = ["| method | settings | pedestrian views in an image | found | recall | detections | unmatched |",
+             "|---|---|---|---|---|---|---|"]
+    for label, cams in cameras.items():
+        for name, params in (("default", {}), ("permissive", {"hitThreshold": -1.0, "groupThreshold": 0})):
+            r = detection_report(scene, list(cams), mesh, **params)
+            lines.append(f"| {label} | {name} | {r.n_in_image} | {r.n_found} | {r.recall:.3f} | {r.n_detections} | {r.n_unmatched} |")
+    return "\n".join(lines)
+
+
 # --------------------------------------------------------------------------
 # crowds
 # --------------------------------------------------------------------------
@@ -245,6 +269,13 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
         panels = [(label, st["problem"].coverage(cams), list(cams)) for label, cams in st["cameras"].items()]
         save_figure(comparison_figure(st["scene"], st["problem"].grid, panels), out / "static" / "maps.png")
         save_figure(figure8(st["scene"], st["problem"], st["cameras"]), out / "static" / "figure8.png")
+        cams_doc = {label: [{"name": c.name, "pan": float(np.degrees(c.pan)), "tilt": float(np.degrees(c.tilt)),
+                             "zoom": float(c.zoom)} for c in cams] for label, cams in st["cameras"].items()}
+        atomic_write_text(out / "static" / "cameras.json", json.dumps(cams_doc, indent=2) + "\n")
+        # Reduced: the detector on one method's views only (rendering 1960 x 1080 views is the cost).
+        hog = hog_table(st["scene"], dict(list(st["cameras"].items())[:1]) if reduced else st["cameras"])
+        if hog:
+            atomic_write_text(out / "static" / "hog.md", "# OpenCV HOG on the rendered proxies\n\n" + hog + "\n")
         report["static"] = st["rows"]
     if "crowds" in parts:
         progress("crowds...")
