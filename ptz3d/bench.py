@@ -171,3 +171,43 @@ def run_extraction_benchmark(pano: np.ndarray, n_views: int = 20, size=(1280, 96
     out["one_ratio"] = out["py360convert_one_ms"] / out["ptz3d_one_ms"]
     out["batch_ratio"] = out["py360convert_batch_ms"] / out["ptz3d_batch_ms"]
     return out
+
+
+def _alul_per_region_reference(uncovered: np.ndarray) -> float:
+    """Max-ALUL the straightforward way: one full-raster pass per region (the benchmark's reference)."""
+    from scipy import ndimage
+
+    from ptz3d.alul import CONCAVE_CORRECTION, FOUR_CONNECTED
+
+    labels, n = ndimage.label(uncovered, structure=FOUR_CONNECTED)
+    best = 0.0
+    for k in range(1, n + 1):
+        m = np.pad(labels == k, 1)
+        edges = np.count_nonzero(m[1:, :] != m[:-1, :]) + np.count_nonzero(m[:, 1:] != m[:, :-1])
+        window = m[:-1, :-1].astype(int) + m[:-1, 1:] + m[1:, :-1] + m[1:, 1:]
+        perimeter = edges - CONCAVE_CORRECTION * np.count_nonzero(window == 3)
+        best = max(best, np.pi * m.sum() / perimeter)
+    return best
+
+
+def alul_test_raster(size: int = 100, seed: int = 0) -> np.ndarray:
+    """A seeded ``size x size`` uncovered raster: the holes left by 120 random footprint-like disks."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[:size, :size]
+    seen = np.zeros((size, size), dtype=bool)
+    k = 120
+    for cx, cy, r in zip(rng.uniform(0, size, k), rng.uniform(0, size, k), rng.uniform(3, 8, k)):
+        seen |= (x - cx) ** 2 + (y - cy) ** 2 <= r * r
+    return ~seen
+
+
+def run_alul_benchmark(size: int = 100, repeat: int = 50, seed: int = 0) -> dict[str, Any]:
+    """Max-ALUL of a ``size x size`` raster (goal under 5 ms at 100 x 100), against the per-region reference."""
+    from ptz3d.alul import max_alul, uncovered_regions
+
+    raster = alul_test_raster(size, seed)
+    ours = _median_ms(lambda: max_alul(raster), repeat)
+    ref = _median_ms(lambda: _alul_per_region_reference(raster), max(3, repeat // 10))
+    return {"size": size, "regions": int(len(uncovered_regions(raster).alul)), "max_alul": max_alul(raster),
+            "reference_max_alul": _alul_per_region_reference(raster), "alul_ms": ours, "reference_ms": ref,
+            "speedup": ref / ours}

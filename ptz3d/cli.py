@@ -405,6 +405,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     if args.render:
         return _bench_render(args)
+    if args.alul:
+        from ptz3d.bench import run_alul_benchmark
+
+        res = run_alul_benchmark(repeat=args.repeat)
+        if args.json:
+            _print_json(res)
+        else:
+            _console().print(f"Max-ALUL of a {res['size']}x{res['size']} raster ({res['regions']} uncovered regions): "
+                             f"{res['alul_ms']:.3f} ms (goal < 5 ms); one pass per region {res['reference_ms']:.3f} ms, "
+                             f"ratio {res['speedup']:.1f}x")
+        return 0
     con = _console()
     with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
         res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
@@ -562,6 +573,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--interval", type=_positive_float, default=1.0)
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
+    be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)
     return p

@@ -49,3 +49,11 @@ def test_render_benchmark_reports_every_number():
     ex = res["extraction"]
     assert ex["n_views"] == 2 and ex["ptz3d_one_ms"] > 0 and ex["ptz3d_batch_ms"] > 0
     assert ex["py360convert_one_ms"] > 0 and ex["batch_ratio"] > 0  # py360convert is a test extra
+
+
+def test_alul_benchmark_agrees_with_its_reference():
+    from ptz3d.bench import run_alul_benchmark
+
+    res = run_alul_benchmark(repeat=3)
+    assert res["regions"] > 10 and res["alul_ms"] > 0 and res["reference_ms"] > 0
+    assert res["max_alul"] == res["reference_max_alul"]
