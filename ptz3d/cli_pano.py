@@ -41,10 +41,6 @@ class Pose(NamedTuple):
 
         return pinhole(self.pan, self.tilt, self.zoom, self.hfov, self.size)
 
-    def to_dict(self) -> dict:
-        return {"name": self.name, "pan": round(math.degrees(self.pan), 9), "tilt": round(math.degrees(self.tilt), 9),
-                "zoom": self.zoom, "hfov": round(math.degrees(self.hfov), 9), "size": list(self.size)}
-
 
 def make_pose(where: str, name: str, pan: float, tilt: float, zoom: float, hfov: float, size: tuple[int, int]) -> Pose:
     """A checked :class:`Pose` from degrees; ``where`` names the input in the error line."""
