@@ -1,6 +1,9 @@
 """Scene files (TOML or JSON, schema v1): read, validate, write; atomic output.
 
-The schema is DESIGN.md section 6. Every problem with a file is a
+The schema is DESIGN.md section 6, plus the heightmap keys of
+:mod:`ptz3d.terrain` (``[scene] heightmap``, ``height_scale``, ``roi_mask``;
+with a heightmap, ``interval`` is its cell side and ``size`` may be left out).
+Every problem with a file is a
 :class:`SceneError` whose text is one line: the file, the field, what is wrong
 and how to fix it. Angles in files are degrees; :class:`~ptz3d.scene.Scene`
 holds radians.
@@ -23,6 +26,7 @@ import numpy as np
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.scene import Building, Pedestrian, Scene, Target
+from ptz3d.terrain import RasterError, grid_shape, load_heightmap, load_roi_mask
 
 SCHEMA_VERSION = 1
 
@@ -54,13 +58,23 @@ class Field:
 
 SCENE_FIELDS = {
     "name": Field("str", default="scene"),
-    "size": Field("vec2", required=True),
+    # Required, except with a heightmap (its cells times interval give it).
+    "size": Field("vec2"),
+    # The sampling step; with a heightmap, the side of its cells.
     "interval": Field("float", required=True),
     "mesh": Field("str"),
     "up": Field("str", default="z"),
     "units": Field("float", default=1.0),
     "origin": Field("vec3", default=(0.0, 0.0, 0.0)),
+    # A heightmap scene (ptz3d.terrain): a .npy or greyscale PNG of cell heights.
+    "heightmap": Field("str"),
+    "height_scale": Field("float", default=1.0),
+    # Cells of the region of interest (nonzero), any scene.
+    "roi_mask": Field("str"),
 }
+# Keys that only mean something for a mesh file, and for a heightmap.
+MESH_ONLY = ("up", "units", "origin")
+HEIGHTMAP_ONLY = ("height_scale",)
 BUILDING_FIELDS = {
     "corner": Field("vec2", required=True),
     "size": Field("vec3", required=True),
@@ -241,6 +255,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
     if "scene" not in data:
         raise SceneError(path, "scene", "missing required table; add [scene] with size and interval")
     head = _table(data["scene"], SCENE_FIELDS, "scene", path)
+    raw_head = data["scene"]
     sections = {}
     for key, fields in SECTIONS.items():
         raw = data.get(key, [])
@@ -248,29 +263,40 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
             raise SceneError(path, key, "expected an array of tables; write [[%s]] entries" % key)
         sections[key] = [_table(item, fields, f"{key}[{i}]", path) for i, item in enumerate(raw)]
 
+    if head["interval"] <= 0:
+        raise SceneError(path, "scene.interval", f"{head['interval']} is not positive; use a sampling step in metres > 0")
+    heightmap, heights = _heightmap(head, raw_head, path)
     size = head["size"]
+    if heights is not None:
+        ny, nx = heights.shape
+        cells = (nx * head["interval"], ny * head["interval"])
+        if size is None:
+            size = cells
+        elif not all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9) for a, b in zip(size, cells)):
+            raise SceneError(path, "scene.size", f"{list(size)} disagrees with the heightmap's {nx} x {ny} cells (columns x rows) "
+                             f"of {head['interval']:g} m; remove size or set it to [{cells[0]!r}, {cells[1]!r}]")
+    elif size is None:
+        raise SceneError(path, "scene.size", "missing required field; add it (or give a heightmap, whose cells set it)")
     for axis, v in zip("xy", size):
         if v < 0:
             raise SceneError(path, "scene.size", f"negative size {v} along {axis}; sizes must be positive metres")
         if v == 0:
             raise SceneError(path, "scene.size", f"the ROI is empty (size 0 along {axis}); give a positive size")
-    if head["interval"] <= 0:
-        raise SceneError(path, "scene.interval", f"{head['interval']} is not positive; use a sampling step in metres > 0")
     if min(size) < head["interval"]:
         raise SceneError(path, "scene.size", f"the ROI {list(size)} holds no sample at interval {head['interval']}; enlarge it or lower the interval")
     if head["up"] not in ("z", "y"):
         raise SceneError(path, "scene.up", f"{head['up']!r} is not an up axis; use \"z\" or \"y\"")
     if head["units"] <= 0:
         raise SceneError(path, "scene.units", f"{head['units']} is not positive; give metres per mesh unit")
-    mesh = None
-    if head["mesh"] is not None:
-        base = (path.parent if path is not None else Path.cwd()).resolve()
-        mesh = (base / head["mesh"]).resolve()
-        if not Path(head["mesh"]).is_absolute() and not mesh.is_relative_to(base):
-            raise SceneError(path, "scene.mesh", f"{head['mesh']!r} leaves the scene file's folder; "
-                             "put the mesh beside the scene file (or below it), or give an absolute path")
-        if not mesh.is_file():
-            raise SceneError(path, "scene.mesh", f"mesh file {head['mesh']!r} does not exist (looked at {mesh}); fix the path, relative to the scene file")
+    mesh = _referenced_file(head, "mesh", "mesh", path)
+    roi = _referenced_file(head, "roi_mask", "ROI mask", path)
+    if roi is not None:
+        try:
+            in_roi = load_roi_mask(roi, grid_shape(size, head["interval"]))
+        except RasterError as err:
+            raise SceneError(path, "scene.roi_mask", str(err)) from None
+        if not in_roi.any():
+            raise SceneError(path, "scene.roi_mask", f"{head['roi_mask']!r} marks no cell; mark the cells of the region of interest nonzero")
 
     buildings = []
     for i, b in enumerate(sections["buildings"]):
@@ -313,6 +339,8 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
     names = set()
     for i, c in enumerate(sections["cameras"]):
         cameras.append(_camera(c, i, size, buildings, path))
+        if heights is not None:
+            _camera_above_heightmap(c, i, heights, head["interval"], path)
         if c["name"] in names:
             raise SceneError(path, f"cameras[{i}].name", f"{c['name']!r} is used twice; give every camera its own name")
         names.add(c["name"])
@@ -321,7 +349,59 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
         name=head["name"], size=size, interval=head["interval"], buildings=tuple(buildings),
         targets=tuple(targets), pedestrians=tuple(pedestrians), cameras=tuple(cameras),
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
+        heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
     )
+
+
+def _referenced_file(head: dict[str, Any], key: str, what: str, path: Path | None) -> Path | None:
+    """The absolute path of a file that ``[scene] key`` names, relative to the scene file.
+
+    A relative path must stay inside the scene file's folder (a copied or
+    unpacked scene keeps working, and a scene cannot reach out of its folder).
+    """
+    name = head[key]
+    if name is None:
+        return None
+    base = (path.parent if path is not None else Path.cwd()).resolve()
+    target = (base / name).resolve()
+    if not Path(name).is_absolute() and not target.is_relative_to(base):
+        raise SceneError(path, f"scene.{key}", f"{name!r} leaves the scene file's folder; "
+                         f"put the {what} beside the scene file (or below it), or give an absolute path")
+    if not target.is_file():
+        raise SceneError(path, f"scene.{key}", f"{what} file {name!r} does not exist (looked at {target}); fix the path, relative to the scene file")
+    return target
+
+
+def _heightmap(head: dict[str, Any], raw_head: dict[str, Any], path: Path | None) -> tuple[Path | None, np.ndarray | None]:
+    """The file and the checked heights of a heightmap scene (metres, row 0 south); (None, None) without one."""
+    given = head["heightmap"] is not None
+    if given and head["mesh"] is not None:
+        raise SceneError(path, "scene.heightmap", "a scene's ground comes from a mesh or a heightmap, not both; remove mesh or heightmap")
+    for key in HEIGHTMAP_ONLY if not given else MESH_ONLY:
+        if key in raw_head:
+            what, fix = ("a heightmap", "add heightmap or remove it") if not given else \
+                ("a mesh file", "remove it (a heightmap's heights scale by height_scale, its cells by interval)")
+            raise SceneError(path, f"scene.{key}", f"applies to {what} only; {fix}")
+    if not given:
+        return None, None
+    if head["height_scale"] <= 0:
+        raise SceneError(path, "scene.height_scale", f"{head['height_scale']:g} is not positive; give metres per unit of the heightmap file")
+    file = _referenced_file(head, "heightmap", "heightmap", path)
+    try:
+        return file, load_heightmap(file, head["height_scale"])
+    except RasterError as err:
+        raise SceneError(path, "scene.heightmap", str(err)) from None
+
+
+def _camera_above_heightmap(c: dict[str, Any], i: int, heights: np.ndarray, cell: float, path: Path | None) -> None:
+    """Refuse a camera at or below the heightmap's top in its cell (inside a building or the ground)."""
+    x, y, z = c["position"]
+    ny, nx = heights.shape
+    col, row = min(int(x // cell), nx - 1), min(int(y // cell), ny - 1)
+    top = float(heights[row, col])
+    if z <= top:
+        raise SceneError(path, f"cameras[{i}].position", f"({x:g}, {y:g}, {z:g}) is at or below the heightmap's top "
+                         f"({top:.2f} m in cell row {row}, column {col} from the south-west); raise it above {top:.2f} m or move it")
 
 
 def _camera(c: dict[str, Any], i: int, size: tuple[float, float], buildings: list[Building], path: Path | None) -> PTZCamera:
@@ -399,9 +479,14 @@ def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str,
 def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, Any]:
     """The file form of a scene (schema v1, degrees); the mesh path relative to ``relative_to``."""
     head: dict[str, Any] = {"name": scene.name, "size": list(scene.size), "interval": scene.interval}
-    if scene.mesh is not None:
+    if scene.heightmap is not None:
+        head["heightmap"] = _file_path(scene.heightmap, relative_to)
+        head["height_scale"] = scene.height_scale
+    elif scene.mesh is not None:
         head["mesh"] = _file_path(scene.mesh, relative_to)
         head.update(up=scene.up, units=scene.units, origin=list(scene.origin))
+    if scene.roi_mask is not None:
+        head["roi_mask"] = _file_path(scene.roi_mask, relative_to)
     doc: dict[str, Any] = {"version": SCHEMA_VERSION, "scene": head}
     if scene.buildings:
         doc["buildings"] = [{"corner": list(b.corner), "size": list(b.size)} for b in scene.buildings]

@@ -1,4 +1,4 @@
-"""Scene geometry as triangle meshes (trimesh): box buildings and mesh files.
+"""Scene geometry as triangle meshes (trimesh): box buildings, mesh files, heightmaps.
 
 The result is in the scene's world frame (metres, z up, ground at z = 0): a
 mesh file is scaled by ``units``, turned z-up when it is y-up (glTF), and
@@ -15,6 +15,7 @@ import trimesh
 
 from ptz3d import defaults
 from ptz3d.scene import Building, Scene
+from ptz3d.terrain import RasterError, heightmap_mesh, load_heightmap
 
 # A scene mesh spans between these, metres (after units); beyond, the units are wrong.
 MESH_EXTENT = (1.0, 50_000.0)
@@ -69,9 +70,25 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
 
 
 def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
-    """Every occluder of a scene as one mesh (buildings and the mesh file), or None if there is none."""
+    """Every occluder of a scene as one mesh, or None if there is none.
+
+    The box buildings, and the mesh file or the blocky surface of the
+    heightmap (:func:`ptz3d.terrain.heightmap_mesh`, cells ``scene.interval``
+    metres square).
+
+    Raises
+    ------
+    MeshError
+        When the mesh file or the heightmap cannot be used.
+    """
     parts = [box_mesh(b) for b in scene.buildings]
-    if scene.mesh is not None:
+    if scene.heightmap is not None:
+        try:
+            heights = load_heightmap(scene.heightmap, scene.height_scale)
+        except RasterError as err:
+            raise MeshError(str(err)) from None
+        parts.append(heightmap_mesh(heights, scene.interval))
+    elif scene.mesh is not None:
         parts.append(load_mesh(scene.mesh, scene.up, scene.units, scene.origin))
     if not parts:
         return None

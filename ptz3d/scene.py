@@ -3,7 +3,10 @@
 Plain frozen records. Reading, validating and writing them is :mod:`ptz3d.io`;
 the sampling grid is :mod:`ptz3d.grid`. Lengths are metres in the world frame
 (x east, y north, z up, ground at z = 0); the region of interest (ROI) runs from
-(0, 0) to ``size``.
+(0, 0) to ``size``, optionally narrowed by a mask of cells (``roi_mask``).
+
+A scene's geometry beyond its box buildings comes from a mesh file or from a
+heightmap (:mod:`ptz3d.terrain`), never both.
 """
 
 from __future__ import annotations
@@ -76,10 +79,24 @@ class Scene:
         Ground sampling step, metres.
     buildings, targets, pedestrians, cameras : tuples of records
     mesh : Path or None
-        Absolute path of an optional scene mesh.
+        Absolute path of the file the scene's terrain and obstacles come from:
+        a mesh file or, on a heightmap scene, the heightmap itself (set from
+        ``heightmap``). ``mesh is not None`` therefore means "the scene brings
+        its own ground"; :func:`ptz3d.mesh.scene_mesh` builds the occluders.
+        (To drop a heightmap with ``dataclasses.replace``, set both
+        ``heightmap`` and ``mesh`` to None.)
     up, units, origin
-        How to read the mesh: up axis, metres per mesh unit, and the mesh point
-        (metres) that maps to the scene origin.
+        How to read a mesh file: up axis, metres per mesh unit, and the mesh
+        point (metres) that maps to the scene origin.
+    heightmap : Path or None
+        Absolute path of a heightmap (``.npy`` or greyscale PNG, file row 0 at
+        the north, see :mod:`ptz3d.terrain`); its cells are ``interval``
+        metres square and ``size`` is its extent.
+    height_scale : float
+        Metres per unit of the heightmap file.
+    roi_mask : Path or None
+        Absolute path of a mask of the ROI's cells (nonzero = in the ROI, same
+        orientation as a heightmap); None: every ground cell.
     source : Path or None
         The file this scene was read from, for error messages and relative paths.
     """
@@ -96,6 +113,21 @@ class Scene:
     units: float = 1.0
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: Path | None = None
+    heightmap: Path | None = None
+    height_scale: float = 1.0
+    roi_mask: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.heightmap is not None:
+            hm = Path(self.heightmap)
+            # A raster in `mesh` is the alias of an earlier heightmap (dataclasses.replace
+            # copies it along); anything else there is a real mesh file.
+            if self.mesh is not None and Path(self.mesh) != hm and Path(self.mesh).suffix.lower() not in (".npy", ".png"):
+                raise ValueError(f"scene {self.name}: a scene has a mesh or a heightmap, not both")
+            object.__setattr__(self, "heightmap", hm)
+            object.__setattr__(self, "mesh", hm)
+        if self.roi_mask is not None:
+            object.__setattr__(self, "roi_mask", Path(self.roi_mask))
 
     def with_cameras(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> "Scene":
         """A copy with other cameras (for example the solved PTZ values)."""

@@ -95,3 +95,58 @@ def test_unmonitored_time_counts_steps_since_last_seen():
     t.step(np.array([False, False, False]))
     assert t.u.tolist() == [2, 3, 1]
     assert 2 ** t.log2_utility(np.array([True, True, False])) == pytest.approx(4 + 8)
+
+
+# --------------------------------------------------------------------------
+# the commands
+# --------------------------------------------------------------------------
+
+CAMPUS = __import__("pathlib").Path(__file__).resolve().parents[1] / "assets" / "campus" / "campus.toml"
+
+
+def test_alul_cli_json_on_the_campus(capsys):
+    import json
+
+    from ptz3d.cli import main
+
+    assert main(["alul", str(CAMPUS), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert {"max_alul", "regions", "visible_fraction", "occluded_fraction"} <= set(doc)
+    assert doc["roi_cells"] == 1708 and doc["cell_size"] == 5.0
+    assert doc["visible_fraction"] + doc["occluded_fraction"] == pytest.approx(1.0)
+    assert 0 < doc["occluded_fraction"] < 0.1  # a few cells no camera can ever see
+    assert doc["max_alul"] == pytest.approx(max(r["alul"] for r in doc["regions"]))
+    assert doc["max_alul_cells"] == pytest.approx(doc["max_alul"] / 5.0)
+    # Regions are sorted, largest ALUL first, and their areas add up to the uncovered ROI.
+    assert [r["alul"] for r in doc["regions"]] == sorted((r["alul"] for r in doc["regions"]), reverse=True)
+    uncovered = sum(r["area"] for r in doc["regions"]) / 25.0
+    assert uncovered == pytest.approx(round(doc["roi_cells"] * (1 - doc["covered_fraction"])))
+
+
+def test_alul_cli_refuses_a_pan_step_that_does_not_divide_360(capsys):
+    from ptz3d.cli import main
+
+    assert main(["alul", str(CAMPUS), "--pan-step", "7"]) == 2
+    err = capsys.readouterr().err
+    assert "--pan-step" in err and err.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_acquisition_experiment_reduced_writes_its_tables(tmp_path, capsys):
+    from ptz3d.cli import main
+
+    rc = main(["experiment", "acquisition", "--steps", "30", "--targets", "8", "--sets", "D,AD", "-o", str(tmp_path)])
+    assert rc == 0
+    text = (tmp_path / "tables.md").read_text()
+    for title in ("Table I", "Table II", "Table III", "Table IV", "Correlation"):
+        assert title in text
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2 + 4  # header, two static runs per set, four panning runs for A,D
+    assert (tmp_path / "alul_per_step.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_acquisition_experiment_refuses_unknown_cameras(tmp_path, capsys):
+    from ptz3d.cli import main
+
+    assert main(["experiment", "acquisition", "--sets", "AX", "-o", str(tmp_path / "x")]) == 2
+    assert "--sets" in capsys.readouterr().err

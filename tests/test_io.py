@@ -401,3 +401,154 @@ def test_float_version_is_refused(tmp_path):
     with pytest.raises(SceneError) as info:
         read_scene(write_doc(tmp_path, base_doc() | {"version": 1.0}, "json"))
     assert info.value.field == "version"
+
+
+# --------------------------------------------------------------------------
+# heightmap scenes and ROI masks
+# --------------------------------------------------------------------------
+
+def heightmap_doc(tmp_path: Path) -> dict[str, Any]:
+    """The base document on a heightmap: 10 x 20 cells of 1 m (as its size says),
+    flat at 0 m but for a 3 m block in the north-west; an ROI mask beside it."""
+    import numpy as np
+
+    heights = np.zeros((10, 20))
+    heights[0:2, 0:3] = 3.0  # file rows 0-1: the north edge, y in [8, 10)
+    np.save(tmp_path / "ground.npy", heights)
+    np.save(tmp_path / "roi.npy", np.ones((10, 20), dtype=bool))
+    doc = base_doc()
+    doc["scene"].update(heightmap="ground.npy", roi_mask="roi.npy")
+    return doc
+
+
+@pytest.mark.parametrize("fmt", ["toml", "json"])
+def test_heightmap_scene_reads_and_round_trips(tmp_path, fmt):
+    doc = heightmap_doc(tmp_path)
+    del doc["scene"]["size"]  # derived from the heightmap's cells
+    scene = read_scene(write_doc(tmp_path, doc, fmt))
+    assert scene.size == (20.0, 10.0)
+    assert scene.heightmap == (tmp_path / "ground.npy").resolve() == scene.mesh
+    assert scene.roi_mask == (tmp_path / "roi.npy").resolve() and scene.height_scale == 1.0
+    out = write_scene(scene, tmp_path / f"out.{fmt}")
+    text = out.read_text(encoding="utf-8")
+    assert '"ground.npy"' in text and '"roi.npy"' in text and "mesh" not in text and "units" not in text
+    back = read_scene(out)
+    assert_scenes_equal(scene, back)
+    assert (back.heightmap, back.height_scale, back.roi_mask) == (scene.heightmap, scene.height_scale, scene.roi_mask)
+    # Written elsewhere: absolute paths that still find the files.
+    far = read_scene(write_scene(scene, tmp_path / "sub" / "far" / f"s.{fmt}"))
+    assert (far.heightmap, far.roi_mask) == (scene.heightmap, scene.roi_mask)
+
+
+def test_png_heightmap_with_height_scale(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    Image.fromarray(np.full((10, 20), 150, dtype=np.uint16)).save(tmp_path / "h.png")
+    doc = base_doc()
+    doc["scene"].update(heightmap="h.png", height_scale=0.01)
+    doc["cameras"][0]["position"] = [2.0, 2.0, 2.0]  # above the 1.5 m ground
+    scene = read_scene(write_doc(tmp_path, doc, "toml"))
+    assert scene.height_scale == 0.01
+    assert "height_scale = 0.01" in write_scene(scene, tmp_path / "out.toml").read_text(encoding="utf-8")
+
+
+def test_roi_mask_on_a_flat_scene_round_trips(tmp_path):
+    import numpy as np
+
+    np.save(tmp_path / "roi.npy", np.ones((10, 20)))
+    doc = setv_doc("scene", "roi_mask", "roi.npy")
+    scene = read_scene(write_doc(tmp_path, doc, "toml"))
+    assert scene.roi_mask == (tmp_path / "roi.npy").resolve() and scene.heightmap is None and scene.mesh is None
+    assert read_scene(write_scene(scene, tmp_path / "out.toml")).roi_mask == scene.roi_mask
+
+
+def _write(name: str, make: Callable[[Path], None]) -> Callable[[Path, dict], None]:
+    """A heightmap case: write the file ``name`` with ``make`` and point the heightmap at it."""
+    def mutate(tmp_path: Path, doc: dict) -> None:
+        make(tmp_path / name)
+        doc["scene"]["heightmap"] = name
+    return mutate
+
+
+def _doc(*keys_and_value: Any) -> Callable[[Path, dict], None]:
+    change = setv(*keys_and_value)
+    return lambda tmp_path, doc: change(doc)
+
+
+def _colour_png(p: Path) -> None:
+    from PIL import Image
+
+    Image.new("RGB", (20, 10), (200, 10, 10)).save(p)
+
+
+def _nan_npy(p: Path) -> None:
+    import numpy as np
+
+    h = np.zeros((10, 20))
+    h[4, 7] = np.nan
+    np.save(p, h)
+
+
+def _roi(shape: tuple[int, int], value: int = 1) -> Callable[[Path, dict], None]:
+    def mutate(tmp_path: Path, doc: dict) -> None:
+        import numpy as np
+
+        np.save(tmp_path / "roi_bad.npy", np.full(shape, value))
+        doc["scene"]["roi_mask"] = "roi_bad.npy"
+    return mutate
+
+
+def _outside(key: str) -> Callable[[Path, dict], None]:
+    def mutate(tmp_path: Path, doc: dict) -> None:
+        # The scene file goes to inner/; the other file is named by an absolute path (allowed).
+        (tmp_path / "inner").mkdir()
+        doc["scene"]["heightmap"] = str(tmp_path / "ground.npy")
+        doc["scene"]["roi_mask"] = str(tmp_path / "roi.npy")
+        doc["scene"][key] = f"../{'ground' if key == 'heightmap' else 'roi'}.npy"
+    return mutate
+
+
+BAD_HEIGHTMAP_DOCS = [
+    pytest.param(_doc("scene", "heightmap", "no_such.npy"), "scene.heightmap", "does not exist", id="heightmap-missing"),
+    pytest.param(_write("junk.png", lambda p: p.write_bytes(b"\x89PNG\r\n\x1a\n broken")), "scene.heightmap", "cannot read", id="heightmap-unreadable"),
+    pytest.param(_write("colour.png", _colour_png), "scene.heightmap", "colour PNG", id="heightmap-colour-png"),
+    pytest.param(_write("nan.npy", _nan_npy), "scene.heightmap", "NaN", id="heightmap-nan"),
+    pytest.param(_doc("scene", "size", [20.0, 12.0]), "scene.size", "disagrees with the heightmap's 20 x 10 cells", id="heightmap-size-mismatch"),
+    pytest.param(_doc("scene", "mesh", "ground.npy"), "scene.heightmap", "not both", id="heightmap-and-mesh"),
+    pytest.param(_roi((9, 20)), "scene.roi_mask", "is 9 x 20 cells (rows x columns) but the grid is 10 x 20", id="roi-shape-mismatch"),
+    pytest.param(_roi((10, 20), 0), "scene.roi_mask", "marks no cell", id="roi-empty"),
+    pytest.param(_outside("heightmap"), "scene.heightmap", "leaves the scene file's folder", id="heightmap-leaves-folder"),
+    pytest.param(_outside("roi_mask"), "scene.roi_mask", "leaves the scene file's folder", id="roi-leaves-folder"),
+    pytest.param(_doc("scene", "height_scale", 0.0), "scene.height_scale", "not positive", id="height-scale-zero"),
+    pytest.param(_doc("scene", "units", 0.01), "scene.units", "applies to a mesh file only", id="mesh-key-with-heightmap"),
+    pytest.param(_doc("cameras", 0, "position", [1.0, 9.0, 2.5]), "cameras[0].position", "at or below the heightmap's top (3.00 m", id="camera-inside-heightmap-block"),
+]
+
+
+@pytest.mark.parametrize("mutate, field, problem", BAD_HEIGHTMAP_DOCS)
+def test_bad_heightmap_document(tmp_path, mutate, field, problem):
+    doc = heightmap_doc(tmp_path)
+    mutate(tmp_path, doc)
+    where = tmp_path / "inner" if (tmp_path / "inner").is_dir() else tmp_path
+    path = write_doc(where, doc, "toml")
+    with pytest.raises(SceneError) as info:
+        read_scene(path)
+    err = info.value
+    text = assert_one_line_error(err, path)
+    assert err.field == field, text
+    assert problem in text, text
+
+
+def test_height_scale_without_heightmap_is_refused(tmp_path):
+    path = write_doc(tmp_path, setv_doc("scene", "height_scale", 0.01), "json")
+    with pytest.raises(SceneError) as info:
+        read_scene(path)
+    assert info.value.field == "scene.height_scale" and "applies to a heightmap only" in str(info.value)
+
+
+def test_missing_size_without_heightmap_says_so(tmp_path):
+    doc = base_doc()
+    del doc["scene"]["size"]
+    with pytest.raises(SceneError, match="missing required field.*heightmap"):
+        read_scene(write_doc(tmp_path, doc, "toml"))
