@@ -211,3 +211,43 @@ def run_alul_benchmark(size: int = 100, repeat: int = 50, seed: int = 0) -> dict
     return {"size": size, "regions": int(len(uncovered_regions(raster).alul)), "max_alul": max_alul(raster),
             "reference_max_alul": _alul_per_region_reference(raster), "alul_ms": ours, "reference_ms": ref,
             "speedup": ref / ours}
+
+
+def run_acquisition_benchmark(steps: int = 1000, reference_steps: int = 10, seed: int = 0) -> dict[str, Any]:
+    """A ``steps``-step hill-climb with the five campus cameras (goal under 2 s), and the per-step
+    cost of the straightforward version that recomputes every candidate's coverage (measured over
+    ``reference_steps`` steps in the same run)."""
+    from ptz3d.alul import UnmonitoredTime
+    from ptz3d.coverage import covered_by_camera
+    from ptz3d.experiments.acquisition import CAMPUS
+    from ptz3d.io import read_scene
+    from ptz3d.sim.acquisition import run_benchmark
+    from ptz3d.terrain import roi_mask
+
+    scene = read_scene(CAMPUS)
+    problem = Problem.from_scene(scene)
+    roi = roi_mask(scene, problem.grid)
+    ours = run_benchmark(problem, list(scene.cameras), roi, steps=steps, seed=seed)
+
+    # Reference: the same decisions, but each candidate pan's covered set from the coverage model.
+    step = np.radians(10.0)
+    cams = list(scene.cameras)
+    in_roi = roi[problem.grid.ground]
+    unseen = UnmonitoredTime(problem.grid.n_samples)
+
+    def seen_by(cs) -> np.ndarray:
+        out = np.zeros(problem.grid.n_samples, dtype=bool)
+        for c in cs:
+            out[covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min)] = True
+        return out & in_roi
+
+    t0 = time.perf_counter()
+    for _ in range(reference_steps):
+        for i, cam in enumerate(cams):
+            options = [cam.with_ptz(pan=(cam.pan + d) % (2 * np.pi)) for d in (step, -step)]
+            utility = [unseen.log2_utility(seen_by(cams[:i] + [o] + cams[i + 1:])) for o in options]
+            cams[i] = options[0] if utility[0] >= utility[1] else options[1]
+        unseen.step(seen_by(cams))
+    reference_ms_per_step = 1e3 * (time.perf_counter() - t0) / reference_steps
+    return ours | {"scene": scene.name, "reference_ms_per_step": reference_ms_per_step,
+                   "speedup": reference_ms_per_step / ours["ms_per_step"]}

@@ -449,6 +449,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     if args.render:
         return _bench_render(args)
+    if args.acquisition:
+        from ptz3d.bench import run_acquisition_benchmark
+
+        res = run_acquisition_benchmark()
+        if args.json:
+            _print_json(res)
+        else:
+            _console().print(
+                f"{res['scene']}: {res['n_cameras']} cameras, {res['n_roi']} ROI cells, {res['n_pans']} pans, "
+                f"{res['n_targets']} targets\n"
+                f"  pan masks {res['precompute_ms']:.1f} ms, trajectories {res['targets_ms']:.1f} ms\n"
+                f"  hill-climb, {res['steps']} steps: {res['run_ms']:.1f} ms (goal < 2000 ms), {res['ms_per_step']:.3f} ms per step; "
+                f"recomputing coverage per candidate {res['reference_ms_per_step']:.1f} ms per step, ratio {res['speedup']:.0f}x")
+        return 0
     if args.alul:
         from ptz3d.bench import run_alul_benchmark
 
@@ -630,6 +644,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
     be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
+    be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)
     return p

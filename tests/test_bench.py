@@ -57,3 +57,11 @@ def test_alul_benchmark_agrees_with_its_reference():
     res = run_alul_benchmark(repeat=3)
     assert res["regions"] > 10 and res["alul_ms"] > 0 and res["reference_ms"] > 0
     assert res["max_alul"] == res["reference_max_alul"]
+
+
+def test_acquisition_benchmark_reports_every_number():
+    from ptz3d.bench import run_acquisition_benchmark
+
+    res = run_acquisition_benchmark(steps=20, reference_steps=2)
+    assert res["n_cameras"] == 5 and res["n_roi"] == 1708 and res["steps"] == 20
+    assert res["run_ms"] > 0 and res["reference_ms_per_step"] > 0 and res["speedup"] > 0

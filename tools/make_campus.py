@@ -24,7 +24,11 @@ synthetic, in cells of 5 m, 109 x 73 = 7957 of them (545 m x 365 m):
   parking lots or building footprints;
 * five PTZ cameras A-E on building corners and poles, 6-15 m above the
   ground, each with a fixed tilt and zoom (``tilt_range``, ``zoom_range``
-  pinned) so that only the pan moves, as in the paper.
+  pinned) so that only the pan moves, as in the paper. They are wide-angle
+  (110 degrees) 8K cameras: the paper's ROI "requir[es] a wide-field of view",
+  and at 7680 px they still reach about 108 m at 25 px/m. One camera at its
+  best pan then covers 47-81 % of what it can see over all its pans (the
+  paper's Table I: 59-95 %).
 
 Heights are whole quarter metres: exact in centimetres and in the float32
 raycaster, so the grid reproduces them exactly.
@@ -48,7 +52,7 @@ NAME = "campus"
 CELL = 5.0                 # metres, the paper's cells
 NX, NY = 109, 73           # 7957 cells
 HEIGHT_SCALE = 0.01        # metres per unit of the 16-bit PNG
-RESOLUTION = (3840, 2160)  # 4K cameras
+RESOLUTION = (7680, 4320)  # 8K wide-angle cameras: 110 degrees and still about 110 m of range at 25 px/m
 
 # Ground, metres: terraces rising north (by row) ...
 TERRACES = ((0, 0.0), (24, 0.75), (40, 1.5))          # (first row, height)
@@ -91,11 +95,11 @@ ROI_PARTS = (
 
 # Cameras: name, (x, y) metres, height above the ground there (m), pan, tilt, hfov (degrees).
 CAMERAS = (
-    ("A", (67.0, 192.0), 8.0, 20.0, 20.0, 75.0),     # pole at the west wing's north-east corner
-    ("B", (247.0, 146.0), 12.0, 170.0, 20.0, 60.0),  # corner of the central tower
-    ("C", (318.0, 196.0), 8.0, 160.0, 25.0, 70.0),    # pole at the foot of the ramp and the wall
-    ("D", (428.0, 253.0), 10.0, 330.0, 30.0, 75.0),  # pole on the upper terrace plaza
-    ("E", (222.0, 103.0), 10.0, 110.0, 20.0, 65.0),  # pole where the south mall meets the quad
+    ("A", (67.0, 192.0), 8.0, 20.0, 20.0, 110.0),     # pole at the west wing's north-east corner
+    ("B", (247.0, 146.0), 12.0, 170.0, 20.0, 110.0),  # corner of the central tower
+    ("C", (318.0, 196.0), 8.0, 160.0, 25.0, 110.0),    # pole at the foot of the ramp and the wall
+    ("D", (428.0, 253.0), 10.0, 330.0, 30.0, 110.0),  # pole on the upper terrace plaza
+    ("E", (222.0, 103.0), 10.0, 110.0, 20.0, 110.0),  # pole where the south mall meets the quad
 )
 
 

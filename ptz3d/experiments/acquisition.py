@@ -141,11 +141,11 @@ def run(out: Path, scene_file: str | Path = CAMPUS, steps: int = 1000, n_targets
 # --------------------------------------------------------------------------
 
 def table_i(rows) -> str:
-    lines = ["| cameras | objective | pans (deg) | coverage of visible cells | Max-ALUL (cells) | search |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| cameras | visible ROI | objective | pans (deg) | coverage of visible cells | Max-ALUL (cells) | search |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         for objective, s in r["static"].items():
-            lines.append(f"| {r['cameras']} | {'max TVA' if objective == 'tva' else 'min Max-ALUL'} | "
+            lines.append(f"| {r['cameras']} | {100 * r['visible_fraction']:.1f} % | {'max TVA' if objective == 'tva' else 'min Max-ALUL'} | "
                          f"{'; '.join(f'{p:g}' for p in s['pans_deg'])} | {100 * s['coverage_of_visible']:.2f} % | "
                          f"{s['max_alul_cells']:.4f} | {s['search']} |")
     return "\n".join(lines)
@@ -231,8 +231,8 @@ def write_outputs(out: Path, rows, **settings) -> None:
         corr_lines.append(f"| {name} | {c['configurations']} | {_fmt(c['max_alul'])} | {_fmt(c['tva'])} |")
     text = "\n\n".join([
         "# Target acquisition (Veluchamy & Anderson)",
-        "Settings: " + ", ".join(f"{k} {v}" for k, v in settings.items()) + f"; visible ROI {100 * rows[0]['visible_fraction']:.1f} %"
-        f" of {rows[0]['roi_cells']} cells (camera set {rows[0]['cameras']}).",
+        "Settings: " + ", ".join(f"{k} {v}" for k, v in settings.items()) + f"; {rows[0]['roi_cells']} ROI cells. "
+        "The visible ROI is what some camera of the set sees at some pan.",
         "## Table I: static pans\n\n" + table_i(rows),
         "## Table II: mean time steps to acquire and to track, static pans\n\n" + table_ii(rows),
         table_dynamic(rows, "mean_steps_to_acquire", "## Table III: mean time steps to acquire targets"),
