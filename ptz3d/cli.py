@@ -135,15 +135,26 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     scene = _load(args.file)
     grid, vis = _prepare(scene, args.rho_min)
-    ev = evaluate_coverage(scene, grid, covered_samples(scene.cameras, grid, vis))
+    cov = covered_samples(scene.cameras, grid, vis)
+    ev = evaluate_coverage(scene, grid, cov)
+    doc = ev.to_dict()
+    if scene.roi_mask is not None:
+        # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
+        from ptz3d.terrain import roi_mask
+
+        in_roi = roi_mask(scene, grid)[grid.ground]
+        doc |= {"roi_samples": int(in_roi.sum()),
+                "roi_coverage": float((cov.counts[in_roi] > 0).mean()) if in_roi.any() else 0.0}
     if args.json:
-        _print_json(ev.to_dict())
+        _print_json(doc)
         return 0
     from rich.table import Table
 
     con = _console()
     con.print(f"[bold]{scene.name}[/bold]: {ev.samples} ground samples, {len(scene.cameras)} cameras")
     con.print(f"  coverage   {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}")
+    if "roi_coverage" in doc:
+        con.print(f"  region of interest {100 * doc['roi_coverage']:6.2f} % of its {doc['roi_samples']} samples covered")
     if ev.targets:
         con.print(f"  targets    {100 * ev.target_coverage:6.2f} % covered, {ev.target_successes}/{ev.targets} succeed (>= {100 * defaults.TARGET_SUCCESS:.0f} % of a disk)")
     if ev.pedestrians:

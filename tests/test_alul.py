@@ -150,3 +150,17 @@ def test_acquisition_experiment_refuses_unknown_cameras(tmp_path, capsys):
 
     assert main(["experiment", "acquisition", "--sets", "AX", "-o", str(tmp_path / "x")]) == 2
     assert "--sets" in capsys.readouterr().err
+
+
+def test_evaluate_reports_the_region_of_interest_as_alul_sees_it(capsys):
+    import json
+
+    from ptz3d.cli import main
+
+    assert main(["evaluate", str(CAMPUS), "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert main(["alul", str(CAMPUS), "--json"]) == 0
+    al = json.loads(capsys.readouterr().out)
+    assert ev["roi_samples"] == al["roi_cells"] == 1708
+    assert ev["roi_coverage"] == pytest.approx(al["covered_fraction"])
+    assert ev["roi_coverage"] > ev["coverage"]  # the cameras look at the ROI, not at the whole map
