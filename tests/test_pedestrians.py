@@ -269,3 +269,20 @@ def test_pedestrian_scene_assets_are_what_the_tool_writes(tmp_path):
                    check=True, capture_output=True)
     for name in ("pedestrians_static.toml", "pedestrians_crowd_100.toml", "street_line.toml", "street_circle.toml"):
         assert (tmp_path / name).read_text() == (root / "assets" / name).read_text(), name
+
+
+def test_recover_restarts_only_gain_and_keep_the_following_cameras():
+    from ptz3d.experiments.pedestrian_scenes import static_scene
+
+    scene = static_scene()
+    start = solve(Problem.from_scene(scene), "pq-vpf", iterations=20, seed=0)
+    problem = Problem.from_scene(scene.with_cameras(start.cameras))
+    plain = solve(problem, "pq-vpf", init="current", iterations=0, pedestrian_iterations=10)
+    again = solve(problem, "pq-vpf", init="current", iterations=0, pedestrian_iterations=10, recover_restarts=2,
+                  recover_iterations=10)
+    assert again.evaluation.rho >= plain.evaluation.rho
+    following = {r["camera"] for r in plain.extra["pedestrians"] if r["camera"]}
+    assert following
+    for a, b in zip(plain.cameras, again.cameras):
+        if a.name in following:
+            assert a == b  # held: the pedestrians keep their views

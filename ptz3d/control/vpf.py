@@ -126,6 +126,12 @@ class VPFOptions(CommonOptions):
     follow_margin : float
         A following camera zooms no further than keeps its pedestrians' boxes
         within this fraction of the half image (room for the next step).
+    recover_restarts : int
+        After the pedestrian stage, re-run the scene stage this many times
+        from seeded random starts with the following cameras held, keeping the
+        best (see :meth:`VPFEngine._recover`); 0 (the default) skips it.
+    recover_iterations : int
+        Scene-stage iterations of each of those restarts.
     hold : tuple of camera names
         Cameras the scene stage leaves where they are (pose and zoom), still
         counted in the coverage and the repulsion: a tracker holds the cameras
@@ -157,6 +163,8 @@ class VPFOptions(CommonOptions):
     selection: tuple[tuple[str, str], ...] = ()
     hold: tuple[str, ...] = ()
     follow_margin: float = 0.85
+    recover_restarts: int = 0
+    recover_iterations: int = 50
 
 
 # --------------------------------------------------------------------------
@@ -388,7 +396,35 @@ class VPFEngine:
         extra: dict = {}
         if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
             cams, aims, extra = pedestrian_stage(problem, options, cams, aims, reach, history)
+            if options.recover_restarts > 0:
+                cams = self._recover(problem, options, cams, extra, history)
         return finish(self.name, problem, cams, history, started, options, t, aims=aims.tolist(), **extra)
+
+    def _recover(self, problem: Problem, options: VPFOptions, cams: list[PTZCamera], extra: dict,
+                 history: list[dict]) -> list[PTZCamera]:
+        """Let the cameras that follow nobody cover the scene again, from fresh starts.
+
+        The pedestrian stage turns its following cameras away from the scene and
+        leaves the others where they were. This runs the scene stage again with
+        the following cameras held, from ``recover_restarts`` seeded random
+        starts (alternating ``init`` "scene" and "camera"), and keeps the best
+        by rho, the configuration it started from included: it can only gain.
+        (ptz3d's addition; the paper's Algorithm 2 has no restarts.)
+        """
+        hold = tuple(sorted({r["camera"] for r in extra["pedestrians"] if r["camera"] is not None}))
+        if not hold:
+            return cams
+        here = dataclasses.replace(problem, scene=problem.scene.with_cameras(cams))
+        best, score = cams, here.evaluate(cams).rho
+        for k in range(options.recover_restarts):
+            again = dataclasses.replace(options, init=("scene", "camera")[k % 2], seed=options.seed + 1 + k, hold=hold,
+                                        iterations=options.recover_iterations, pedestrian_iterations=0,
+                                        recover_restarts=0)
+            r = self.solve(here, again)
+            if r.evaluation.rho > score:
+                best, score = list(r.cameras), r.evaluation.rho
+        history.append(history_entry(problem, options.iterations, best, float("nan"), stage="recover"))
+        return best
 
 
 # --------------------------------------------------------------------------

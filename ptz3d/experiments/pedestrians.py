@@ -67,7 +67,9 @@ def run_static(scene_iterations: int = 150, pedestrian_iterations: int = 50, see
     results = {STATIC_METHODS[0]: (start.cameras, time.perf_counter() - t0)}
     from_start = Problem.from_scene(scene.with_cameras(start.cameras))
     runs = {
-        STATIC_METHODS[1]: ("pq-vpf", dict(init="current", iterations=0, pedestrian_iterations=pedestrian_iterations)),
+        # The scene stage already ran (the start); the free cameras then re-cover the scene from 4 restarts.
+        STATIC_METHODS[1]: ("pq-vpf", dict(init="current", iterations=0, pedestrian_iterations=pedestrian_iterations,
+                                           recover_restarts=4)),
         STATIC_METHODS[2]: ("vsntmt", dict(iterations=pedestrian_iterations)),
         STATIC_METHODS[3]: ("csdvsn", dict(iterations=pedestrian_iterations)),
     }
