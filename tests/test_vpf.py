@@ -157,3 +157,18 @@ def test_rotational_steps_by_the_signs_of_the_push():
     # B is pushed along +x, +y; at pan 0 that is outward and toward increasing pan.
     assert math.degrees(r.cameras[1].pan) == pytest.approx(5.0)
     assert math.degrees(r.cameras[1].tilt) == pytest.approx(88.0)
+
+
+def test_visible_start_puts_every_particle_where_its_camera_sees(small_buildings):
+    from ptz3d.control.vpf import VPFOptions, initial_aims
+
+    problem = small_buildings
+    options = VPFOptions(init="visible", seed=4)
+    aims = initial_aims(problem, options)
+    pts = problem.grid.points[:, :2]
+    for cam, aim in zip(problem.cameras, aims):
+        seen = pts[problem.visibility(cam).indices(problem.grid)]
+        assert np.min(np.hypot(*(seen - aim).T)) < 1e-9  # a visible sample itself
+        d = float(np.hypot(*(aim - np.asarray(cam.position[:2]))))
+        assert options.init_radius[0] <= d <= options.init_radius[1]
+    np.testing.assert_array_equal(aims, initial_aims(problem, options))  # seeded

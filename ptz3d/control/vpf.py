@@ -87,12 +87,15 @@ class VPFOptions(CommonOptions):
         Weights of the layout and target terms of Q_s (2026 eq. 12) in the ``pq`` potential.
     smooth_sigma : float
         Low-pass of the ``spm`` potential, metres (ICME: "processed by Gaussian low-pass filtering").
-    init : "scene", "camera" or "current"
+    init : "scene", "camera", "visible" or "current"
         Where the particles start. Both papers distribute them at random
         ("virtual particles are randomly distributed in the target scene"):
         "scene" draws them uniformly over the ROI (seeded), pulled within each
         camera's reach; "camera" draws them within ``init_radius`` of their
-        camera; "current" starts from the cameras' current aim points.
+        camera; "visible" draws each at a ground sample within ``init_radius``
+        that its camera has a line of sight to (so no particle starts behind a
+        wall or outside the ROI); "current" starts from the cameras' current
+        aim points.
     init_radius : (float, float)
         Inner and outer horizontal distance of the "camera" start, metres.
     repel : "aim" or "centroid"
@@ -151,7 +154,7 @@ class VPFOptions(CommonOptions):
     alpha_sb: float = defaults.ALPHA_SB
     alpha_st: float = defaults.ALPHA_ST
     smooth_sigma: float = defaults.SPM_SIGMA
-    init: Literal["scene", "camera", "current"] = "camera"
+    init: Literal["scene", "camera", "visible", "current"] = "camera"
     init_radius: tuple[float, float] = (5.0, 25.0)
     keep_best: bool = True
     repel: Literal["aim", "centroid"] = "centroid"
@@ -228,6 +231,20 @@ def initial_aims(problem: Problem, options: VPFOptions) -> np.ndarray:
         r = np.sqrt(rng.uniform(lo * lo, hi * hi, len(centres)))  # uniform over the annulus
         a = rng.uniform(0.0, 2.0 * np.pi, len(centres))
         return centres + r[:, None] * np.column_stack([np.cos(a), np.sin(a)])
+    if options.init == "visible":
+        # Like "camera", but only at samples in the camera's line of sight: a particle
+        # behind a wall covers nothing and feels no gravity.
+        rng = np.random.default_rng(options.seed)
+        lo, hi = options.init_radius
+        pts = problem.grid.points[:, :2]
+        aims = []
+        for cam, c in zip(problem.cameras, centres):
+            idx = problem.visibility(cam).indices(problem.grid)
+            d = np.hypot(*(pts[idx] - c).T) if len(idx) else np.zeros(0)
+            ring = idx[(d >= lo) & (d <= hi)]
+            pool = ring if len(ring) else idx
+            aims.append(pts[rng.choice(pool)] if len(pool) else c)
+        return np.array(aims, dtype=float).reshape(-1, 2)
     aims = []
     for cam in problem.cameras:
         p = cam.aim_point()
