@@ -77,9 +77,8 @@ def _coloured(m: trimesh.Trimesh, colour) -> trimesh.Trimesh:
 
 def _cells(grid: "GroundGrid", xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Row and column of the grid cell containing each point ``(m, 2+)``, clipped to the ROI."""
-    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
-    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
-    return r, c
+    r, c = grid.cell_of(xy[:, :2])
+    return np.clip(r, 0, len(grid.ys) - 1), np.clip(c, 0, len(grid.xs) - 1)
 
 
 def pedestrian_ground(scene: Scene, mesh: trimesh.Trimesh | None, pedestrians: Sequence[Pedestrian] | None = None,
