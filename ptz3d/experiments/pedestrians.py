@@ -31,6 +31,7 @@ import numpy as np
 from ptz3d.control import Problem, solve
 from ptz3d.experiments.pedestrian_scenes import crowd_scene, static_scene, street_scene
 from ptz3d.io import atomic_write_text
+from ptz3d.pedestrians import best_cameras
 
 PARTS = ("static", "crowds", "tracking")
 # The methods of the static table, in order: the scene-only start, then the pedestrian methods from it.
@@ -48,10 +49,7 @@ def _csv(rows: list[dict]) -> str:
 
 def _best(problem: Problem, cams) -> tuple[np.ndarray, np.ndarray]:
     """Each pedestrian's best camera index (-1 if none) and its Q_p, one rule for every method."""
-    q = problem.pedestrian_views(cams).quality
-    best = q.argmax(axis=0) if len(cams) else np.full(q.shape[1], -1)
-    value = q.max(axis=0, initial=0.0)
-    return np.where(value > 0, best, -1), value
+    return best_cameras(problem.pedestrian_views(cams).quality)
 
 
 # --------------------------------------------------------------------------
