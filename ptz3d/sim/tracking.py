@@ -100,8 +100,8 @@ def track(scene: Scene, options: TrackOptions, progress: Callable[[int, int], No
         cams = tuple(result.cameras)
         rows = result.extra.get("pedestrians", [])
         selection = tuple((r["name"], r["camera"]) for r in rows if r["camera"] is not None)
-        final = dataclasses.replace(problem, scene=problem.scene.with_cameras(cams))
-        steps.append(step_record(k, t, cams, rows, visible_at_all(final), result.evaluation.coverage))
+        # Reachability depends on where the cameras stand, not where they point.
+        steps.append(step_record(k, t, cams, rows, visible_at_all(problem), result.evaluation.coverage))
         cam_history.append(cams)
         ped_history.append(peds)
         if progress is not None:
