@@ -60,6 +60,16 @@ def _print_json(obj) -> None:
     print(json.dumps(to_jsonable(obj), indent=2))
 
 
+def _save_png(image, path: Path) -> None:
+    """Write an image array as PNG, atomically."""
+    from PIL import Image
+
+    from ptz3d.io import atomic_path
+
+    with atomic_path(path) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
+
+
 def _console():
     from rich.console import Console
 
@@ -339,7 +349,6 @@ def cameras_from_result(scene, path: str):
 
 def cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
-    from PIL import Image
 
     from ptz3d.io import atomic_path
     from ptz3d.render import RenderError, render_views
@@ -356,15 +365,13 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)
     for view in views:
-        with atomic_path(out / f"{view.camera}.png") as tmp:
-            Image.fromarray(view.color).save(tmp, format="PNG")
+        _save_png(view.color, out / f"{view.camera}.png")
         if view.depth is not None:
             with atomic_path(out / f"{view.camera}.depth.npy") as tmp:
                 with open(tmp, "wb") as fh:
                     np.save(fh, view.depth)
         if view.segmentation is not None:
-            with atomic_path(out / f"{view.camera}.seg.png") as tmp:
-                Image.fromarray(view.segmentation).save(tmp, format="PNG")
+            _save_png(view.segmentation, out / f"{view.camera}.seg.png")
     print(f"rendered {len(views)} views with {views[0].backend} into {out}/ ({', '.join(v.camera for v in views)})")
     if args.segmentation:
         from ptz3d.render.views import LABELS

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.cli import UsageError, _console, _load, _mesh, cameras_from_result
+from ptz3d.cli import UsageError, _console, _load, _mesh, _save_png, cameras_from_result
 
 
 class Pose(NamedTuple):
@@ -120,15 +120,6 @@ def _size(text: str) -> tuple[int, int]:
     if w < 1 or h < 1:
         raise argparse.ArgumentTypeError(f"{text!r} has a side below 1 pixel")
     return w, h
-
-
-def _save_png(image: np.ndarray, path: Path) -> None:
-    from PIL import Image
-
-    from ptz3d.io import atomic_path
-
-    with atomic_path(path) as tmp:
-        Image.fromarray(image).save(tmp, format="PNG")
 
 
 # --------------------------------------------------------------------------
