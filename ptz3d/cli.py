@@ -15,10 +15,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ptz3d import __version__, defaults
-
-
-class UsageError(Exception):
-    """A bad command-line value; its text is the one line shown to the user."""
+from ptz3d.errors import BudgetError, MeshError, RenderError, SceneError, UsageError
 
 
 def _load(path: str):
@@ -29,8 +26,7 @@ def _load(path: str):
 
 def _mesh(scene):
     """The scene's occluder mesh; a mesh file that cannot be used is a scene error."""
-    from ptz3d.io import SceneError
-    from ptz3d.mesh import MeshError, scene_mesh
+    from ptz3d.mesh import scene_mesh
 
     try:
         return scene_mesh(scene)
@@ -194,7 +190,6 @@ def cmd_plot(args: argparse.Namespace) -> int:
     elif args.layer == "quality":
         fig = viz.quality_figure(scene, grid, cov)
     elif args.layer == "overview":
-        from ptz3d.render import RenderError
         from ptz3d.render.views import render_overview
 
         try:
@@ -351,7 +346,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ptz3d.io import atomic_path
-    from ptz3d.render import RenderError, render_views
+    from ptz3d.render import render_views
 
     scene = _load(args.file)
     cams = cameras_from_result(scene, args.result) if args.result else list(scene.cameras)
@@ -512,7 +507,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _bench_render(args: argparse.Namespace) -> int:
     from ptz3d.bench_render import run_render_benchmark
-    from ptz3d.render import RenderError
 
     con = _console()
     try:
@@ -669,12 +663,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ptz3d.io import SceneError
-
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError) as err:
+    except (SceneError, BudgetError, UsageError) as err:
         print(f"ptz3d: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:

@@ -23,7 +23,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.cli import UsageError, _console, _load, _mesh, _save_png, cameras_from_result
+from ptz3d.errors import RenderError, UsageError
+from ptz3d.cli import _console, _load, _mesh, _save_png, cameras_from_result
 
 
 class Pose(NamedTuple):
@@ -127,7 +128,6 @@ def _size(text: str) -> tuple[int, int]:
 # --------------------------------------------------------------------------
 
 def cmd_pano_render(args: argparse.Namespace) -> int:
-    from ptz3d.render import RenderError
     from ptz3d.render.views import render_panorama
 
     scene = _load(args.file)

@@ -190,7 +190,7 @@ def check_cameras(scene: Scene, grid: GroundGrid) -> None:
     The scene file's own check knows only box buildings; this one also sees the
     buildings of a mesh (its heightmap). Raises :class:`ptz3d.io.SceneError`.
     """
-    from ptz3d.io import SceneError
+    from ptz3d.errors import SceneError
 
     if not scene.cameras:
         return

@@ -25,22 +25,11 @@ import numpy as np
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
+from ptz3d.errors import RasterError, SceneError
 from ptz3d.scene import Building, Pedestrian, Scene, Target
-from ptz3d.terrain import RasterError, grid_shape, load_heightmap, load_roi_mask
+from ptz3d.terrain import grid_shape, load_heightmap, load_roi_mask
 
 SCHEMA_VERSION = 1
-
-
-class SceneError(ValueError):
-    """A bad scene file: ``str(err)`` is ``"<file>: <field>: <problem>; <fix>"``."""
-
-    def __init__(self, path: str | Path | None, field: str, problem: str):
-        self.path = str(path) if path is not None else "<scene>"
-        self.field = field
-        self.problem = problem
-        text = f"{self.path}: {field}: {problem}" if field else f"{self.path}: {problem}"
-        # One line, whatever a key or value in the file holds.
-        super().__init__(text.replace("\r", "\\r").replace("\n", "\\n"))
 
 
 # --------------------------------------------------------------------------

@@ -14,8 +14,9 @@ import numpy as np
 import trimesh
 
 from ptz3d import defaults
+from ptz3d.errors import MeshError, RasterError
 from ptz3d.scene import Building, Scene
-from ptz3d.terrain import RasterError, heightmap_mesh, load_heightmap
+from ptz3d.terrain import heightmap_mesh, load_heightmap
 
 # A scene mesh spans between these, metres (after units); beyond, the units are wrong.
 MESH_EXTENT = (1.0, 50_000.0)
@@ -31,10 +32,6 @@ def box_mesh(building: Building) -> trimesh.Trimesh:
     lx, ly, lz = building.size
     x0, y0 = building.corner
     return trimesh.creation.box(extents=(lx, ly, lz), transform=trimesh.transformations.translation_matrix((x0 + lx / 2, y0 + ly / 2, lz / 2)))
-
-
-class MeshError(ValueError):
-    """A mesh file that cannot be used; the text says why."""
 
 
 def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:

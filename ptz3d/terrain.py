@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import trimesh
 
+from ptz3d.errors import RasterError
+
 if TYPE_CHECKING:  # only for annotations: terrain sits below the grid
     from ptz3d.grid import GroundGrid
     from ptz3d.scene import Scene
@@ -43,10 +45,6 @@ GREY_MODES = ("L", "I;16", "I;16B", "I;16L", "I")
 MASK_MODES = ("1", *GREY_MODES)
 _MODE_TEXT = {"RGB": "colour", "RGBA": "colour", "P": "palette (colour)", "LA": "greyscale + alpha",
               "PA": "palette + alpha", "CMYK": "colour", "YCbCr": "colour", "F": "32-bit float"}
-
-
-class RasterError(ValueError):
-    """A heightmap or mask file that cannot be used; the text names the file, the problem and the fix."""
 
 
 # --------------------------------------------------------------------------

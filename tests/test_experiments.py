@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from ptz3d.cli import UsageError
+from ptz3d.errors import UsageError
 from ptz3d.control import CONTROLLERS, Problem, solve
 from ptz3d.experiments import scene_coverage as sc
 from ptz3d.experiments.protocol import protocol_scene

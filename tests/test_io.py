@@ -18,7 +18,8 @@ from typing import Any, Callable
 import pytest
 
 from ptz3d.experiments.protocol import protocol_scene
-from ptz3d.io import SceneError, read_scene, write_scene
+from ptz3d.errors import SceneError
+from ptz3d.io import read_scene, write_scene
 from ptz3d.scene import Scene
 
 ASSET = Path(__file__).resolve().parents[1] / "assets" / "sample_plaza.toml"

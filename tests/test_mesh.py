@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from ptz3d.mesh import MeshError, box_mesh, load_mesh, scene_mesh
+from ptz3d.errors import MeshError
+from ptz3d.mesh import box_mesh, load_mesh, scene_mesh
 from ptz3d.scene import Building, Scene
 
 

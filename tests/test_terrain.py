@@ -17,7 +17,8 @@ from PIL import Image
 from ptz3d.grid import make_grid
 from ptz3d.mesh import raycasting_scene, scene_mesh
 from ptz3d.scene import Scene
-from ptz3d.terrain import (RasterError, grid_shape, heightmap_mesh, load_heightmap, load_roi_mask, roi_mask,
+from ptz3d.errors import RasterError
+from ptz3d.terrain import (grid_shape, heightmap_mesh, load_heightmap, load_roi_mask, roi_mask,
                            write_png)
 
 # A 3 x 2 heightmap as a file holds it: row 0 is the north edge.

@@ -248,7 +248,7 @@ def write_outputs(out: Path, rows, **settings) -> None:
 def cmd_experiment_acquisition(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
-    from ptz3d.cli import UsageError
+    from ptz3d.errors import UsageError
 
     sets = tuple(s.strip().upper() for s in args.sets.split(",") if s.strip())
     if not sets or any(not s or any(ch not in "ABCDE" for ch in s) for s in sets):

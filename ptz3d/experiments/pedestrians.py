@@ -300,7 +300,7 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
 
 
 def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
-    from ptz3d.cli import UsageError
+    from ptz3d.errors import UsageError
 
     parts = [p.strip() for p in args.parts.split(",") if p.strip()]
     bad = [p for p in parts if p not in PARTS]

@@ -690,7 +690,8 @@ def _names(text: str) -> list[str]:
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     """Handler of ``ptz3d experiment``; bad values raise ``ptz3d.cli.UsageError`` (one line)."""
-    from ptz3d.cli import UsageError, parse_options
+    from ptz3d.cli import parse_options
+    from ptz3d.errors import UsageError
 
     method_options: dict[str, dict[str, Any]] = {}
     for key, value in parse_options(args.set).items():

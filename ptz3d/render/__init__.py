@@ -11,6 +11,6 @@ platform from ``PYOPENGL_PLATFORM`` when it is first imported, so this module
 sets it then and imports pyrender lazily.
 """
 
-from ptz3d.render.views import RenderError, View, render_views
+from ptz3d.render.views import View, render_views
 
-__all__ = ["RenderError", "View", "render_views"]
+__all__ = ["View", "render_views"]

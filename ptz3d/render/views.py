@@ -10,6 +10,7 @@ import numpy as np
 import trimesh
 
 from ptz3d.camera import PTZCamera
+from ptz3d.errors import RenderError
 from ptz3d.scene import Pedestrian, Scene
 
 if TYPE_CHECKING:
@@ -21,10 +22,6 @@ BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
 GROUND_COLOUR = (150, 150, 140, 255)
 BUILDING_COLOUR = (170, 120, 95, 255)
 SKY_COLOUR = (200, 220, 240)
-
-
-class RenderError(RuntimeError):
-    """No offscreen OpenGL platform works on this machine; the text says what was tried."""
 
 
 class View(NamedTuple):

@@ -1,0 +1,36 @@
+"""ptz3d.errors: one module for every exception a user sees."""
+
+import pytest
+
+from ptz3d import errors
+from ptz3d.errors import BudgetError, MeshError, RasterError, RenderError, SceneError, UsageError
+
+
+@pytest.mark.parametrize("cls, base", [
+    (SceneError, ValueError), (BudgetError, ValueError), (MeshError, ValueError),
+    (RasterError, ValueError), (RenderError, RuntimeError), (UsageError, Exception),
+])
+def test_bases(cls, base):
+    assert issubclass(cls, base)
+    assert cls.__module__ == "ptz3d.errors"
+
+
+def test_scene_error_is_file_field_problem_on_one_line():
+    err = SceneError("a.toml", "cameras[0].name", "bad\nname; fix it")
+    assert str(err) == "a.toml: cameras[0].name: bad\\nname; fix it"
+    assert (err.path, err.field) == ("a.toml", "cameras[0].name")
+    assert str(SceneError(None, "", "empty; write one")) == "<scene>: empty; write one"
+
+
+def test_budget_error_is_one_line():
+    assert str(BudgetError("rays: 36 GiB\nover 4 GiB; raise interval")) == "rays: 36 GiB\\nover 4 GiB; raise interval"
+
+
+def test_errors_module_imports_nothing_from_ptz3d():
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(errors.__file__).read_text())
+    names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    assert not [n for n in names if n == "ptz3d" or n.startswith("ptz3d.")]
