@@ -9,7 +9,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.coverage import Coverage, covered_samples
 from ptz3d.grid import GroundGrid, make_grid
 from ptz3d.errors import SceneError
-from ptz3d.io import read_scene, write_scene
+from ptz3d.files.scene_file import read_scene, write_scene
 from ptz3d.scene import Building, Pedestrian, Scene, Target
 from ptz3d.visibility import Visibility
 

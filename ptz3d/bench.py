@@ -220,9 +220,9 @@ def run_acquisition_benchmark(steps: int = 1000, reference_steps: int = 10, seed
     from ptz3d.alul import UnmonitoredTime
     from ptz3d.coverage import covered_by_camera
     from ptz3d.experiments.acquisition import CAMPUS
-    from ptz3d.io import read_scene
+    from ptz3d.files.rasters import roi_mask
+    from ptz3d.files.scene_file import read_scene
     from ptz3d.sim.acquisition import run_benchmark
-    from ptz3d.terrain import roi_mask
 
     scene = read_scene(CAMPUS)
     problem = Problem.from_scene(scene)

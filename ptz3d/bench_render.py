@@ -24,7 +24,7 @@ from typing import Any
 
 from ptz3d.bench import _median_ms, run_extraction_benchmark
 from ptz3d.grid import make_grid
-from ptz3d.io import read_scene
+from ptz3d.files.scene_file import read_scene
 from ptz3d.mesh import scene_mesh
 from ptz3d.visibility import Visibility
 

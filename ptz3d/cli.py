@@ -19,7 +19,7 @@ from ptz3d.errors import BudgetError, MeshError, RenderError, SceneError, UsageE
 
 
 def _load(path: str):
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
 
     return read_scene(path)
 
@@ -51,7 +51,7 @@ def _prepare(scene, rho_min: float):
 
 
 def _print_json(obj) -> None:
-    from ptz3d.io import to_jsonable
+    from ptz3d.files.results import to_jsonable
 
     print(json.dumps(to_jsonable(obj), indent=2))
 
@@ -60,7 +60,7 @@ def _save_png(image, path: Path) -> None:
     """Write an image array as PNG, atomically."""
     from PIL import Image
 
-    from ptz3d.io import atomic_path
+    from ptz3d.files.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         Image.fromarray(image).save(tmp, format="PNG")
@@ -78,7 +78,7 @@ def _console():
 
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     from ptz3d.experiments.protocol import protocol_scene
-    from ptz3d.io import write_scene
+    from ptz3d.files.scene_file import write_scene
 
     if args.cameras < 0:
         raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
@@ -146,7 +146,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     doc = ev.to_dict()
     if scene.roi_mask is not None:
         # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
-        from ptz3d.terrain import roi_mask
+        from ptz3d.files.rasters import roi_mask
 
         in_roi = roi_mask(scene, grid)[grid.ground]
         doc |= {"roi_samples": int(in_roi.sum()),
@@ -254,7 +254,8 @@ def versions() -> dict:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
-    from ptz3d.io import atomic_write_text, to_jsonable, write_scene
+    from ptz3d.files.results import to_jsonable, write_result
+    from ptz3d.files.scene_file import write_scene
 
     scene = _load(args.file)
     options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
@@ -265,7 +266,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.output:
         out = Path(args.output)
         solved = scene.with_cameras(result.cameras)
-        atomic_write_text(out / "result.json", json.dumps(doc, indent=2) + "\n")
+        write_result(out / "result.json", doc)
         write_scene(solved, out / "scene.toml")
         fig = viz.coverage_figure(solved, problem.grid, problem.coverage(result.cameras), f"{scene.name}: {args.method}")
         viz.save_figure(fig, out / "map.png")
@@ -287,7 +288,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from ptz3d import viz
-    from ptz3d.io import atomic_write_text
+    from ptz3d.files.atomic import atomic_write_text
 
     scene = _load(args.file)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -325,27 +326,19 @@ def compare_table(rows: list[dict]) -> str:
 
 
 def cameras_from_result(scene, path: str):
-    """The scene's cameras with the pan, tilt and zoom a ``result.json`` gives them (by name)."""
-    import math
+    """The scene's cameras with the pan, tilt and zoom of ``--result``; a bad file is a usage error."""
+    from ptz3d.files.results import cameras_from_result as read
 
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-        rows = {c["name"]: c for c in doc["cameras"]}
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise UsageError(f"--result: {path}: not a ptz3d result.json ({type(err).__name__}); give the file `ptz3d solve -o` wrote") from None
-    cams = []
-    for cam in scene.cameras:
-        if cam.name not in rows:
-            raise UsageError(f"--result: {path}: no camera {cam.name!r}; give the result of a solve of this scene")
-        r = rows[cam.name]
-        cams.append(cam.with_ptz(pan=math.radians(r["pan"]), tilt=math.radians(r["tilt"]), zoom=float(r["zoom"])))
-    return cams
+        return read(scene, path)
+    except SceneError as err:
+        raise UsageError(f"--result: {err}") from None
 
 
 def cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ptz3d.io import atomic_path
+    from ptz3d.files.atomic import atomic_path
     from ptz3d.render import render_views
 
     scene = _load(args.file)
@@ -381,7 +374,7 @@ def cmd_alul(args: argparse.Namespace) -> int:
     from ptz3d.alul import uncovered_regions
     from ptz3d.control import Problem
     from ptz3d.sim.acquisition import pan_masks, visible_cells
-    from ptz3d.terrain import roi_mask
+    from ptz3d.files.rasters import roi_mask
 
     scene = _load(args.file)
     cams = cameras_from_result(scene, args.result) if args.result else list(scene.cameras)

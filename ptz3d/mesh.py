@@ -15,8 +15,9 @@ import trimesh
 
 from ptz3d import defaults
 from ptz3d.errors import MeshError, RasterError
+from ptz3d.files.rasters import load_heightmap
 from ptz3d.scene import Building, Scene
-from ptz3d.terrain import heightmap_mesh, load_heightmap
+from ptz3d.terrain import heightmap_mesh
 
 # A scene mesh spans between these, metres (after units); beyond, the units are wrong.
 MESH_EXTENT = (1.0, 50_000.0)

@@ -24,7 +24,8 @@ import numpy as np
 import trimesh
 
 from ptz3d.camera import PTZCamera
-from ptz3d.io import atomic_path, write_scene
+from ptz3d.files.atomic import atomic_path
+from ptz3d.files.scene_file import write_scene
 from ptz3d.mesh import Y_UP_TO_Z_UP
 from ptz3d.scene import Pedestrian, Scene
 

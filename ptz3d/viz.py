@@ -22,7 +22,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon
 from ptz3d.coverage import Coverage
 from ptz3d.grid import GroundGrid
-from ptz3d.io import atomic_path
+from ptz3d.files.atomic import atomic_path
 from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality
 from ptz3d.scene import Scene
 from ptz3d.visibility import Visibility

@@ -38,7 +38,7 @@ def horizontal(x: float = 0.0, zoom: float = 2.0) -> PTZCamera:
 
 @pytest.fixture(scope="module")
 def intersection():
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
 
     scene = read_scene(ASSET)
     return scene, scene_mesh(scene)

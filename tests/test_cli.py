@@ -13,7 +13,7 @@ import pytest
 from ptz3d.cli import main
 from ptz3d.experiments.protocol import KINDS
 from ptz3d.grid import make_grid
-from ptz3d.io import read_scene
+from ptz3d.files.scene_file import read_scene
 
 ASSET = Path(__file__).resolve().parents[1] / "assets" / "sample_plaza.toml"
 SCRIPT = Path(sys.executable).parent / "ptz3d"

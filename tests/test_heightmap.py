@@ -9,7 +9,7 @@ import trimesh
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem
-from ptz3d.io import write_scene
+from ptz3d.files.scene_file import write_scene
 from ptz3d.mesh import heightmap, load_mesh
 from ptz3d.scene import Scene
 
@@ -71,7 +71,7 @@ def test_building_that_runs_off_the_grid_is_an_obstacle():
 
 
 def test_sample_intersection_asset():
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
 
     scene = read_scene(Path(__file__).resolve().parents[1] / "assets" / "intersection.toml")
     p = Problem.from_scene(scene)
@@ -95,7 +95,7 @@ def test_mesh_scene_grid_and_coverage(tmp_path):
     trimesh.util.concatenate([plane(60.0), box((40, 40, 0), (10, 10, 12))]).export(path)
     cam = PTZCamera("C1", (20.0, 20.0, 10.0))
     scene_file = write_scene(Scene("m", (60.0, 60.0), 0.25, cameras=(cam,), mesh=path), tmp_path / "s.toml")
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
 
     p = Problem.from_scene(read_scene(scene_file))
     assert p.grid.building.sum() == 40 * 40

@@ -142,7 +142,7 @@ def test_view_extracted_from_a_rendered_panorama_matches_the_direct_render():
     import dataclasses
     from pathlib import Path
 
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
     from ptz3d.render.panorama import extract_view, pinhole_of
     from ptz3d.render.views import render_panorama
 

@@ -18,8 +18,8 @@ from ptz3d.grid import make_grid
 from ptz3d.mesh import raycasting_scene, scene_mesh
 from ptz3d.scene import Scene
 from ptz3d.errors import RasterError
-from ptz3d.terrain import (grid_shape, heightmap_mesh, load_heightmap, load_roi_mask, roi_mask,
-                           write_png)
+from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask, roi_mask, write_png
+from ptz3d.terrain import heightmap_mesh
 
 # A 3 x 2 heightmap as a file holds it: row 0 is the north edge.
 FILE_ROWS = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.25]])
@@ -315,7 +315,7 @@ def test_committed_campus_is_what_the_tool_writes(tmp_path):
 
 
 def test_campus_scene():
-    from ptz3d.io import read_scene
+    from ptz3d.files.scene_file import read_scene
 
     mc = make_campus()
     scene = read_scene(CAMPUS / "campus.toml")

@@ -10,8 +10,8 @@ lowers the SVM threshold to -1 and turns off grouping.
 
 import argparse
 
-from ptz3d.cli import cameras_from_result
-from ptz3d.io import read_scene
+from ptz3d.files.results import cameras_from_result
+from ptz3d.files.scene_file import read_scene
 from ptz3d.mesh import scene_mesh
 from ptz3d.render.detectors import detection_report
 

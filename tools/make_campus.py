@@ -43,9 +43,10 @@ from pathlib import Path
 import numpy as np
 
 from ptz3d.camera import PTZCamera
-from ptz3d.io import atomic_path, atomic_write_text, scene_to_dict, toml_dumps
+from ptz3d.files.atomic import atomic_path, atomic_write_text
+from ptz3d.files.rasters import write_png
+from ptz3d.files.scene_file import scene_to_dict, toml_dumps
 from ptz3d.scene import Scene
-from ptz3d.terrain import write_png
 
 ROOT = Path(__file__).resolve().parents[1]
 NAME = "campus"
@@ -188,8 +189,8 @@ def coverage_report(scene_path: str | Path, pan_step: float = 10.0) -> dict:
     from ptz3d.alul import max_alul
     from ptz3d.control import Problem
     from ptz3d.coverage import covered_samples
-    from ptz3d.io import read_scene
-    from ptz3d.terrain import roi_mask
+    from ptz3d.files.rasters import roi_mask
+    from ptz3d.files.scene_file import read_scene
 
     scene = read_scene(scene_path)
     p = Problem.from_scene(scene)

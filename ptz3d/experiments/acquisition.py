@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ptz3d.io import atomic_write_text
+from ptz3d.files.atomic import atomic_write_text
 
 CAMPUS = Path(__file__).resolve().parents[2] / "assets" / "campus" / "campus.toml"
 TABLE_I_SETS = ("D", "A", "AD", "ACD", "ABCD", "ABCDE")
@@ -48,9 +48,9 @@ def _label(cams: str) -> str:
 
 def _setup(scene_file: str | Path, cams: str, pan_step: float):
     from ptz3d.control import Problem
-    from ptz3d.io import read_scene
+    from ptz3d.files.rasters import roi_mask
+    from ptz3d.files.scene_file import read_scene
     from ptz3d.sim.acquisition import pan_masks
-    from ptz3d.terrain import roi_mask
 
     scene = read_scene(scene_file)
     by_name = {c.name: c for c in scene.cameras}

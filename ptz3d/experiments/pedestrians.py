@@ -30,7 +30,7 @@ import numpy as np
 
 from ptz3d.control import Problem, solve
 from ptz3d.experiments.pedestrian_scenes import crowd_scene, static_scene, street_scene
-from ptz3d.io import atomic_write_text
+from ptz3d.files.atomic import atomic_write_text
 from ptz3d.pedestrians import best_cameras
 
 PARTS = ("static", "crowds", "tracking")
@@ -220,7 +220,7 @@ def figure9(rows: list[dict]):
 def write_track(scene, options, out: Path, animation: bool = True, every: int = 2,
                 progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Run :func:`ptz3d.sim.tracking.track` and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``)."""
-    from ptz3d.io import to_jsonable
+    from ptz3d.files.results import to_jsonable
     from ptz3d.sim.tracking import track
 
     t0 = time.perf_counter()

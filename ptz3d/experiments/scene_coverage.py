@@ -62,7 +62,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.control import CONTROLLERS, Problem, options_for, solve
 from ptz3d.experiments.figures import alpha_sweep_figure, convergence_figure, metric_bars_figure, scene_maps_figure
 from ptz3d.experiments.protocol import KINDS, N_CAMERAS, SIZE, SceneKind, protocol_scene
-from ptz3d.io import atomic_write_text
+from ptz3d.files.atomic import atomic_write_text
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -747,7 +747,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     files = [str(out / n) for n in scene_coverage_files(kinds, args.runtime, args.alpha_sweep)]
     summary = {k: [s._asdict() for s in summarise(rows, k, methods)] for k in kinds}
     if args.json:
-        from ptz3d.io import to_jsonable
+        from ptz3d.files.results import to_jsonable
 
         doc = {"experiment": "scene-coverage", "output": str(out), "kinds": list(kinds), "seeds": args.seeds,
                "methods": list(methods), "iterations": args.iterations, "interval": args.interval,

@@ -19,7 +19,7 @@ from PIL import Image
 
 from ptz3d.camera import footprint_polygon
 from ptz3d.control import Problem
-from ptz3d.io import atomic_path
+from ptz3d.files.atomic import atomic_path
 from ptz3d.sim.tracking import TrackResult
 from ptz3d.viz import draw_scene_outline
 

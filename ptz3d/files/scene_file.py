@@ -1,4 +1,4 @@
-"""Scene files (TOML or JSON, schema v1): read, validate, write; atomic output.
+"""Scene files (TOML or JSON, schema v1): read, validate, write.
 
 The schema is DESIGN.md section 6, plus the heightmap keys of
 :mod:`ptz3d.terrain` (``[scene] heightmap``, ``height_scale``, ``roi_mask``;
@@ -11,23 +11,22 @@ holds radians.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
 import os
-import tempfile
 import tomllib
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import numpy as np
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.errors import RasterError, SceneError
+from ptz3d.files.atomic import atomic_write_text
+from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask
 from ptz3d.scene import Building, Pedestrian, Scene, Target
-from ptz3d.terrain import grid_shape, load_heightmap, load_roi_mask
 
 SCHEMA_VERSION = 1
 
@@ -536,40 +535,3 @@ def toml_dumps(doc: dict[str, Any]) -> str:
             lines += ["", f"[{key}]" if isinstance(value, dict) else f"[[{key}]]"]
             lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
-
-    A reader never sees a half-written file, and a failure leaves nothing behind.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-
-
-def to_jsonable(value: Any) -> Any:
-    """numpy scalars and arrays to plain Python, for ``json.dumps``."""
-    if isinstance(value, dict):
-        return {k: to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
