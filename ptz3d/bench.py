@@ -3,9 +3,9 @@
 Run as ``ptz3d bench``. On a protocol scene (100 m x 100 m, interval 1,
 20 cameras, 3 buildings) it times, as medians over repeats:
 
-* the visibility precomputation (raycasting scene built, every camera's line
-  of sight to every sample within ``R(L_max)``);
-* one evaluation: all cameras' covered sets, coverage and overlap, with the
+* the line of sight one evaluation needs, cast into a fresh cache (the
+  cameras' footprint cells only: nothing is cast up front any more);
+* one evaluation with a warm cache: all cameras' covered sets, coverage and overlap, with the
   footprint-window culling of :func:`~ptz3d.coverage.covered_samples`, and
   the same without culling (every camera tests every sample) as the
   straightforward reference, both measured in this run; their ratio is the
@@ -30,13 +30,12 @@ import numpy as np
 from ptz3d.control import Problem, solve
 from ptz3d.coverage import covered_samples
 from ptz3d.experiments.protocol import protocol_scene
-from ptz3d.grid import make_grid
-from ptz3d.mesh import scene_mesh
 from ptz3d.metrics import coverage_rate, overlap_rate
+from ptz3d.site import Site
 from ptz3d.visibility import Visibility
 
 
-def _median_ms(fn: Callable[[], Any], repeat: int) -> float:
+def median_ms(fn: Callable[[], Any], repeat: int) -> float:
     fn()  # warm-up: imports, caches, allocator
     times = []
     for _ in range(repeat):
@@ -61,36 +60,34 @@ def aimed_cameras(scene, seed: int = 0, reach: float = 30.0):
 def run_benchmark(repeat: int = 50, seed: int = 0, interval: float = 1.0) -> dict[str, Any]:
     """Time the core on one protocol scene; returns a JSON-ready dict (milliseconds)."""
     scene = protocol_scene("buildings", seed, interval=interval)
-    grid = make_grid(scene)
-    mesh = scene_mesh(scene)
-
-    def visibility():
-        v = Visibility(grid, mesh)
-        v.precompute(scene.cameras)
-        return v
-
-    vis = visibility()
+    site = Site.from_scene(scene)
+    grid = site.grid
     out: dict[str, Any] = {
         "scene": scene.name,
         "samples": grid.n_samples,
         "cameras": len(scene.cameras),
         "repeat": repeat,
-        "visibility_ms": _median_ms(visibility, max(5, repeat // 5)),
         "configurations": {},
     }
     for label, cams in (("nadir", list(scene.cameras)), ("aimed", aimed_cameras(scene, seed))):
-        def evaluate(cull: bool, cams=cams):
+        def evaluate(cull: bool, cams=cams, vis=site.visibility):
             cov = covered_samples(cams, grid, vis, cull=cull)
             return coverage_rate(cov), overlap_rate(cov)
 
-        culled = _median_ms(lambda: evaluate(True), repeat)
-        full = _median_ms(lambda: evaluate(False), repeat)
+        def cold():
+            # A fresh cache: the line of sight this configuration needs, cast, then the evaluation.
+            return evaluate(True, vis=Visibility(grid, site.raycaster, site.rho_min))
+
+        culled = median_ms(lambda: evaluate(True), repeat)
+        full = median_ms(lambda: evaluate(False), repeat)
         out["configurations"][label] = {
+            "visibility_ms": median_ms(cold, max(5, repeat // 5)) - culled,
             "evaluation_ms": culled,
             "unculled_ms": full,
             "speedup": full / culled,
             "coverage": evaluate(True)[0],
         }
+    out["visibility_ms"] = max(r["visibility_ms"] for r in out["configurations"].values())
     return out
 
 
@@ -106,7 +103,7 @@ def run_controller_benchmark(method: str = "pq-vpf", intervals=(1.0, 2.0, 3.0, 4
 
         result = run()
         out.append({"method": method, "interval": interval, "samples": int(result.evaluation.samples),
-                    "iterations": result.iterations, "solve_ms": _median_ms(run, repeat),
+                    "iterations": result.iterations, "solve_ms": median_ms(run, repeat),
                     "coverage": result.evaluation.coverage})
     return out
 
@@ -143,7 +140,7 @@ def run_extraction_benchmark(pano: np.ndarray, n_views: int = 20, size=(1280, 96
     except ImportError:
         py360convert = None
 
-    def cold_median_ms(fn: Callable[[], Any]) -> float:
+    def coldmedian_ms(fn: Callable[[], Any]) -> float:
         def clear():
             panorama.clear_caches()
             if py360convert is not None:
@@ -160,14 +157,14 @@ def run_extraction_benchmark(pano: np.ndarray, n_views: int = 20, size=(1280, 96
 
     out: dict[str, Any] = {"pano": [int(pano.shape[1]), int(pano.shape[0])], "size": list(size),
                            "n_views": n_views, "repeat": repeat}
-    out["ptz3d_one_ms"] = cold_median_ms(lambda: panorama.extract_view(pano, views[0]))
-    out["ptz3d_batch_ms"] = cold_median_ms(lambda: panorama.extract_views(pano, views))
+    out["ptz3d_one_ms"] = coldmedian_ms(lambda: panorama.extract_view(pano, views[0]))
+    out["ptz3d_batch_ms"] = coldmedian_ms(lambda: panorama.extract_views(pano, views))
     if py360convert is None:
         out.update(py360convert_one_ms=None, py360convert_batch_ms=None, one_ratio=None, batch_ratio=None)
         return out
     args = [panorama.e2p_kwargs(v) for v in views]
-    out["py360convert_one_ms"] = cold_median_ms(lambda: py360convert.e2p(pano, mode="bilinear", **args[0]))
-    out["py360convert_batch_ms"] = cold_median_ms(lambda: [py360convert.e2p(pano, mode="bilinear", **a) for a in args])
+    out["py360convert_one_ms"] = coldmedian_ms(lambda: py360convert.e2p(pano, mode="bilinear", **args[0]))
+    out["py360convert_batch_ms"] = coldmedian_ms(lambda: [py360convert.e2p(pano, mode="bilinear", **a) for a in args])
     out["one_ratio"] = out["py360convert_one_ms"] / out["ptz3d_one_ms"]
     out["batch_ratio"] = out["py360convert_batch_ms"] / out["ptz3d_batch_ms"]
     return out
@@ -206,8 +203,8 @@ def run_alul_benchmark(size: int = 100, repeat: int = 50, seed: int = 0) -> dict
     from ptz3d.alul import max_alul, uncovered_regions
 
     raster = alul_test_raster(size, seed)
-    ours = _median_ms(lambda: max_alul(raster), repeat)
-    ref = _median_ms(lambda: _alul_per_region_reference(raster), max(3, repeat // 10))
+    ours = median_ms(lambda: max_alul(raster), repeat)
+    ref = median_ms(lambda: _alul_per_region_reference(raster), max(3, repeat // 10))
     return {"size": size, "regions": int(len(uncovered_regions(raster).alul)), "max_alul": max_alul(raster),
             "reference_max_alul": _alul_per_region_reference(raster), "alul_ms": ours, "reference_ms": ref,
             "speedup": ref / ours}
@@ -238,7 +235,7 @@ def run_acquisition_benchmark(steps: int = 1000, reference_steps: int = 10, seed
     def seen_by(cs) -> np.ndarray:
         out = np.zeros(problem.grid.n_samples, dtype=bool)
         for c in cs:
-            out[covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min)] = True
+            out[covered_by_camera(c, problem.grid, problem.visibility, problem.rho_min)] = True
         return out & in_roi
 
     t0 = time.perf_counter()

@@ -22,11 +22,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ptz3d.bench import _median_ms, run_extraction_benchmark
-from ptz3d.grid import make_grid
+from ptz3d.bench import median_ms, run_extraction_benchmark
+from ptz3d.coverage import covered_samples
 from ptz3d.files.scene_file import read_scene
-from ptz3d.mesh import scene_mesh
-from ptz3d.visibility import Visibility
+from ptz3d.site import Site
 
 INTERSECTION = Path(__file__).resolve().parents[1] / "assets" / "intersection.toml"
 
@@ -41,10 +40,9 @@ def run_render_benchmark(repeat: int = 5, pano_width: int = 4096, n_views: int =
     cams = list(scene.cameras)
 
     def prepare():
-        mesh = scene_mesh(scene)
-        grid = make_grid(scene, mesh)
-        Visibility(grid, mesh).precompute(cams)
-        return mesh, grid
+        site = Site.from_scene(scene)
+        covered_samples(cams, site.grid, site.visibility)
+        return site.mesh, site.grid
 
     t0 = time.perf_counter()
     mesh, grid = prepare()
@@ -61,13 +59,13 @@ def run_render_benchmark(repeat: int = 5, pano_width: int = 4096, n_views: int =
         "backend": views[0].backend,
         "repeat": repeat,
         "prepare_first_ms": first_prepare,
-        "prepare_ms": _median_ms(prepare, repeat),
+        "prepare_ms": median_ms(prepare, repeat),
         "all_views_first_ms": first_views,
-        "one_view_ms": _median_ms(lambda: render_views(scene, cams[:1], mesh), repeat),
-        "all_views_ms": _median_ms(lambda: render_views(scene, cams, mesh), repeat),
+        "one_view_ms": median_ms(lambda: render_views(scene, cams[:1], mesh), repeat),
+        "all_views_ms": median_ms(lambda: render_views(scene, cams, mesh), repeat),
         "pano_width": pano_width,
     }
     pano = render_panorama(scene, cams[0], mesh, width=pano_width)
-    out["pano_render_ms"] = _median_ms(lambda: render_panorama(scene, cams[0], mesh, width=pano_width), max(1, repeat // 2))
+    out["pano_render_ms"] = median_ms(lambda: render_panorama(scene, cams[0], mesh, width=pano_width), max(1, repeat // 2))
     out["extraction"] = run_extraction_benchmark(pano.color, n_views=n_views, size=tuple(cams[0].resolution), repeat=repeat)
     return out

@@ -17,14 +17,14 @@ size of the scene.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, corner_rays, in_view, in_view_in_frame, to_camera_frame
 from ptz3d.grid import GroundGrid
-from ptz3d.visibility import CameraVisibility, Visibility
+from ptz3d.visibility import Request, Visibility
 
 
 class Coverage(NamedTuple):
@@ -59,13 +59,6 @@ class Coverage(NamedTuple):
             counts = np.zeros(n_samples, dtype=np.int64)
         return cls(indices, counts)
 
-    def masks(self) -> np.ndarray:
-        """(n_cameras, N) bool, the dense per-camera masks."""
-        out = np.zeros((len(self.indices), len(self.counts)), dtype=bool)
-        for i, idx in enumerate(self.indices):
-            out[i, idx] = True
-        return out
-
 
 def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
     """Grid window that holds every sample the camera can cover now.
@@ -88,11 +81,6 @@ def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults
     return grid.window(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
 
 
-def _intersect(a: slice, b: slice) -> slice:
-    start = max(a.start, b.start)
-    return slice(start, max(start, min(a.stop, b.stop)))
-
-
 class CameraCoverage(NamedTuple):
     """X_ci of one camera and where its samples lie in the camera's frame.
 
@@ -107,30 +95,43 @@ class CameraCoverage(NamedTuple):
     frame: np.ndarray
 
 
-def covered_in_frame(
-    cam: PTZCamera,
+def covered_in_frames(
+    cameras: Sequence[PTZCamera],
     grid: GroundGrid,
-    vis: CameraVisibility,
-    rho_min: float = defaults.RHO_MIN,
-) -> CameraCoverage:
-    """The samples one camera covers (the three tests above), with their camera-frame coordinates."""
-    fr, fc = footprint_window(cam, grid, rho_min)
-    rows, cols = _intersect(fr, vis.rows), _intersect(fc, vis.cols)
-    if rows.start == rows.stop or cols.start == cols.stop:
-        return CameraCoverage(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
-    sub = (slice(rows.start - vis.rows.start, rows.stop - vis.rows.start),
-           slice(cols.start - vis.cols.start, cols.stop - vis.cols.start))
-    p = to_camera_frame(grid.window_points(rows, cols), cam.center, cam.rotation)
-    mask = vis.visible[sub] & in_view_in_frame(p, cam, rho_min)
-    # Row-major order of the window is increasing sample number: already sorted.
-    return CameraCoverage(grid.index[rows, cols][mask], p[mask])
+    visibility: Visibility,
+    rho_min: float | None = None,
+) -> list[CameraCoverage]:
+    """The samples each camera covers (the three tests above), with their camera-frame coordinates.
+
+    The image and range tests run first, on the camera's footprint window;
+    line of sight is then asked only for the cells that pass them, for every
+    camera in one batch of rays (:meth:`Visibility.ensure`).
+    """
+    rho = _check_rho(visibility, rho_min)
+    requests, frames = [], []
+    for cam in cameras:
+        rows, cols = footprint_window(cam, grid, rho)
+        p = to_camera_frame(grid.window_points(rows, cols), cam.center, cam.rotation)
+        need = grid.ground[rows, cols] & in_view_in_frame(p, cam, rho)
+        requests.append(Request(cam, rows, cols, need))
+        frames.append(p)
+    out = []
+    for q, p, visible in zip(requests, frames, visibility.ensure(requests)):
+        # Row-major order of the window is increasing sample number: already sorted.
+        out.append(CameraCoverage(grid.index[q.rows, q.cols][visible], p[visible]))
+    return out
+
+
+def covered_in_frame(cam: PTZCamera, grid: GroundGrid, visibility: Visibility, rho_min: float | None = None) -> CameraCoverage:
+    """:func:`covered_in_frames` of one camera."""
+    return covered_in_frames([cam], grid, visibility, rho_min)[0]
 
 
 def covered_by_camera(
     cam: PTZCamera,
     grid: GroundGrid,
-    vis: CameraVisibility,
-    rho_min: float = defaults.RHO_MIN,
+    visibility: Visibility,
+    rho_min: float | None = None,
     cull: bool = True,
 ) -> np.ndarray:
     """Sorted sample numbers X_ci that one camera covers (the three tests above).
@@ -140,14 +141,22 @@ def covered_by_camera(
     reference).
     """
     if not cull:
-        visible = np.zeros(grid.n_samples, dtype=bool)
-        visible[vis.indices(grid)] = True
-        return np.flatnonzero(visible & in_view(grid.points, cam, rho_min))
-    return covered_in_frame(cam, grid, vis, rho_min).indices
+        rho = _check_rho(visibility, rho_min)
+        rows, cols = slice(0, grid.shape[0]), slice(0, grid.shape[1])
+        need = grid.ground & in_view(grid.cells.reshape(-1, 3), cam, rho).reshape(grid.shape)
+        return grid.index[visibility.visible(cam, rows, cols, need)]
+    return covered_in_frame(cam, grid, visibility, rho_min).indices
+
+
+def _check_rho(visibility: Visibility, rho_min: float | None) -> float:
+    rho = visibility.rho_min if rho_min is None else rho_min
+    if rho < visibility.rho_min:
+        raise ValueError(f"rho_min {rho} is below the visibility's {visibility.rho_min}: its range culling would miss samples")
+    return rho
 
 
 def covered_samples(
-    cameras: list[PTZCamera] | tuple[PTZCamera, ...],
+    cameras: Sequence[PTZCamera],
     grid: GroundGrid,
     visibility: Visibility,
     rho_min: float | None = None,
@@ -160,14 +169,14 @@ def covered_samples(
     cameras : sequence of PTZCamera
     grid : GroundGrid
     visibility : Visibility
-        Cached line of sight for the grid (computed here for new positions).
+        Cached line of sight for the grid (cast here where not known yet).
     rho_min : float, optional
         Minimum pixel density, px/m; defaults to the visibility's.
     cull : bool
         Restrict each camera's work to its footprint window (default).
     """
-    rho = visibility.rho_min if rho_min is None else rho_min
-    if rho < visibility.rho_min:
-        raise ValueError(f"rho_min {rho} is below the visibility's {visibility.rho_min}: its range culling would miss samples")
-    visibility.precompute(cameras)
-    return Coverage.from_indices([covered_by_camera(c, grid, visibility(c), rho, cull) for c in cameras], grid.n_samples)
+    if cull:
+        indices = [v.indices for v in covered_in_frames(cameras, grid, visibility, rho_min)]
+    else:
+        indices = [covered_by_camera(c, grid, visibility, rho_min, cull=False) for c in cameras]
+    return Coverage.from_indices(indices, grid.n_samples)

@@ -51,6 +51,13 @@ ALPHA_PV = 0.5                     # weight of Q_pv in Q_p (eq. 23)
 TARGET_SUCCESS = 0.9               # a target succeeds when >= 90 % of its disk is covered
 RHO_WEIGHTS = (1.0, 1.0, 1.0)      # alpha_1..3 of the objective rho (2026 eq. 5)
 
+# --- resource budgets (checked before a job starts, DESIGN.md section 7) -------
+RAY_CHUNK = 1 << 20                # most rays cast in one Open3D call (24 MiB of float32 rays)
+VISIBILITY_CACHE_BYTES = 512 << 20  # line-of-sight cache of a site, all camera positions together
+MEMORY_BUDGET_BYTES = 8 << 30      # a site (grid, quality maps, cache) must fit in this
+BYTES_PER_CELL = 200               # what a site holds per grid cell (grid arrays, quality maps, heightmap rays)
+BYTES_PER_FACE = 200               # what a site holds per mesh triangle (trimesh + Embree)
+
 # --- tolerances --------------------------------------------------------------
 # A ray to a sample counts as unblocked when the first hit lies no nearer than
 # this to the sample (metres): a mesh ground under the sample must not hide it.

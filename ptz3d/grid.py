@@ -67,10 +67,12 @@ class GroundGrid:
         """Lowest and highest ground cell, metres (the footprint window bounds both)."""
         return float(self.height.min()), float(self.height.max())
 
-    @property
+    @functools.cached_property
     def ground(self) -> np.ndarray:
-        """(ny, nx) bool, cells that are samples."""
-        return self.index >= 0
+        """(ny, nx) bool, cells that are samples (read-only)."""
+        out = self.index >= 0
+        out.flags.writeable = False
+        return out
 
     @property
     def n_samples(self) -> int:
@@ -113,6 +115,20 @@ class GroundGrid:
         out[ok] = self.index[r[ok], c[ok]]
         return out
 
+    def ground_height(self, xy: np.ndarray) -> np.ndarray:
+        """(m,) the terrain height under each point, metres: the one rule for what stands on the ground.
+
+        The height of the grid cell that contains the point, the nearest edge
+        cell for a point off the grid. On an obstacle cell it is the terrain
+        under the obstacle (``height`` never holds a roof), and 0 on a flat scene.
+
+        xy : (m, 2) float, metres.
+        """
+        r, c = self.cell_of(xy)
+        r = np.clip(r, 0, len(self.ys) - 1)
+        c = np.clip(c, 0, len(self.xs) - 1)
+        return self.height[r, c].astype(float)
+
     def samples_in_disk(self, center: tuple[float, float], radius: float) -> np.ndarray:
         """Sample numbers within ``radius`` of ``center`` (inclusive), sorted."""
         rows, cols = self.window(center[0] - radius, center[0] + radius, center[1] - radius, center[1] + radius)
@@ -140,7 +156,7 @@ def building_mask(xs: np.ndarray, ys: np.ndarray, buildings: tuple[Building, ...
     return mask
 
 
-def make_grid(scene: Scene, mesh=None) -> GroundGrid:
+def make_grid(scene: Scene, mesh=None, raycaster=None) -> GroundGrid:
     """The sampling grid of a scene at its interval.
 
     A scene without a mesh file has flat ground at z = 0 and its box buildings.
@@ -153,6 +169,8 @@ def make_grid(scene: Scene, mesh=None) -> GroundGrid:
     mesh : trimesh.Trimesh, optional
         The scene's occluders (:func:`ptz3d.mesh.scene_mesh`), to avoid loading
         them twice; loaded from the scene when it has a mesh file and none is given.
+    raycaster : open3d.t.geometry.RaycastingScene, optional
+        The mesh's, to avoid building it twice.
     """
     h = scene.interval
     nx = int(np.floor(scene.size[0] / h + 1e-9))
@@ -168,7 +186,7 @@ def make_grid(scene: Scene, mesh=None) -> GroundGrid:
     if scene.mesh is not None:
         from ptz3d.mesh import heightmap, scene_mesh
 
-        hm = heightmap(scene_mesh(scene) if mesh is None else mesh, xs, ys)
+        hm = heightmap(scene_mesh(scene) if mesh is None else mesh, xs, ys, raycaster=raycaster)
         building |= hm.obstacle
         height = np.where(np.isfinite(hm.top) & ~hm.obstacle, hm.top, hm.ground)
         surface = np.where(np.isfinite(hm.top), np.maximum(hm.top, surface), np.maximum(height, surface))

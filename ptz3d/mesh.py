@@ -16,6 +16,7 @@ import trimesh
 from ptz3d import defaults
 from ptz3d.errors import MeshError, RasterError
 from ptz3d.files.rasters import load_heightmap
+from ptz3d.raycast import first_hits, raycasting_scene
 from ptz3d.scene import Building, Scene
 from ptz3d.terrain import heightmap_mesh
 
@@ -97,18 +98,6 @@ def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
 # heightmap: the ground and the obstacles of a mesh, on the sampling grid
 # --------------------------------------------------------------------------
 
-def raycasting_scene(mesh: trimesh.Trimesh):
-    """An Open3D ``RaycastingScene`` (Embree) of a mesh's triangles, float32 world metres."""
-    import open3d as o3d
-
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
-        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
-    )
-    return scene
-
-
 class Heightmap(NamedTuple):
     """What downward raycasts see of a mesh on a grid of cells, ``(ny, nx)`` each.
 
@@ -131,7 +120,7 @@ class Heightmap(NamedTuple):
 
 
 def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: float = defaults.OBSTACLE_HEIGHT,
-              ground_window: float = defaults.GROUND_WINDOW) -> Heightmap:
+              ground_window: float = defaults.GROUND_WINDOW, raycaster=None) -> Heightmap:
     """Top surface, terrain and obstacle cells of a mesh at cell centres (DSM, DTM, their difference).
 
     Parameters
@@ -145,18 +134,18 @@ def heightmap(mesh: trimesh.Trimesh, xs: np.ndarray, ys: np.ndarray, threshold: 
     ground_window : float
         Side of the opening's square, metres; it must exceed the widest
         building, or that building's roof is taken for terrain.
+    raycaster : open3d.t.geometry.RaycastingScene, optional
+        The mesh's (:func:`ptz3d.raycast.raycasting_scene`), to avoid building it twice.
     """
-    import open3d as o3d
     from scipy import ndimage
 
     top_z, low_z = float(mesh.bounds[1, 2]) + 1.0, float(mesh.bounds[0, 2]) - 1.0
     x, y = np.meshgrid(xs, ys)
-    scene = raycasting_scene(mesh)
+    scene = raycasting_scene(mesh) if raycaster is None else raycaster
 
     def first_hit(z0: float, dz: float) -> np.ndarray:
-        rays = np.zeros((x.size, 6), dtype=np.float32)
-        rays[:, 0], rays[:, 1], rays[:, 2], rays[:, 5] = x.ravel(), y.ravel(), z0, dz
-        t = scene.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy().reshape(x.shape)
+        origins = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z0)])
+        t = first_hits(scene, origins, np.broadcast_to([0.0, 0.0, dz], (x.size, 3))).reshape(x.shape)
         return np.where(np.isfinite(t), z0 + dz * t, np.nan)
 
     top = first_hit(top_z, -1.0)

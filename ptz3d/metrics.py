@@ -17,10 +17,9 @@ import numpy as np
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.coverage import Coverage, covered_samples
-from ptz3d.grid import GroundGrid, make_grid
-from ptz3d.mesh import scene_mesh
+from ptz3d.grid import GroundGrid
 from ptz3d.scene import Scene
-from ptz3d.visibility import Visibility
+from ptz3d.site import Site
 
 
 def coverage_rate(cov: Coverage) -> float:
@@ -149,10 +148,7 @@ def evaluate_coverage(scene: Scene, grid: GroundGrid, cov: Coverage,
     )
 
 
-def evaluate(scene: Scene, grid: GroundGrid | None = None, visibility: Visibility | None = None,
-             rho_min: float = defaults.RHO_MIN, weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> Evaluation:
-    """Metrics for the cameras as the scene sets them; builds the grid and visibility if not given."""
-    mesh = scene_mesh(scene) if grid is None or visibility is None else None
-    grid = make_grid(scene, mesh) if grid is None else grid
-    visibility = Visibility(grid, mesh, rho_min) if visibility is None else visibility
-    return evaluate_coverage(scene, grid, covered_samples(scene.cameras, grid, visibility), weights)
+def evaluate(scene: Scene, site=None, weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> Evaluation:
+    """Metrics for the cameras as the scene sets them, on ``site`` (built from the scene when not given)."""
+    site = Site.from_scene(scene) if site is None else site
+    return evaluate_coverage(scene, site.grid, covered_samples(scene.cameras, site.grid, site.visibility), weights)

@@ -1,4 +1,4 @@
-"""Procedural scenes: the bundled sample intersection (``assets/intersection.*``).
+"""Procedural scenes: the bundled sample intersection (``assets/intersection.*``) and box cities.
 
 A four-way crossing of two 14 m roads in a 70 m x 70 m ROI, after the real
 intersection of the 2026 paper (section 4.3):
@@ -14,6 +14,10 @@ intersection of the 2026 paper (section 4.3):
 Everything is built in the world frame (metres, z up); :func:`write_intersection`
 stores the mesh as glTF binary, which is y-up by convention, and the scene file
 says so (``up = "y"``).
+
+:func:`box_city` draws the seeded cities of the scale benchmark (``ptz3d bench
+--scale``): box buildings and pole-mounted cameras at fixed densities, so that
+cities of different sizes differ only in size.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from scipy import ndimage
 
 from ptz3d.camera import PTZCamera
 from ptz3d.files.atomic import atomic_path
@@ -131,3 +136,64 @@ def write_intersection(folder: str | Path, panorama_width: int | None = 2048) ->
         scene = scene.with_cameras(cameras)
     toml = write_scene(scene, folder / "intersection.toml")
     return glb, toml
+
+
+# --------------------------------------------------------------------------
+# box cities (the scale benchmark)
+# --------------------------------------------------------------------------
+
+CITY_M2_PER_CAMERA = 1000.0        # one camera per 1,000 m^2
+CITY_M2_PER_BUILDING = 3300.0      # one building per 3,300 m^2
+CITY_BUILDING_SIDE = (10.0, 40.0)  # footprint side, metres
+CITY_BUILDING_HEIGHT = (6.0, 40.0)  # metres
+CITY_CAMERA_HEIGHT = 10.0          # metres, pole height
+CITY_TILT_DEG = (15.0, 60.0)       # the cameras' starting tilt, degrees below the horizon
+
+
+def box_city(size: float, seed: int = 0, n_cameras: int | None = None, interval: float = 1.0) -> Scene:
+    """A seeded square city of box buildings with PTZ cameras on poles.
+
+    One building per 3,300 m^2 (sides 10-40 m on the 1 m lattice, 6-40 m tall,
+    kept 2 m apart) and, unless ``n_cameras`` says otherwise, one camera per
+    1,000 m^2 on a 10 m pole at a free point of the ground, pointing at a
+    random pan and a tilt of 15-60 degrees at zoom 1.
+
+    Parameters
+    ----------
+    size : float
+        Side of the square ROI, metres.
+    seed : int
+        One ``numpy.random.default_rng(seed)`` draws the buildings, then the cameras.
+    """
+    from ptz3d.scene import Building
+
+    rng = np.random.default_rng(seed)
+    cells = int(round(size))
+    n_buildings = int(round(size * size / CITY_M2_PER_BUILDING))
+    n_cameras = int(round(size * size / CITY_M2_PER_CAMERA)) if n_cameras is None else int(n_cameras)
+    taken = np.zeros((cells, cells), dtype=bool)  # 1 m lattice, buildings grown by the 2 m gap
+    buildings = []
+    for _ in range(50 * max(n_buildings, 1)):
+        if len(buildings) == n_buildings:
+            break
+        lx, ly = rng.integers(*CITY_BUILDING_SIDE, size=2, endpoint=True)
+        x0, y0 = rng.integers(0, cells - lx + 1), rng.integers(0, cells - ly + 1)
+        if taken[max(y0 - 2, 0):y0 + ly + 2, max(x0 - 2, 0):x0 + lx + 2].any():
+            continue
+        taken[y0:y0 + ly, x0:x0 + lx] = True
+        height = float(np.round(rng.uniform(*CITY_BUILDING_HEIGHT), 1))
+        buildings.append(Building(corner=(float(x0), float(y0)), size=(float(lx), float(ly), height)))
+    # Cameras stand at inner lattice points (cell corners) at least 1 m from every building.
+    near = ndimage.binary_dilation(taken, np.ones((3, 3), dtype=bool))
+    free = ~(near[:-1, :-1] | near[:-1, 1:] | near[1:, :-1] | near[1:, 1:])  # point (c + 1, r + 1)
+    rows, cols = np.nonzero(free)
+    pick = rng.choice(len(rows), size=n_cameras, replace=False)
+    pans = rng.uniform(0.0, 2.0 * np.pi, n_cameras)
+    tilts = np.radians(rng.uniform(*CITY_TILT_DEG, n_cameras))
+    cameras = tuple(
+        PTZCamera(name=f"C{i + 1}", position=(float(cols[k] + 1), float(rows[k] + 1), CITY_CAMERA_HEIGHT),
+                  pan=float(pans[i]), tilt=float(tilts[i]))
+        for i, k in enumerate(pick)
+    )
+    return Scene(name=f"box-city-{size:g}m-{seed}", size=(float(size), float(size)), interval=interval,
+                 buildings=tuple(buildings), cameras=cameras)

@@ -216,8 +216,9 @@ def potential_map(
     domain: np.ndarray,
     sign: float = 1.0,
     smooth_sigma: float | None = None,
+    window: tuple[slice, slice] | None = None,
 ) -> np.ndarray:
-    """Scene potential map of one camera, ``(ny, nx)``.
+    """Scene potential map of one camera, ``(ny, nx)`` (or the window's ``(h, w)``).
 
     ``m(X) = sign * importance(X) / ||X - C||`` on the camera's domain D_i (the
     cells it can ever see), 0 elsewhere; optionally low-pass filtered by a
@@ -227,15 +228,90 @@ def potential_map(
     ----------
     importance : (ny, nx) float
     camera_position : (3,) float, world metres
-    domain : (ny, nx) bool
+    domain : (ny, nx) bool, or (h, w) with ``window``
+    window : (slice, slice), optional
+        Rows and columns of the grid to compute. A filtered map equals the
+        whole grid's at the cells at least :func:`smoothing_radius` cells from
+        the window's inner edges (zeros lie beyond the grid in both).
     """
-    x, y = np.meshgrid(grid.xs, grid.ys)
+    rows, cols = window if window is not None else (slice(None), slice(None))
+    x, y = np.meshgrid(grid.xs[cols], grid.ys[rows])
     c = np.asarray(camera_position, dtype=float)
-    dist = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (grid.height - c[2]) ** 2)
-    m = np.where(domain, sign * importance / np.maximum(dist, 1e-9), 0.0)
+    dist = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (grid.height[rows, cols] - c[2]) ** 2)
+    m = np.where(domain, sign * importance[rows, cols] / np.maximum(dist, 1e-9), 0.0)
     if smooth_sigma:
         m = ndimage.gaussian_filter(m, sigma=smooth_sigma / grid.interval, mode="constant")
     return m
+
+
+def smoothing_radius(grid: GroundGrid, smooth_sigma: float) -> int:
+    """Cells that the potential's low-pass reaches (scipy's default truncation at 4 sigma)."""
+    return int(4.0 * smooth_sigma / grid.interval + 0.5)
+
+
+class CameraPotentials:
+    """|m_i| of every camera's potential map, only where the engine asks for it.
+
+    Without smoothing (2026 eq. 24) the potential of a sample is a pointwise
+    formula: it is evaluated for the samples asked, nothing is stored. With
+    smoothing (ICME eq. 2) each camera's map is filtered once on a window of
+    ``radius[i]`` metres around it plus the filter's reach, over its domain
+    D_i there (:meth:`Visibility.visible`); values equal the whole grid's.
+    No (n_cameras, N) array is made.
+
+    Parameters
+    ----------
+    grid : GroundGrid
+    importance : (ny, nx) float
+        Q_s (``pq``) or the distance to the zero set (``spm``).
+    cameras : sequence of PTZCamera
+    sign, smooth_sigma
+        As in :func:`potential_map`.
+    visibility : Visibility, optional
+        Needed with ``smooth_sigma``: the domains D_i.
+    radius : (n,) float, optional
+        Needed with ``smooth_sigma``: how far from each camera (horizontal
+        metres) the engine will ask.
+    """
+
+    def __init__(self, grid: GroundGrid, importance: np.ndarray, cameras, sign: float = 1.0,
+                 smooth_sigma: float | None = None, visibility=None, radius: np.ndarray | None = None):
+        self.grid = grid
+        self.sign = sign
+        self.centres = np.array([c.center for c in cameras], dtype=float).reshape(-1, 3)
+        self.smooth_sigma = smooth_sigma
+        self._importance = importance[grid.ground]
+        self._windows: list[tuple[int, int, np.ndarray]] = []
+        if smooth_sigma:
+            pad = (smoothing_radius(grid, smooth_sigma) + 1) * grid.interval
+            for cam, r in zip(cameras, radius):
+                c = cam.center
+                rows, cols = grid.window(c[0] - r - pad, c[0] + r + pad, c[1] - r - pad, c[1] + r + pad)
+                need = np.ones((rows.stop - rows.start, cols.stop - cols.start), dtype=bool)
+                domain = visibility.visible(cam, rows, cols, need)
+                m = potential_map(grid, importance, c, domain, sign, smooth_sigma, window=(rows, cols))
+                self._windows.append((rows.start, cols.start, np.abs(m)))
+            self._row, self._col = np.nonzero(grid.ground)
+
+    def at(self, owner: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        """|m_owner(X_sample)| for each pair, ``(m,)`` float.
+
+        owner : (m,) int, camera numbers; samples : (m,) int, sample numbers.
+        """
+        if not self.smooth_sigma:
+            p = self.grid.points[samples]
+            c = self.centres[owner]
+            dist = np.sqrt((p[:, 0] - c[:, 0]) ** 2 + (p[:, 1] - c[:, 1]) ** 2 + (p[:, 2] - c[:, 2]) ** 2)
+            return np.abs(self.sign * self._importance[samples] / np.maximum(dist, 1e-9))
+        out = np.zeros(len(samples))
+        r, c = self._row[samples], self._col[samples]
+        for i in np.unique(owner):
+            r0, c0, m = self._windows[i]
+            sel = np.flatnonzero(owner == i)
+            rr, cc = r[sel] - r0, c[sel] - c0
+            ok = (rr >= 0) & (rr < m.shape[0]) & (cc >= 0) & (cc < m.shape[1])
+            out[sel[ok]] = m[rr[ok], cc[ok]]
+        return out
 
 
 def spm_potential(grid: GroundGrid, camera_position: np.ndarray, domain: np.ndarray, smooth_sigma: float = defaults.SPM_SIGMA) -> np.ndarray:

@@ -1,31 +1,43 @@
-"""Line of sight from camera positions to ground samples (Open3D RaycastingScene).
+"""Line of sight from camera positions to ground cells, cast when first needed and cached.
 
-Line of sight depends only on a camera's position and the static mesh, so it
-is computed once per position and cached; pan, tilt and zoom never change it.
-Only samples the camera could ever cover are cast: those within the range
-``R(L_max) = f_px(L_max) / rho_min`` of the largest zoom, taken from the
-bounding box of that sphere's ground disk (the camera's *window*).
+Line of sight depends only on a camera's position and the static mesh, never on
+its pan, tilt or zoom. A cell is *visible* from a position when it is ground,
+lies within ``R(L_max) = f_px(L_max) / rho_min`` of the camera (the most any
+zoom can reach) and the segment to it is clear.
+
+Nothing is cast up front. The coverage model asks for the cells under a
+camera's current footprint (:meth:`Visibility.ensure`); only those not tested
+before are cast, in bounded chunks, and every answer is kept in a per-position
+window of one byte per cell (0 untested, 1 hidden, 2 visible) that grows to
+the union of the footprints asked for. A camera that moves re-tests only its
+new cells. The windows of all positions together stay under a byte budget:
+past it the least recently used positions are dropped (and cast again if
+needed). So the cost grows with the cells the cameras look at, not with
+cameras x every cell in range (1.6e9 rays for 1,000 cameras over 1 km^2).
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+from typing import NamedTuple, Sequence
 
 import numpy as np
-import trimesh
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.grid import GroundGrid
-from ptz3d.mesh import raycasting_scene
+from ptz3d.raycast import line_of_sight
+
+UNTESTED, HIDDEN, VISIBLE = 0, 1, 2
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class CameraVisibility:
-    """What one camera position can ever see.
+    """What one camera position can ever see, on a window of the grid.
 
     rows, cols : slice
-        The camera's window on the grid.
+        The window.
     visible : (h, w) bool
         Ground cells of the window within ``R(L_max)`` and in line of sight.
     """
@@ -45,98 +57,264 @@ class CameraVisibility:
         return out
 
 
+class Request(NamedTuple):
+    """Cells of a window whose line of sight from a camera is wanted.
+
+    camera : PTZCamera
+        Its position and its range at full zoom matter.
+    rows, cols : slice
+        The window.
+    need : (h, w) bool
+        The cells asked for (cells off the ground or out of range are never visible).
+    """
+
+    camera: PTZCamera
+    rows: slice
+    cols: slice
+    need: np.ndarray
+
+
+class _Window:
+    """The tested cells of one camera position: a byte per cell over a window of the grid."""
+
+    __slots__ = ("r0", "c0", "state")
+
+    def __init__(self, r0: int, c0: int, state: np.ndarray):
+        self.r0, self.c0, self.state = r0, c0, state
+
+    @property
+    def r1(self) -> int:
+        return self.r0 + self.state.shape[0]
+
+    @property
+    def c1(self) -> int:
+        return self.c0 + self.state.shape[1]
+
+    def holds(self, rows: slice, cols: slice) -> bool:
+        return self.r0 <= rows.start and rows.stop <= self.r1 and self.c0 <= cols.start and cols.stop <= self.c1
+
+    def view(self, rows: slice, cols: slice) -> np.ndarray:
+        return self.state[rows.start - self.r0:rows.stop - self.r0, cols.start - self.c0:cols.stop - self.c0]
+
+
 class Visibility:
-    """Cached line of sight of a grid, per camera position.
+    """Cached line of sight of a grid, per camera position, cast on demand.
 
     Parameters
     ----------
     grid : GroundGrid
-    mesh : trimesh.Trimesh or None
-        Occluders in world metres; None for an empty scene.
+    raycaster : open3d.t.geometry.RaycastingScene or None
+        The site's occluders (:func:`ptz3d.raycast.raycasting_scene`); None when nothing occludes.
     rho_min : float
         Density that bounds the range, px/m.
+    cache_bytes : int
+        Budget of the windows of every position together.
+    grow : int
+        Cells a window grows by beyond what is asked, so that a camera that
+        moves a little does not re-allocate its window at every step.
     """
 
-    def __init__(self, grid: GroundGrid, mesh: trimesh.Trimesh | None, rho_min: float = defaults.RHO_MIN):
+    def __init__(self, grid: GroundGrid, raycaster, rho_min: float = defaults.RHO_MIN,
+                 cache_bytes: int = defaults.VISIBILITY_CACHE_BYTES, grow: int = 16):
         self.grid = grid
+        self.raycaster = raycaster
         self.rho_min = rho_min
-        self._cache: dict[tuple, CameraVisibility] = {}
-        self._raycaster = raycasting_scene(mesh) if mesh is not None and len(mesh.faces) else None
+        self.cache_bytes = int(cache_bytes)
+        self.grow = int(grow)
+        self._windows: collections.OrderedDict[tuple, _Window] = collections.OrderedDict()
+        self._bytes = 0
+        self.rays_cast = 0
 
     @property
-    def raycaster(self):
-        """The Open3D ``RaycastingScene`` of the occluders, or None when nothing occludes.
+    def cached_bytes(self) -> int:
+        """Bytes held by the windows of every position now."""
+        return self._bytes
 
-        For line of sight to points other than the grid's (facades, pedestrians),
-        through :func:`line_of_sight`.
+    def full_range(self, cam: PTZCamera) -> float:
+        """``R(L_max)``: the farthest any zoom of the camera covers, metres."""
+        return float(cam.range(self.rho_min, zoom=cam.zoom_range[1]))
+
+    def range_window(self, cam: PTZCamera) -> tuple[slice, slice]:
+        """The grid window of the bounding box of the camera's range sphere at full zoom."""
+        c, r = cam.center, self.full_range(cam)
+        return self.grid.window(c[0] - r, c[0] + r, c[1] - r, c[1] + r)
+
+    # ----------------------------------------------------------------------
+    # the cache
+    # ----------------------------------------------------------------------
+
+    def _window(self, cam: PTZCamera, rows: slice, cols: slice) -> _Window:
+        """The window of the camera's position, grown (and re-allocated) to hold ``rows, cols``."""
+        key = tuple(cam.position)
+        win = self._windows.get(key)
+        if win is not None:
+            self._windows.move_to_end(key)
+            if win.holds(rows, cols):
+                return win
+        lim_r, lim_c = self.range_window(cam)
+        g = self.grow
+        r0, r1 = max(rows.start - g, lim_r.start), min(rows.stop + g, lim_r.stop)
+        c0, c1 = max(cols.start - g, lim_c.start), min(cols.stop + g, lim_c.stop)
+        # What is asked may reach past the range window (a footprint box): hold it anyway.
+        r0, r1 = min(r0, rows.start), max(r1, rows.stop)
+        c0, c1 = min(c0, cols.start), max(c1, cols.stop)
+        if win is not None:
+            r0, r1 = min(r0, win.r0), max(r1, win.r1)
+            c0, c1 = min(c0, win.c0), max(c1, win.c1)
+        state = np.zeros((r1 - r0, c1 - c0), dtype=np.uint8)
+        new = _Window(r0, c0, state)
+        if win is not None:
+            new.view(slice(win.r0, win.r1), slice(win.c0, win.c1))[...] = win.state
+            self._bytes -= win.state.nbytes
+        self._windows[key] = new
+        self._windows.move_to_end(key)
+        self._bytes += state.nbytes
+        self._evict(keep=key)
+        return new
+
+    def _evict(self, keep: tuple) -> None:
+        while self._bytes > self.cache_bytes and len(self._windows) > 1:
+            key, win = next(iter(self._windows.items()))
+            if key == keep:
+                self._windows.move_to_end(key)
+                key, win = next(iter(self._windows.items()))
+            del self._windows[key]
+            self._bytes -= win.state.nbytes
+
+    def clear_cache(self) -> None:
+        """Forget every cached line of sight."""
+        self._windows.clear()
+        self._bytes = 0
+
+    # ----------------------------------------------------------------------
+    # asking
+    # ----------------------------------------------------------------------
+
+    def ensure(self, requests: Sequence[Request]) -> list[np.ndarray]:
+        """Cast what the requests need and have not been tested; return what is visible.
+
+        Returns
+        -------
+        list of (h, w) bool
+            For each request, the cells of ``need`` that are visible.
         """
-        return self._raycaster
+        grid = self.grid
+        # Grow every window first: a window re-allocated later in the batch would leave
+        # an earlier request's view pointing at the old array.
+        union: dict[tuple, list[int]] = {}
+        for q in requests:
+            box = union.setdefault(tuple(q.camera.position), [q.rows.start, q.rows.stop, q.cols.start, q.cols.stop])
+            box[0], box[1] = min(box[0], q.rows.start), max(box[1], q.rows.stop)
+            box[2], box[3] = min(box[2], q.cols.start), max(box[3], q.cols.stop)
+        cams = {tuple(q.camera.position): q.camera for q in requests}
+        windows = {key: self._window(cams[key], slice(b[0], b[1]), slice(b[2], b[3])) for key, b in union.items()}
+        pending = []  # (view, todo mask, in range, centre, targets, answers)
+        views = []
+        for q in requests:
+            view = windows[tuple(q.camera.position)].view(q.rows, q.cols)
+            views.append(view)
+            todo = q.need & (view == UNTESTED)
+            if not todo.any():
+                continue
+            todo &= grid.ground[q.rows, q.cols]
+            p = grid.window_points(q.rows, q.cols)[todo]
+            c = q.camera.center
+            r = self.full_range(q.camera)
+            if self._within(q, r):
+                in_range = np.ones(len(p), dtype=bool)
+            else:
+                in_range = np.sum((p - c) ** 2, axis=-1) <= r * r
+            # Provisional answers: in range is visible until a ray says otherwise. They also
+            # keep a later request of the batch from casting the same cell again.
+            result = np.where(in_range, VISIBLE, HIDDEN).astype(np.uint8)
+            view[todo] = result
+            if self.raycaster is not None and in_range.any():
+                pending.append((view, todo, in_range, c, p[in_range], result))
+        self._cast(pending)
+        return [q.need & (view == VISIBLE) for q, view in zip(requests, views)]
 
-    def _key(self, cam: PTZCamera) -> tuple:
-        return (cam.position, round(cam.range(self.rho_min, zoom=cam.zoom_range[1]), 9))
+    def _within(self, q: Request, r: float) -> bool:
+        """Whether every cell of the request's window lies within ``r`` of the camera."""
+        grid, c = self.grid, q.camera.center
+        if q.rows.start == q.rows.stop or q.cols.start == q.cols.stop:
+            return True
+        dx = max(abs(grid.xs[q.cols.start] - c[0]), abs(grid.xs[q.cols.stop - 1] - c[0]))
+        dy = max(abs(grid.ys[q.rows.start] - c[1]), abs(grid.ys[q.rows.stop - 1] - c[1]))
+        lo, hi = grid.height_range
+        dz = max(abs(lo - c[2]), abs(hi - c[2]))
+        # With a margin: the exact test below is what decides near the border.
+        return (dx * dx + dy * dy + dz * dz) * (1.0 + 1e-6) < r * r
 
-    def __call__(self, cam: PTZCamera) -> CameraVisibility:
-        """Visibility of one camera, computed on first use."""
-        key = self._key(cam)
-        if key not in self._cache:
-            self.precompute([cam])
-        return self._cache[key]
+    def _cast(self, pending: list) -> None:
+        """Cast the pending rays, a bounded number at a time, and write the answers into their windows."""
+        chunk = defaults.RAY_CHUNK
+        batch, size = [], 0
+        for job in pending + [None]:
+            if job is not None:
+                batch.append(job)
+                size += len(job[4])
+                if size < chunk:
+                    continue
+            if not batch:
+                continue
+            origins = np.concatenate([np.broadcast_to(j[3], (len(j[4]), 3)) for j in batch])
+            targets = np.concatenate([j[4] for j in batch])
+            clear = line_of_sight(self.raycaster, origins, targets, chunk=chunk)
+            self.rays_cast += len(targets)
+            start = 0
+            for view, todo, in_range, _, t, result in batch:
+                result[in_range] = np.where(clear[start:start + len(t)], VISIBLE, HIDDEN)
+                view[todo] = result
+                start += len(t)
+            batch, size = [], 0
 
-    def precompute(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> None:
-        """Compute the visibility of every camera not cached yet, in one batch of rays."""
-        todo = {}
-        for cam in cameras:
-            key = self._key(cam)
-            if key not in self._cache and key not in todo:
-                todo[key] = cam
-        if not todo:
-            return
-        jobs = []
-        for key, cam in todo.items():
+    def visible(self, cam: PTZCamera, rows: slice, cols: slice, need: np.ndarray) -> np.ndarray:
+        """(h, w) bool: the cells of ``need`` in the window that are visible from the camera."""
+        return self.ensure([Request(cam, rows, cols, need)])[0]
+
+    def visible_cells(self, cam: PTZCamera, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(m,) bool: visibility of single cells (may lie off the grid); cast, not cached, where not known.
+
+        For a few scattered cells, such as under pedestrians, whose windows
+        would be large and mostly empty.
+        """
+        rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+        grid = self.grid
+        out = np.zeros(len(rows), dtype=bool)
+        ny, nx = grid.shape
+        on = (rows >= 0) & (rows < ny) & (cols >= 0) & (cols < nx)
+        on[on] = grid.ground[rows[on], cols[on]]
+        if not on.any():
+            return out
+        p = grid.cells[rows[on], cols[on]]
+        r = self.full_range(cam)
+        ok = np.sum((p - cam.center) ** 2, axis=-1) <= r * r
+        state = np.full(len(p), UNTESTED, dtype=np.uint8)
+        win = self._windows.get(tuple(cam.position))
+        if win is not None:
+            inside = (rows[on] >= win.r0) & (rows[on] < win.r1) & (cols[on] >= win.c0) & (cols[on] < win.c1)
+            state[inside] = win.state[rows[on][inside] - win.r0, cols[on][inside] - win.c0]
+        todo = ok & (state == UNTESTED)
+        clear = ok & (state == VISIBLE)
+        if todo.any():
+            clear[todo] = True if self.raycaster is None else line_of_sight(self.raycaster, cam.center, p[todo])
+            self.rays_cast += int(todo.sum()) if self.raycaster is not None else 0
+        out[on] = clear
+        return out
+
+    def domain(self, cam: PTZCamera, radius: float | None = None) -> CameraVisibility:
+        """Everything the camera's position can see: the domain D_i of its potential map.
+
+        ``radius`` (metres, horizontal) restricts it to a disk around the camera;
+        cells outside are reported hidden. Casts every untested cell of it.
+        """
+        if radius is None:
+            rows, cols = self.range_window(cam)
+            need = np.ones((rows.stop - rows.start, cols.stop - cols.start), dtype=bool)
+        else:
             c = cam.center
-            r = key[1]
-            rows, cols = self.grid.window(c[0] - r, c[0] + r, c[1] - r, c[1] + r)
+            rows, cols = self.grid.window(c[0] - radius, c[0] + radius, c[1] - radius, c[1] + radius)
             p = self.grid.window_points(rows, cols)
-            in_range = self.grid.ground[rows, cols] & (np.sum((p - c) ** 2, axis=-1) <= r * r)
-            jobs.append((key, c, rows, cols, p, in_range))
-        if self._raycaster is not None:
-            origins = np.concatenate([np.broadcast_to(c, (int(m.sum()), 3)) for _, c, _, _, _, m in jobs])
-            targets = np.concatenate([p[m] for _, _, _, _, p, m in jobs])
-            clear = line_of_sight(self._raycaster, origins, targets)
-        start = 0
-        for key, c, rows, cols, p, in_range in jobs:
-            visible = in_range.copy()
-            if self._raycaster is not None:
-                n = int(in_range.sum())
-                visible[in_range] = clear[start:start + n]
-                start += n
-            self._cache[key] = CameraVisibility(rows, cols, visible)
-
-
-def line_of_sight(raycaster, origins: np.ndarray, targets: np.ndarray, eps: float = defaults.LOS_EPS) -> np.ndarray:
-    """True where the segment origin -> target is not blocked by the mesh.
-
-    A segment is clear when the first hit along the ray lies no nearer than
-    ``eps`` metres before the target (so a mesh ground right under a sample
-    does not hide it).
-
-    Parameters
-    ----------
-    raycaster : open3d.t.geometry.RaycastingScene
-    origins, targets : (m, 3) float
-        World metres.
-
-    Returns
-    -------
-    (m,) bool
-    """
-    import open3d as o3d
-
-    d = targets - origins
-    dist = np.linalg.norm(d, axis=1)
-    rays = np.empty((len(d), 6), dtype=np.float32)
-    rays[:, :3] = origins
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rays[:, 3:] = d / dist[:, None]
-    hit = raycaster.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy()
-    return hit >= dist - eps
+            # A hair wider than asked: callers apply their own exact distance test.
+            need = (p[..., 0] - c[0]) ** 2 + (p[..., 1] - c[1]) ** 2 <= radius * radius * (1 + 1e-9)
+        return CameraVisibility(rows, cols, self.visible(cam, rows, cols, need))

@@ -193,7 +193,7 @@ def quality_figure(scene: Scene, grid: GroundGrid, cov: Coverage) -> Figure:
 
 def potential_figure(scene: Scene, grid: GroundGrid, visibility: Visibility, camera: PTZCamera) -> Figure:
     """One camera's scene potential map, as ICME 2022 eq. 2 and as 2026 eq. 24, side by side."""
-    domain = visibility(camera).raster(grid)
+    domain = visibility.domain(camera).raster(grid)
     fig = Figure(figsize=(13, 5.4), layout="constrained")
     axes = fig.subplots(1, 2)
     _raster_panel(fig, axes[0], scene, grid, spm_potential(grid, camera.center, domain), f"SPM potential (ICME eq. 2), {camera.name}", "viridis_r")

@@ -60,7 +60,7 @@ def test_the_mask_at_pan_0_is_the_coverage_model(centre):
     problem, cam, pm = centre
     assert pm.masks.shape == (1, 36, problem.grid.n_samples) and pm.pans[1] == pytest.approx(math.radians(10))
     expected = np.zeros(problem.grid.n_samples, dtype=bool)
-    expected[covered_by_camera(cam.with_ptz(pan=0.0), problem.grid, problem.visibility(cam), problem.rho_min)] = True
+    expected[covered_by_camera(cam.with_ptz(pan=0.0), problem.grid, problem.visibility, problem.rho_min)] = True
     np.testing.assert_array_equal(pm.masks[0, 0], expected)
     np.testing.assert_array_equal(pan_indices(pm, [cam.with_ptz(pan=math.radians(41))]), [4])
 

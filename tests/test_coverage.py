@@ -8,15 +8,14 @@ import shapely
 
 from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.coverage import covered_samples
-from ptz3d.grid import make_grid
-from ptz3d.mesh import scene_mesh
 from ptz3d.scene import Building, Scene
+from ptz3d.site import Site
 from ptz3d.visibility import Visibility
 
 
 def _setup(scene):
-    grid = make_grid(scene)
-    return grid, Visibility(grid, scene_mesh(scene))
+    site = Site.from_scene(scene)
+    return site.grid, site.visibility
 
 
 @pytest.mark.parametrize("height", [10.0, 20.0])
@@ -34,7 +33,8 @@ def test_nadir_camera_covers_the_analytic_rectangle(height):
 def test_tilted_camera_covers_exactly_its_footprint_polygon():
     cam = PTZCamera("c", (10.0, 20.0, 10.0), pan=math.radians(35), tilt=math.radians(30))
     grid, vis = _setup(Scene("tilted", (80.0, 80.0), 0.25, cameras=(cam,)))
-    covered = covered_samples([cam], grid, vis).masks()[0]
+    covered = np.zeros(grid.n_samples, dtype=bool)
+    covered[covered_samples([cam], grid, vis).indices[0]] = True
     poly = footprint_polygon(cam)
     inside = shapely.contains_xy(poly, grid.points[:, 0], grid.points[:, 1])
     assert covered.sum() > 5000
@@ -84,13 +84,11 @@ def test_culled_equals_unculled_on_random_networks():
     assert fast.covered.sum() > 0
 
 
-def test_counts_and_masks_agree():
+def test_counts_and_indices_agree():
     cams = [PTZCamera("a", (10.0, 10.0, 10.0)), PTZCamera("b", (14.0, 10.0, 10.0))]
     grid, vis = _setup(Scene("pair", (30.0, 20.0), 0.1, cameras=tuple(cams)))
     cov = covered_samples(cams, grid, vis)
-    masks = cov.masks()
-    assert masks.shape == (2, grid.n_samples)
-    np.testing.assert_array_equal(masks.sum(axis=0), cov.counts)
+    np.testing.assert_array_equal(np.bincount(np.concatenate(cov.indices), minlength=grid.n_samples), cov.counts)
     # Nadir footprints 8.66 m wide along x, centres 4 m apart: they overlap in a strip 4.66 m wide.
     assert cov.overlapped.sum() * 0.01 == pytest.approx((2 * 10 * math.tan(math.radians(30)) * 0.75 - 4) * 20 * math.tan(math.radians(30)), rel=0.03)
 

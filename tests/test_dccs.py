@@ -29,7 +29,8 @@ def _one_camera_problem(cam: PTZCamera) -> Problem:
 
 def _brute_force_h(problem: Problem, cam: PTZCamera) -> float:
     """H of one camera from scratch: every sample tested (no culling), Q_c on the covered ones."""
-    mask = covered_samples([cam], problem.grid, problem.visibility, cull=False).masks()[0]
+    mask = np.zeros(problem.grid.n_samples, dtype=bool)
+    mask[covered_samples([cam], problem.grid, problem.visibility, cull=False).indices[0]] = True
     q = np.where(mask, camera_quality(problem.grid.points, cam).total, 0.0)
     return float(problem.sample_weights() @ q)
 

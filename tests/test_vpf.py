@@ -86,7 +86,7 @@ def test_region_partition_zooms_in_as_far_as_the_region_allows():
     scene = Scene("z", (4.0, 4.0), 1.0, cameras=(PTZCamera("A", (2.0, 2.0, 10.0)),))
     p = Problem.from_scene(scene)
     cams = list(p.cameras)
-    covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+    covered = tuple(covered_by_camera(c, p.grid, p.visibility, p.rho_min) for c in cams)
     assert len(covered[0]) == 16
     zoomed = region_partition_zoom(p, cams, covered, zoom_step=0.5)
     assert zoomed[0].zoom == 2.5
@@ -104,7 +104,7 @@ def test_closed_form_zoom_equals_the_papers_countdown():
         cams = tuple(PTZCamera(f"C{k}", (*rng.uniform([1, 1], [7, 5]), rng.uniform(10, 30))) for k in range(2))
         p = Problem.from_scene(Scene("z", (8.0, 6.0), 0.5, cameras=cams))
         cams = [c.aimed_at(np.array([*rng.uniform([3, 2], [5, 4]), 0.0])) for c in cams]
-        covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+        covered = tuple(covered_by_camera(c, p.grid, p.visibility, p.rho_min) for c in cams)
         zoomed = region_partition_zoom(p, cams, covered, zoom_step=1.0)
         best = np.full(p.grid.n_samples, -1.0)
         q = [camera_quality(p.grid.points[idx], c).total for c, idx in zip(cams, covered)]
@@ -116,7 +116,7 @@ def test_closed_form_zoom_equals_the_papers_countdown():
             # A camera with an empty region stays at its widest zoom.
             for zoom in np.arange(cam.zoom_range[1], 0.999, -1.0) if len(region) else []:
                 trial = cam.with_ptz(zoom=float(zoom))
-                if np.isin(region, covered_by_camera(trial, p.grid, p.visibility(trial), p.rho_min)).all():
+                if np.isin(region, covered_by_camera(trial, p.grid, p.visibility, p.rho_min)).all():
                     expected = float(zoom)
                     break
             assert zoomed[i].zoom == expected
@@ -128,7 +128,7 @@ def test_region_partition_never_loses_coverage():
     p = small_problem("buildings")
     r = solve(p, "pq-vpf", iterations=10, zoom_step=0)
     cams = list(r.cameras)
-    covered = tuple(covered_by_camera(c, p.grid, p.visibility(c), p.rho_min) for c in cams)
+    covered = tuple(covered_by_camera(c, p.grid, p.visibility, p.rho_min) for c in cams)
     zoomed = region_partition_zoom(p, cams, covered, zoom_step=1.0)
     before, after = p.coverage(cams).covered, p.coverage(zoomed).covered
     assert np.all(after[before])
@@ -167,7 +167,7 @@ def test_visible_start_puts_every_particle_where_its_camera_sees(small_buildings
     aims = initial_aims(problem, options)
     pts = problem.grid.points[:, :2]
     for cam, aim in zip(problem.cameras, aims):
-        seen = pts[problem.visibility(cam).indices(problem.grid)]
+        seen = pts[problem.visibility.domain(cam).indices(problem.grid)]
         assert np.min(np.hypot(*(seen - aim).T)) < 1e-9  # a visible sample itself
         d = float(np.hypot(*(aim - np.asarray(cam.position[:2]))))
         assert options.init_radius[0] <= d <= options.init_radius[1]

@@ -204,9 +204,8 @@ def coverage_report(scene_path: str | Path, pan_step: float = 10.0) -> dict:
     for cam in scene.cameras:
         variants = [cam.with_ptz(pan=float(a)) for a in pans]
         cov = covered_samples(variants, grid, p.visibility)
-        masks = cov.masks() & in_roi
-        counts = masks.sum(axis=1)
-        union = masks.any(axis=0)
+        counts = np.array([np.count_nonzero(in_roi[idx]) for idx in cov.indices])
+        union = cov.covered & in_roi
         seen_any |= union
         best = int(np.argmax(counts))
         best_cams.append(variants[best])

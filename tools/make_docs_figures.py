@@ -19,13 +19,11 @@ from PIL import Image
 
 from ptz3d import PTZCamera, read_scene
 from ptz3d.coverage import covered_samples
-from ptz3d.grid import make_grid
-from ptz3d.mesh import scene_mesh
 from ptz3d.control import Problem, solve
 from ptz3d.render.panorama import equirect_coords, extract_view, pinhole_of
 from ptz3d.render.views import render_overview, render_views
+from ptz3d.site import Site
 from ptz3d.viz import coverage_figure, overview_figure, plot_camera_frustum, quality_figure, save_figure
-from ptz3d.visibility import Visibility
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,10 +78,9 @@ def panorama_figure(scene, cam, mesh) -> Figure:
 
 
 def intersection_figures(out: Path) -> None:
-    scene = read_scene(ROOT / "assets" / "intersection.toml")
-    mesh = scene_mesh(scene)
-    problem = Problem.from_scene(scene, mesh=mesh)
-    solved = scene.with_cameras(solve(problem, "pq-vpf", init="current").cameras)
+    site = Site.from_scene(read_scene(ROOT / "assets" / "intersection.toml"))
+    problem, mesh = Problem(site), site.mesh
+    solved = site.scene.with_cameras(solve(problem, "pq-vpf", init="current").cameras)
     top = render_overview(solved, mesh)
     save_figure(overview_figure(solved, top.color, top.extent, grid=problem.grid, cov=problem.coverage(solved.cameras)),
                 out / "intersection_overview.png")
@@ -96,8 +93,9 @@ def main() -> None:
     out = ap.parse_args().output
     save_figure(frustum_figure(), out / "camera_frustum.png")
     scene = read_scene(ROOT / "assets" / "sample_plaza.toml")
-    grid = make_grid(scene)
-    cov = covered_samples(scene.cameras, grid, Visibility(grid, scene_mesh(scene)))
+    site = Site.from_scene(scene)
+    grid = site.grid
+    cov = covered_samples(scene.cameras, grid, site.visibility)
     save_figure(coverage_figure(scene, grid, cov), out / "sample_plaza_coverage.png")
     save_figure(quality_figure(scene, grid, cov), out / "sample_plaza_quality.png")
     intersection_figures(out)

@@ -20,18 +20,15 @@ from typing import Any, ClassVar, NamedTuple, Protocol
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera
+from ptz3d.camera import PTZCamera, in_view
 from ptz3d.coverage import Coverage, covered_samples
-from ptz3d.grid import GroundGrid, check_cameras, make_grid
-from ptz3d.mesh import scene_mesh
 from ptz3d.metrics import (
     Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
     target_coverage, target_sets,
 )
 from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
-from ptz3d.quality import scene_quality
 from ptz3d.scene import Scene
-from ptz3d.visibility import Visibility
+from ptz3d.site import Site, check_mounts
 
 
 class PedestrianViews(NamedTuple):
@@ -50,35 +47,62 @@ class PedestrianViews(NamedTuple):
     seen: np.ndarray
 
 
-@dataclasses.dataclass(eq=False)
 class Problem:
-    """A scene made ready to solve: its grid, cached line of sight, and quality maps.
+    """A site and a camera configuration: what a controller solves and an evaluation scores.
 
-    Build it once with :meth:`from_scene`; every controller and every
-    evaluation of a run share its visibility cache.
+    Any number of problems share one :class:`~ptz3d.site.Site` (its mesh,
+    raycaster, grid and line-of-sight cache); a problem only adds the cameras,
+    the pedestrians where they stand now, and the weights of rho.
+
+    Parameters
+    ----------
+    site : Site
+    cameras : sequence of PTZCamera, optional
+        Default: the site's installed cameras. Their mounts are checked against the site.
+    pedestrians : sequence of Pedestrian, optional
+        Default: the scene's (a tracker passes where they are at its step).
+    weights : (float, float, float)
+        alpha_1..3 of rho (2026 eq. 5).
     """
 
-    scene: Scene
-    grid: GroundGrid
-    visibility: Visibility
-    rho_min: float = defaults.RHO_MIN
-    weights: tuple[float, float, float] = defaults.RHO_WEIGHTS
+    def __init__(self, site: Site, cameras=None, pedestrians=None,
+                 weights: tuple[float, float, float] = defaults.RHO_WEIGHTS):
+        self.site = site
+        if cameras is None:
+            self.cameras = site.scene.cameras
+        else:
+            self.cameras = tuple(cameras)
+            if any(a.position != b.position for a, b in zip(self.cameras, site.scene.cameras)) \
+                    or len(self.cameras) != len(site.scene.cameras):
+                check_mounts(self.cameras, site.grid, site.scene.source)
+        self.pedestrians = site.scene.pedestrians if pedestrians is None else tuple(pedestrians)
+        self.weights = weights
 
     @classmethod
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
                    weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> "Problem":
-        """Grid the scene and cast every camera's line of sight (``mesh`` defaults to the scene's)."""
-        mesh = scene_mesh(scene) if mesh is None else mesh
-        grid = make_grid(scene, mesh)
-        check_cameras(scene, grid)
-        vis = Visibility(grid, mesh, rho_min)
-        vis.precompute(scene.cameras)
-        return cls(scene, grid, vis, rho_min, weights)
+        """Build the scene's site (``mesh`` defaults to the scene's) and pose its cameras on it."""
+        return cls(Site.from_scene(scene, rho_min, mesh=mesh), weights=weights)
 
-    @property
-    def cameras(self) -> tuple[PTZCamera, ...]:
-        """The cameras as the scene sets them (the starting configuration)."""
-        return self.scene.cameras
+    def with_cameras(self, cameras) -> "Problem":
+        """The same site and pedestrians with other cameras (for example a controller's result)."""
+        return Problem(self.site, cameras, self.pedestrians, self.weights)
+
+    def with_pedestrians(self, pedestrians) -> "Problem":
+        """The same site and cameras with the pedestrians elsewhere (a tracker's next step)."""
+        return Problem(self.site, self.cameras, pedestrians, self.weights)
+
+    # What the site owns, under the names every controller uses.
+    grid = property(lambda self: self.site.grid, doc="The site's ground grid.")
+    visibility = property(lambda self: self.site.visibility, doc="The site's line-of-sight cache.")
+    rho_min = property(lambda self: self.site.rho_min, doc="Minimum pixel density, px/m.")
+    target_sets = property(lambda self: self.site.target_sets, doc="X_ti of every target (the site's).")
+    target_mask = property(lambda self: self.site.target_mask, doc="(N,) bool, samples inside any target disk.")
+
+    @functools.cached_property
+    def scene(self) -> Scene:
+        """The site's scene with these cameras and pedestrians."""
+        return dataclasses.replace(self.site.scene, cameras=self.cameras, pedestrians=self.pedestrians)
 
     def coverage(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> Coverage:
         return covered_samples(cameras, self.grid, self.visibility, self.rho_min)
@@ -88,40 +112,27 @@ class Problem:
         return evaluate_coverage(self.scene.with_cameras(cameras), self.grid, cov, self.weights)
 
     @functools.cached_property
-    def scene_quality(self) -> np.ndarray:
-        """(ny, nx) Q_s of the scene (2026 eq. 12) with the default weights."""
-        return scene_quality(self.grid, self.scene.targets)
-
-    @functools.cached_property
-    def target_sets(self) -> list[np.ndarray]:
-        """X_ti of every target: sorted sample numbers within its radius."""
-        return target_sets(self.grid, self.scene)
-
-    @functools.cached_property
     def pedestrian_samples(self) -> np.ndarray:
         """(np,) sample number of each pedestrian (-1 off the ground)."""
         return pedestrian_samples(self.grid, self.scene)
 
     @functools.cached_property
     def pedestrian_ground(self) -> np.ndarray:
-        """(np,) ground height under each pedestrian, metres (0 off the ground)."""
-        s = self.pedestrian_samples
-        return np.where(s >= 0, self.grid.points[np.maximum(s, 0), 2], 0.0) if len(s) else np.zeros(0)
+        """(np,) terrain height under each pedestrian, metres (:meth:`GroundGrid.ground_height`)."""
+        if not self.pedestrians:
+            return np.zeros(0)
+        return self.grid.ground_height(np.array([p.position for p in self.pedestrians], dtype=float))
 
     def pedestrian_reachable(self, cameras) -> np.ndarray:
         """(n_cam, n_ped) bool: the line of sight from the camera to the pedestrian's cell is
         clear within its range at full zoom, so that some pan, tilt and zoom could show it."""
-        peds = self.scene.pedestrians
-        samples = self.pedestrian_samples
+        peds = self.pedestrians
         out = np.zeros((len(cameras), len(peds)), dtype=bool)
         if not len(peds):
             return out
         r, c = self.grid.cell_of(np.array([p.position for p in peds], dtype=float))
         for i, cam in enumerate(cameras):
-            vis = self.visibility(cam)
-            rr, cc = r - vis.rows.start, c - vis.cols.start
-            inside = (samples >= 0) & (rr >= 0) & (rr < vis.visible.shape[0]) & (cc >= 0) & (cc < vis.visible.shape[1])
-            out[i, inside] = vis.visible[rr[inside], cc[inside]]
+            out[i] = self.visibility.visible_cells(cam, r, c)
         return out
 
     def pedestrian_views(self, cameras, covered: tuple[np.ndarray, ...] | None = None) -> PedestrianViews:
@@ -135,9 +146,7 @@ class Problem:
         feet, not the cell centre, decide, so a zoomed camera keeps a
         pedestrian whose cell centre falls just outside the image.
         """
-        from ptz3d.camera import in_view
-
-        peds = self.scene.pedestrians
+        peds = self.pedestrians
         feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), self.pedestrian_ground])
         seen = self.pedestrian_reachable(cameras)
         for i, cam in enumerate(cameras):
@@ -146,14 +155,6 @@ class Problem:
         seen &= ~np.isnan(boxes[..., 0])
         quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0) if len(cameras) else np.zeros((0, len(peds)))
         return PedestrianViews(boxes, quality, seen)
-
-    @functools.cached_property
-    def target_mask(self) -> np.ndarray:
-        """(N,) bool, samples inside any target disk."""
-        mask = np.zeros(self.grid.n_samples, dtype=bool)
-        for s in self.target_sets:
-            mask[s] = True
-        return mask
 
     def sample_weights(self) -> np.ndarray:
         """(N,) weight of each sample in rho (eq. 5) up to the overlap term.

@@ -140,18 +140,17 @@ def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
     """Every camera's candidates, their covered samples, empty and duplicate ones dropped.
 
     The covered samples of a pose are
-    ``covered_by_camera(cam, grid, problem.visibility(cam), problem.rho_min)``,
+    ``covered_by_camera(cam, grid, problem.visibility, problem.rho_min)``,
     the one coverage model. The loop runs over poses (a few hundred per
     camera); the work per pose is vectorised over its samples.
     """
     cams = problem.cameras
     if not cams:
         return CandidateSet(np.zeros(0, np.int64), np.zeros((0, 3)), sp.csr_matrix((0, problem.grid.n_samples)), 0)
-    problem.visibility.precompute(cams)
     camera, poses, rows = [], [], []
     n_poses = 0
     for i, cam in enumerate(cams):
-        vis = problem.visibility(cam)
+        vis = problem.visibility
         cam_poses = candidate_poses(cam, pan_step_deg, tilt_values_deg, zooms)
         n_poses += len(cam_poses)
         cam_rows = [covered_by_camera(cam.with_ptz(*pose), problem.grid, vis, problem.rho_min) for pose in cam_poses]

@@ -230,7 +230,7 @@ class CameraSamples(NamedTuple):
 
 def camera_samples(problem: Problem, cam: PTZCamera, rho_work: float = defaults.RHO_WORK) -> CameraSamples:
     """X_ci and Q_c on it, for one camera (one camera's coverage, range-culled)."""
-    idx = covered_by_camera(cam, problem.grid, problem.visibility(cam), problem.rho_min)
+    idx = covered_by_camera(cam, problem.grid, problem.visibility, problem.rho_min)
     return CameraSamples(idx, camera_quality(problem.grid.points[idx], cam, rho_work).total)
 
 

@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
-from ptz3d.coverage import Coverage, covered_by_camera
+from ptz3d.coverage import Coverage, covered_samples
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,7 +93,7 @@ class RotationalVPF:
         best = None  # (objective, cameras) of the best configuration visited
         t = 0
         for t in range(1, options.iterations + 1):
-            covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+            covered = tuple(covered_samples(cams, problem.grid, problem.visibility, problem.rho_min).indices)
             cov = Coverage.from_indices(covered, problem.grid.n_samples)
             force = repulsion(coverage_centroids(problem, cams, covered), options.k_q, options.r_c)
             pans = np.array([c.pan for c in cams])

@@ -55,8 +55,8 @@ import numpy as np
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
-from ptz3d.coverage import Coverage, covered_by_camera, covered_in_frame
-from ptz3d.quality import camera_quality, distance_to_zero_set, mean_camera_quality, potential_map, scene_quality
+from ptz3d.coverage import Coverage, covered_in_frames
+from ptz3d.quality import CameraPotentials, camera_quality, distance_to_zero_set, mean_camera_quality, scene_quality
 
 Potential = Literal["spm", "pq"]
 
@@ -174,24 +174,23 @@ class VPFOptions(CommonOptions):
 # the engine
 # --------------------------------------------------------------------------
 
-def _potentials(problem: Problem, options: VPFOptions) -> np.ndarray:
-    """(n_cameras, N) |m_i| on each camera's domain D_i, per sample.
+def camera_potentials(problem: Problem, options: VPFOptions, aims: np.ndarray, reach: np.ndarray) -> CameraPotentials:
+    """|m_i| of every camera, evaluated only on the samples its gravity can use.
 
     Both maps come from :func:`ptz3d.quality.potential_map`; the engine uses
-    the magnitude, as the direction of gravity is toward high |m| in both papers.
+    the magnitude, as the direction of gravity is toward high |m| in both
+    papers. ``pq`` asks at the covered samples; ``spm`` within ``r_c`` of an
+    aim point, which stays within ``reach`` of its camera (or where it starts).
     """
     grid = problem.grid
     if options.potential == "pq":
         importance = scene_quality(grid, problem.scene.targets, options.alpha_sb, options.alpha_st)
-        sign, sigma = 1.0, None
-    else:
-        importance, sign, sigma = distance_to_zero_set(grid), -1.0, options.smooth_sigma
-    out = np.zeros((len(problem.cameras), grid.n_samples))
-    for i, cam in enumerate(problem.cameras):
-        domain = problem.visibility(cam).raster(grid)
-        m = potential_map(grid, importance, cam.center, domain, sign=sign, smooth_sigma=sigma)
-        out[i] = np.abs(m[grid.ground])
-    return out
+        return CameraPotentials(grid, importance, problem.cameras)
+    centres = np.array([c.position[:2] for c in problem.cameras], dtype=float).reshape(-1, 2)
+    start = np.linalg.norm(aims - centres, axis=1) if len(aims) else np.zeros(0)
+    radius = np.maximum(reach, start) + options.r_c
+    return CameraPotentials(grid, distance_to_zero_set(grid), problem.cameras, sign=-1.0,
+                            smooth_sigma=options.smooth_sigma, visibility=problem.visibility, radius=radius)
 
 
 def _reach(cam: PTZCamera, rho_min: float) -> float:
@@ -239,10 +238,11 @@ def initial_aims(problem: Problem, options: VPFOptions) -> np.ndarray:
         pts = problem.grid.points[:, :2]
         aims = []
         for cam, c in zip(problem.cameras, centres):
-            idx = problem.visibility(cam).indices(problem.grid)
+            idx = problem.visibility.domain(cam, radius=hi).indices(problem.grid)
             d = np.hypot(*(pts[idx] - c).T) if len(idx) else np.zeros(0)
             ring = idx[(d >= lo) & (d <= hi)]
-            pool = ring if len(ring) else idx
+            # No visible sample in the ring: any visible one (the whole domain, cast only now).
+            pool = ring if len(ring) else problem.visibility.domain(cam).indices(problem.grid)
             aims.append(pts[rng.choice(pool)] if len(pool) else c)
         return np.array(aims, dtype=float).reshape(-1, 2)
     aims = []
@@ -253,7 +253,7 @@ def initial_aims(problem: Problem, options: VPFOptions) -> np.ndarray:
 
 
 def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered: tuple[np.ndarray, ...],
-               potentials: np.ndarray, charges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+               potentials: CameraPotentials, charges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gravity and repulsion on every particle, ``(n, 2)`` each, in the engine's force units.
 
     Parameters
@@ -262,8 +262,8 @@ def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered:
         Current aim points, world metres.
     covered : tuple of (k_i,) int
         X_ci of each camera at zoom 1.
-    potentials : (n, N) float
-        |m_i| per sample (see :func:`_potentials`).
+    potentials : CameraPotentials
+        |m_i| of each camera (see :func:`camera_potentials`).
     charges : (n,) float
         Particle charges Q_ci (1 for ``spm``).
     """
@@ -279,7 +279,7 @@ def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered:
     if sizes.sum():
         owner = np.repeat(np.arange(n), sizes)
         idx = np.concatenate(domains)
-        w = potentials[owner, idx]
+        w = potentials.at(owner, idx)
         total = np.bincount(owner, w, n)
         centroid = np.column_stack([np.bincount(owner, w * pts[idx, 0], n), np.bincount(owner, w * pts[idx, 1], n)])
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -360,12 +360,12 @@ class VPFEngine:
         started = time.perf_counter()
         cams0 = list(problem.cameras)
         n = len(cams0)
-        potentials = _potentials(problem, options)
         reach = np.array([_reach(c, problem.rho_min) for c in cams0])
         aims = _clamp_aims(initial_aims(problem, options), problem, reach) if n else np.zeros((0, 2))
         held = np.array([c.name in options.hold for c in cams0], dtype=bool)
         if held.any():
             aims[held] = initial_aims(problem, dataclasses.replace(options, init="current"))[held]
+        potentials = camera_potentials(problem, options, aims, reach)
         # The forces see every camera at zoom 1, except held ones, which keep theirs.
         force_zoom = [c.zoom if h else c.zoom_range[0] for c, h in zip(cams0, held)]
         history = []
@@ -373,7 +373,7 @@ class VPFEngine:
         t = 0
         for t in range(1, options.iterations + 1):
             cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
-            views = [covered_in_frame(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams]
+            views = covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min)
             covered = tuple(v.indices for v in views)
             if options.potential == "pq":
                 charges = mean_camera_quality([v.frame for v in views], cams)
@@ -403,9 +403,9 @@ class VPFEngine:
         if options.keep_best and best is not None:
             aims = best[1]
         cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
-        covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
-        history.append(history_entry(problem, t, cams, float("nan"), stage="forces",
-                                     best_iteration=best[2] if best else 0))
+        covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
+        history.append(history_entry(problem, t, cams, float("nan"), Coverage.from_indices(covered, problem.grid.n_samples),
+                                     stage="forces", best_iteration=best[2] if best else 0))
         if options.zoom_step > 0:
             zoomed = region_partition_zoom(problem, cams, covered, options.zoom_step)
             cams = [c if h else z for c, z, h in zip(cams, zoomed, held)]
@@ -431,7 +431,7 @@ class VPFEngine:
         hold = tuple(sorted({r["camera"] for r in extra["pedestrians"] if r["camera"] is not None}))
         if not hold:
             return cams
-        here = dataclasses.replace(problem, scene=problem.scene.with_cameras(cams))
+        here = problem.with_cameras(cams)
         best, score = cams, here.evaluate(cams).rho
         for k in range(options.recover_restarts):
             again = dataclasses.replace(options, init=("scene", "camera")[k % 2], seed=options.seed + 1 + k, hold=hold,
@@ -553,7 +553,7 @@ def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera
     n = len(cams)
     for t in range(options.pedestrian_iterations):
         cams, aims, sel = reacquire(problem, cams, aims, sel)
-        covered = tuple(covered_by_camera(c, problem.grid, problem.visibility(c), problem.rho_min) for c in cams)
+        covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
         seen = problem.pedestrian_views(cams, covered)
         q_sel = np.where(sel >= 0, seen.quality[np.maximum(sel, 0), np.arange(len(peds))], 0.0)
         attraction = np.zeros((n, 2))

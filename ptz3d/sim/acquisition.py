@@ -173,10 +173,9 @@ def pan_masks(problem: Problem, cameras: Sequence[PTZCamera], roi: np.ndarray | 
     lookup = np.full(grid.n_samples, -1, dtype=np.int64)
     lookup[roi_cells] = np.arange(len(roi_cells))
     pans = 2.0 * np.pi * np.arange(n_pans) / n_pans
-    problem.visibility.precompute(list(cameras))
     masks = np.zeros((len(cameras), n_pans, len(roi_cells)), dtype=bool)
     for i, cam in enumerate(cameras):
-        vis = problem.visibility(cam)
+        vis = problem.visibility
         for k, pan in enumerate(pans):
             pos = lookup[covered_by_camera(cam.with_ptz(pan=float(pan)), grid, vis, problem.rho_min)]
             masks[i, k, pos[pos >= 0]] = True

@@ -92,7 +92,7 @@ def track(scene: Scene, options: TrackOptions, progress: Callable[[int, int], No
     for k in range(n_steps):
         t = k * options.dt
         peds = pedestrians_at(scene.pedestrians, t)
-        problem = dataclasses.replace(base, scene=dataclasses.replace(scene, pedestrians=peds, cameras=cams))
+        problem = Problem(base.site, cams, peds)
         hold = tuple(sorted({c for _, c in selection}))
         result = solve(problem, "pq-vpf", init="current", iterations=0 if k == 0 else options.scene_iterations,
                        pedestrian_iterations=options.pedestrian_iterations, alpha_g=a_g, alpha_q=a_q, alpha_p=a_p,

@@ -1,0 +1,173 @@
+"""The Site: everything about a place that does not depend on where the cameras point.
+
+Built once per command (or once per server process) and shared by every
+controller, experiment, tracker and renderer:
+
+* the scene, as read and validated;
+* its occluder mesh, loaded once;
+* one Open3D raycasting scene of it, used by the heightmap and the line of sight;
+* the ground grid, the region of interest and the validated camera mounts;
+* the line-of-sight cache (:class:`~ptz3d.visibility.Visibility`), which
+  depends only on camera positions;
+* the quality and target maps of the scene.
+
+A problem is a site plus cameras (:class:`ptz3d.control.base.Problem`); a
+controller gets both through it, and any number of problems share one site.
+Before anything is built, :func:`check_budget` estimates the site's memory and refuses, with a :class:`~ptz3d.errors.BudgetError`,
+one that cannot fit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Sequence
+
+import numpy as np
+
+from ptz3d import defaults
+from ptz3d.camera import PTZCamera
+from ptz3d.errors import BudgetError, SceneError
+from ptz3d.grid import GroundGrid, make_grid
+from ptz3d.scene import Scene
+from ptz3d.visibility import Visibility
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.2f} GiB" if n >= 2**28 else f"{n / 2**20:.0f} MiB"
+
+
+def estimate_bytes(scene: Scene, faces: int = 0) -> int:
+    """Memory a site of this scene holds, bytes: grid and maps per cell, the mesh per face, the cache."""
+    nx = int(np.floor(scene.size[0] / scene.interval + 1e-9))
+    ny = int(np.floor(scene.size[1] / scene.interval + 1e-9))
+    return nx * ny * defaults.BYTES_PER_CELL + faces * defaults.BYTES_PER_FACE + defaults.VISIBILITY_CACHE_BYTES
+
+
+def check_budget(scene: Scene, faces: int = 0, budget: int = defaults.MEMORY_BUDGET_BYTES) -> None:
+    """Refuse a scene whose site would not fit in ``budget`` bytes; one line says what to change.
+
+    Raises
+    ------
+    BudgetError
+    """
+    need = estimate_bytes(scene, faces)
+    if need <= budget:
+        return
+    cells = need - faces * defaults.BYTES_PER_FACE - defaults.VISIBILITY_CACHE_BYTES
+    spare = budget - faces * defaults.BYTES_PER_FACE - defaults.VISIBILITY_CACHE_BYTES
+    where = f"{scene.source}: " if scene.source else ""
+    if spare > 0 and cells > spare:
+        factor = float(np.sqrt(cells / spare))
+        raise BudgetError(f"{where}scene.interval: {scene.interval:g} m over {scene.size[0]:g} m x {scene.size[1]:g} m "
+                          f"needs about {_gib(need)}, over the {_gib(budget)} budget; raise interval to at least "
+                          f"{scene.interval * factor:.3g} m or shrink the ROI (size) by {factor:.3g}x per side")
+    raise BudgetError(f"{where}scene.mesh: its {faces} triangles need about {_gib(faces * defaults.BYTES_PER_FACE)}, "
+                      f"over the {_gib(budget)} budget; simplify the mesh or cut it to the ROI")
+
+
+def check_mounts(cameras: Sequence[PTZCamera], grid: GroundGrid, source=None) -> None:
+    """Refuse a camera that stands inside an obstacle or under the ground of the grid.
+
+    The scene file's own check knows only box buildings; this one also sees the
+    buildings of a mesh (its heightmap). Raises :class:`~ptz3d.errors.SceneError`.
+    """
+    if not len(cameras):
+        return
+    xy = np.array([c.position[:2] for c in cameras])
+    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
+    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+    for i, cam in enumerate(cameras):
+        top = grid.surface[r[i], c[i]]
+        if cam.position[2] <= top:
+            what = "inside a building of the mesh" if grid.building[r[i], c[i]] else "below the ground of the mesh"
+            raise SceneError(source, f"cameras[{i}].position",
+                             f"({cam.position[0]:g}, {cam.position[1]:g}, {cam.position[2]:g}) is {what} "
+                             f"(surface at {top:.2f} m there); raise it above {top:.2f} m or move it")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Site:
+    """A place made ready once: scene, mesh, one raycaster, grid, ROI, line-of-sight cache.
+
+    Build it with :meth:`from_scene`; then ``Problem(site, cameras)`` for each
+    camera configuration to solve or score.
+
+    Attributes
+    ----------
+    scene : Scene
+        As read; its cameras are the installed configuration.
+    mesh : trimesh.Trimesh or None
+        Every occluder in world metres (:func:`ptz3d.mesh.scene_mesh`).
+    raycaster : open3d.t.geometry.RaycastingScene or None
+        The one raycasting scene of ``mesh``; None when nothing occludes.
+    grid : GroundGrid
+    roi : (ny, nx) bool
+        The region of interest (ground cells only).
+    visibility : Visibility
+        Line of sight per camera position, cast on demand.
+    rho_min : float
+        Minimum pixel density of the coverage model, px/m.
+    """
+
+    scene: Scene
+    mesh: object
+    raycaster: object
+    grid: GroundGrid
+    roi: np.ndarray
+    visibility: Visibility
+    rho_min: float = defaults.RHO_MIN
+
+    @classmethod
+    def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
+                   budget: int = defaults.MEMORY_BUDGET_BYTES) -> "Site":
+        """Load the mesh (unless given), build the raycaster, the grid and the ROI, check the mounts.
+
+        Raises
+        ------
+        BudgetError
+            Before anything large is built, when the site would not fit in ``budget`` bytes.
+        SceneError
+            A camera inside a building or under the ground of the mesh.
+        MeshError
+            A mesh file that cannot be used.
+        """
+        from ptz3d.mesh import scene_mesh
+        from ptz3d.raycast import raycasting_scene
+        from ptz3d.files.rasters import roi_mask
+
+        check_budget(scene, 0, budget)
+        mesh = scene_mesh(scene) if mesh is None else mesh
+        faces = len(mesh.faces) if mesh is not None else 0
+        check_budget(scene, faces, budget)
+        raycaster = raycasting_scene(mesh) if faces else None
+        grid = make_grid(scene, mesh, raycaster)
+        check_mounts(scene.cameras, grid, scene.source)
+        return cls(scene, mesh, raycaster, grid, roi_mask(scene, grid), Visibility(grid, raycaster, rho_min), rho_min)
+
+    @property
+    def cameras(self) -> tuple[PTZCamera, ...]:
+        """The cameras as the scene file installs them."""
+        return self.scene.cameras
+
+    # ----------------------------------------------------------------------
+    # maps of the place, computed once
+    # ----------------------------------------------------------------------
+
+    @functools.cached_property
+    def target_sets(self) -> list[np.ndarray]:
+        """X_ti of every target: sorted sample numbers within its radius."""
+        return [self.grid.samples_in_disk(t.position, t.radius) for t in self.scene.targets]
+
+    @functools.cached_property
+    def target_mask(self) -> np.ndarray:
+        """(N,) bool, samples inside any target disk."""
+        mask = np.zeros(self.grid.n_samples, dtype=bool)
+        for s in self.target_sets:
+            mask[s] = True
+        return mask
+
+    @functools.cached_property
+    def roi_samples(self) -> np.ndarray:
+        """(N,) bool, the samples inside the region of interest."""
+        return self.roi[self.grid.ground]
