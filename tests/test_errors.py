@@ -34,3 +34,16 @@ def test_errors_module_imports_nothing_from_ptz3d():
     names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
     names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
     assert not [n for n in names if n == "ptz3d" or n.startswith("ptz3d.")]
+
+
+def test_cli_turns_a_budget_error_into_one_line_and_exit_2(monkeypatch, capsys):
+    from ptz3d import cli
+    from ptz3d.cli import evaluate
+
+    def over_budget(args):
+        raise BudgetError("line of sight: 1.6e9 rays need 36.2 GiB, over the 4 GiB budget; raise --interval or shrink the ROI")
+
+    monkeypatch.setattr(evaluate, "cmd_evaluate", over_budget)
+    assert cli.main(["evaluate", "any.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err == "ptz3d: error: line of sight: 1.6e9 rays need 36.2 GiB, over the 4 GiB budget; raise --interval or shrink the ROI\n"

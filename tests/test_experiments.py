@@ -11,8 +11,9 @@ import json
 import numpy as np
 import pytest
 
-from ptz3d.errors import UsageError
+from ptz3d.cli import experiment as cli_experiment
 from ptz3d.control import CONTROLLERS, Problem, solve
+from ptz3d.errors import UsageError
 from ptz3d.experiments import scene_coverage as sc
 from ptz3d.experiments.protocol import protocol_scene
 
@@ -180,7 +181,7 @@ def test_alpha_sweep_writes_csv_and_heatmaps(tmp_path):
 
 def _parse(argv):
     parser = argparse.ArgumentParser(prog="ptz3d")
-    sc.add_parser(parser.add_subparsers(dest="command", required=True))
+    cli_experiment.add_parser(parser.add_subparsers(dest="command", required=True))
     return parser.parse_args(argv)
 
 
@@ -188,7 +189,7 @@ def test_cli_defaults_follow_the_paper():
     args = _parse(["experiment", "scene-coverage", "-o", "out"])
     assert (args.kinds, args.seeds, args.iterations, args.interval, args.workers) == ("empty,buildings,targets", 20, 50, 1.0, 1)
     assert args.methods == "initial,vpf,dccs,pba,spm-vpf,pq-vpf,milp"
-    assert args.func is sc.cmd_experiment and args.dask is None
+    assert args.func is cli_experiment.cmd_experiment_scene_coverage and args.dask is None
 
 
 @pytest.mark.parametrize("argv, option", [
@@ -206,7 +207,7 @@ def test_cli_defaults_follow_the_paper():
 def test_cli_bad_values_are_one_line_usage_errors(tmp_path, argv, option):
     args = _parse(["experiment", "scene-coverage", "-o", str(tmp_path / "out"), *argv])
     with pytest.raises(UsageError) as err:
-        sc.cmd_experiment(args)
+        cli_experiment.cmd_experiment_scene_coverage(args)
     text = str(err.value)
     assert text.startswith(f"{option}:") and "\n" not in text
     assert not (tmp_path / "out").exists()
@@ -217,7 +218,7 @@ def test_cli_runs_and_prints_json(tmp_path, capsys):
     args = _parse(["experiment", "scene-coverage", "--kinds", "empty", "--seeds", "1", "--methods", "initial,pq-vpf",
                    "--iterations", "2", "--size", "20", "--cameras", "3", "-o", str(out), "--runtime",
                    "--alpha-sweep", "--json"])
-    assert sc.cmd_experiment(args) == 0
+    assert cli_experiment.cmd_experiment_scene_coverage(args) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["runs"] == 2 and doc["methods"] == ["initial", "pq-vpf"]
     assert [s["method"] for s in doc["summary"]["empty"]] == ["initial", "pq-vpf"]
@@ -231,7 +232,7 @@ def test_cli_method_that_cannot_be_imported_is_a_usage_error(tmp_path, monkeypat
     monkeypatch.setitem(CONTROLLERS, "unwritten", "ptz3d.control.no_such_module:Nothing")
     args = _parse(["experiment", "scene-coverage", "--methods", "initial,unwritten", "-o", str(tmp_path / "out")])
     with pytest.raises(UsageError, match=r"^--methods: method 'unwritten' cannot be loaded .*leave it out"):
-        sc.cmd_experiment(args)
+        cli_experiment.cmd_experiment_scene_coverage(args)
     assert not (tmp_path / "out").exists()
 
 
@@ -239,6 +240,6 @@ def test_cli_set_reaches_its_method(tmp_path, capsys):
     args = _parse(["experiment", "scene-coverage", "--kinds", "empty", "--seeds", "1", "--methods", "initial,pq-vpf",
                    "--iterations", "2", "--size", "20", "--cameras", "3", "-o", str(tmp_path / "o"),
                    "--set", "pq-vpf.iterations=1", "--json"])
-    assert sc.cmd_experiment(args) == 0
+    assert cli_experiment.cmd_experiment_scene_coverage(args) == 0
     rows = list(csv.DictReader((tmp_path / "o" / "runs.csv").open()))
     assert {r["method"]: int(r["iterations"]) for r in rows}["pq-vpf"] <= 1

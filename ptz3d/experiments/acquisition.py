@@ -22,7 +22,6 @@ target trajectories, so comparisons are paired.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
@@ -243,41 +242,3 @@ def write_outputs(out: Path, rows, **settings) -> None:
     atomic_write_text(out / "runs.csv", _csv(rows))
     atomic_write_text(out / "results.json", json.dumps({"settings": settings, "rows": rows, "correlations": corr}) + "\n")
     save_figure(alul_figure(rows), out / "alul_per_step.png")
-
-
-def cmd_experiment_acquisition(args: argparse.Namespace) -> int:
-    from rich.progress import Progress
-
-    from ptz3d.errors import UsageError
-
-    sets = tuple(s.strip().upper() for s in args.sets.split(",") if s.strip())
-    if not sets or any(not s or any(ch not in "ABCDE" for ch in s) for s in sets):
-        raise UsageError(f"--sets: {args.sets!r} is not a list of camera sets such as D,AD,ABCDE; use the letters A-E")
-    for name, v, low in (("--steps", args.steps, 2), ("--targets", args.targets, 1), ("--workers", args.workers, 1)):
-        if v < low:
-            raise UsageError(f"{name}: {v} is below {low}; give {low} or more")
-    out = Path(args.output)
-    with Progress(transient=True) as bar:
-        task = bar.add_task(f"{len(sets)} camera sets", total=len(sets))
-        rows = run(out, args.scene, steps=args.steps, n_targets=args.targets, pan_step=args.pan_step, seed=args.seed,
-                   workers=args.workers, sets=sets, progress=lambda k, n: bar.update(task, completed=k))
-    print(table_i(rows))
-    print(table_ii(rows))
-    print(table_dynamic(rows, "mean_steps_to_acquire", "Table III"))
-    print(table_dynamic(rows, "mean_steps_tracked", "Table IV"))
-    print(f"wrote {out}/tables.md, runs.csv, results.json, alul_per_step.png")
-    return 0
-
-
-def add_parser(esub) -> None:
-    """Add ``acquisition`` to the ``experiment`` command's sub-parsers."""
-    ac = esub.add_parser("acquisition", help="ALUL paper: static and panning camera sets on the campus (Tables I-IV, Figures 2-5)")
-    ac.add_argument("--scene", default=str(CAMPUS), help="scene with cameras named A-E and an ROI (default the bundled campus)")
-    ac.add_argument("--sets", default=",".join(TABLE_I_SETS), help=f"camera sets (default {','.join(TABLE_I_SETS)})")
-    ac.add_argument("--steps", type=int, default=1000, help="time steps per run (default 1000)")
-    ac.add_argument("--targets", type=int, default=100, help="targets per run (default 100)")
-    ac.add_argument("--pan-step", type=float, default=10.0, help="pan increment in degrees (default 10)")
-    ac.add_argument("--seed", type=int, default=0)
-    ac.add_argument("--workers", type=int, default=1, help="processes, one camera set each (default 1)")
-    ac.add_argument("-o", "--output", required=True, metavar="OUT")
-    ac.set_defaults(func=cmd_experiment_acquisition)

@@ -18,7 +18,6 @@ Three parts, each writing into its own folder of ``OUT``:
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
@@ -249,7 +248,7 @@ def tracking_table(summaries: dict[str, dict]) -> str:
 
 
 # --------------------------------------------------------------------------
-# the command
+# every part
 # --------------------------------------------------------------------------
 
 def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[str, Any]:
@@ -297,33 +296,3 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
                           + tracking_table(summaries) + "\n")
         report["tracking"] = summaries
     return report
-
-
-def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
-    from ptz3d.errors import UsageError
-
-    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
-    bad = [p for p in parts if p not in PARTS]
-    if bad or not parts:
-        raise UsageError(f"--parts: unknown part {bad[0] if bad else '(none)'!r}; use some of: {', '.join(PARTS)}")
-    out = Path(args.output)
-    report = run(out, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
-    if "static" in report:
-        names = [k[:-3] for k in report["static"][0] if k.endswith("_qp") and k != "mean_qp"]
-        print(static_table(report["static"], names))
-    if "crowds" in report:
-        print(crowd_table(report["crowds"]))
-    if "tracking" in report:
-        print(tracking_table(report["tracking"]))
-    print(f"wrote {out}/ ({', '.join(parts)})")
-    return 0
-
-
-def add_parser(esub) -> None:
-    """Add ``pedestrians`` to the ``experiment`` command's sub-parsers."""
-    pe = esub.add_parser("pedestrians", help="2026 paper section 4.2 and Appendix E: static pedestrians, crowds, tracking",
-                         description="Run the pedestrian experiments and write their tables, figures and tracking logs.")
-    pe.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated parts (default {','.join(PARTS)})")
-    pe.add_argument("--reduced", action="store_true", help="small sizes and few iterations (what the tests run)")
-    pe.add_argument("-o", "--output", required=True, metavar="OUT", help="folder for static/, crowds/ and tracking/")
-    pe.set_defaults(func=cmd_experiment_pedestrians)

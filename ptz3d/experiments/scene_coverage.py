@@ -34,8 +34,8 @@ Outputs (``out_dir``), all written atomically:
 
 :func:`run_runtime_table` writes Table D1 (``runtime.md``, ``runtime.csv``)
 and :func:`run_alpha_sweep` Figure C1 (``alpha_sweep.csv``,
-``alpha_sweep.png``). :func:`add_parser` adds ``ptz3d experiment
-scene-coverage`` to the command line.
+``alpha_sweep.png``); ``ptz3d experiment scene-coverage``
+(:mod:`ptz3d.cli.experiment`) runs them from the command line.
 
 Fractions (coverage, overlap) are in [0, 1] in rows and CSV files and in
 per cent in tables and figures; times are seconds.
@@ -43,11 +43,9 @@ per cent in tables and figures; times are seconds.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import io
-import json
 import math
 import multiprocessing
 import statistics
@@ -647,132 +645,3 @@ def scene_coverage_files(kinds: Sequence[str], runtime: bool = False, alpha_swee
     names += ["runtime.md", "runtime.csv"] if runtime else []
     names += ["alpha_sweep.csv", "alpha_sweep.png"] if alpha_sweep else []
     return names
-
-
-# --------------------------------------------------------------------------
-# the command line: ptz3d experiment scene-coverage
-# --------------------------------------------------------------------------
-
-def add_parser(subparsers):
-    """Add ``experiment`` (with ``scene-coverage``) to a ``ptz3d`` sub-parser set.
-
-    Returns the ``experiment`` command's own sub-parser set, where other
-    experiments add themselves.
-    """
-    exp = subparsers.add_parser("experiment", help="reproduce the papers' experiments: runs, tables and figures")
-    esub = exp.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
-    sc = esub.add_parser(
-        "scene-coverage", help="2026 paper section 4.1: every method on the protocol scenes (Table 2, Figures 4-6)",
-        description="Run every method on every protocol scene and write OUT/runs.csv, OUT/tables.md and the figures.")
-    sc.add_argument("--kinds", default=",".join(KINDS), help=f"comma-separated scene kinds (default {','.join(KINDS)})")
-    sc.add_argument("--seeds", type=int, default=20, help="scenes per kind: seeds 0..N-1 (default 20)")
-    sc.add_argument("--methods", default=",".join(DEFAULT_METHODS),
-                    help=f"comma-separated methods, in table order (default {','.join(DEFAULT_METHODS)})")
-    sc.add_argument("--iterations", type=int, default=50, help="iterations of every method (default 50)")
-    sc.add_argument("--interval", type=float, default=1.0, help="sampling step in metres (default 1)")
-    sc.add_argument("--size", type=float, default=SIZE, help=f"ROI side in metres (default {SIZE:g})")
-    sc.add_argument("--cameras", type=int, default=N_CAMERAS, help=f"cameras per scene (default {N_CAMERAS})")
-    sc.add_argument("--workers", type=int, default=1, help="worker processes, one scene each at a time (default 1)")
-    sc.add_argument("--dask", metavar="ADDRESS", help="run the scenes on the Dask scheduler at ADDRESS instead")
-    sc.add_argument("-o", "--output", required=True, metavar="OUT", help="folder for runs.csv, tables.md and figures")
-    sc.add_argument("--runtime", action="store_true", help="also write Table D1 (runtime.md, runtime.csv) at intervals 1-4")
-    sc.add_argument("--alpha-sweep", action="store_true", help="also write Figure C1 (alpha_sweep.csv, alpha_sweep.png)")
-    sc.add_argument("--set", action="append", default=[], metavar="METHOD.KEY=VALUE",
-                    help="an option of one method, for example --set milp.time_limit=20 (repeatable)")
-    sc.add_argument("--json", action="store_true", help="print one JSON summary object")
-    sc.set_defaults(func=cmd_experiment)
-    return esub
-
-
-def _names(text: str) -> list[str]:
-    return [t.strip() for t in text.split(",") if t.strip()]
-
-
-def cmd_experiment(args: argparse.Namespace) -> int:
-    """Handler of ``ptz3d experiment``; bad values raise ``ptz3d.cli.UsageError`` (one line)."""
-    from ptz3d.cli import parse_options
-    from ptz3d.errors import UsageError
-
-    method_options: dict[str, dict[str, Any]] = {}
-    for key, value in parse_options(args.set).items():
-        method, dot, option = key.partition(".")
-        if not dot or not option:
-            raise UsageError(f"--set: {key!r} does not name METHOD.KEY; write for example --set milp.time_limit=20")
-        method_options.setdefault(method, {})[option] = value
-    if args.experiment != "scene-coverage":
-        raise UsageError(f"experiment: unknown experiment {args.experiment!r}; use scene-coverage")
-    try:
-        kinds = check_kinds(_names(args.kinds))
-    except ValueError as err:
-        raise UsageError(f"--kinds: {err} (comma-separated)") from None
-    if args.seeds < 1:
-        raise UsageError(f"--seeds: {args.seeds} is below 1; give the number of scenes per kind (seeds 0..N-1), at least 1")
-    if args.workers < 1:
-        raise UsageError(f"--workers: {args.workers} is below 1; give the number of worker processes, at least 1")
-    if args.dask is not None and args.workers != 1:
-        raise UsageError("--workers: cannot be combined with --dask (the Dask cluster sets the parallelism); drop one")
-    if args.iterations < 1:
-        raise UsageError(f"--iterations: {args.iterations} is below 1; give at least 1")
-    for flag, value in (("--interval", args.interval), ("--size", args.size)):
-        if not (value > 0 and math.isfinite(value)):
-            raise UsageError(f"{flag}: {value} is not a positive finite number; give metres > 0")
-    if args.cameras < 1:
-        raise UsageError(f"--cameras: {args.cameras} is below 1; give at least 1 camera")
-    try:
-        methods = check_methods(_names(args.methods), method_options, iterations=args.iterations)
-    except (ValueError, TypeError) as err:
-        raise UsageError(f"--methods: {err} (comma-separated)") from None
-    except ImportError as err:
-        bad = next((m for m in _names(args.methods) if not _importable(m)), "?")
-        raise UsageError(f"--methods: method {bad!r} cannot be loaded ({err}); leave it out of --methods") from None
-    if args.alpha_sweep and not _importable("pq-vpf"):
-        raise UsageError("--alpha-sweep: method 'pq-vpf' cannot be loaded; leave --alpha-sweep out")
-
-    seeds = range(args.seeds)
-    common = dict(workers=args.workers, dask_address=args.dask, size=args.size, n_cameras=args.cameras)
-    with_options = dict(common, method_options=method_options)
-    try:
-        rows = run_scene_coverage(kinds, seeds, methods, args.output, iterations=args.iterations,
-                                  interval=args.interval, **with_options)
-        runtime = run_runtime_table(seeds, methods, args.output, kind=kinds, iterations=args.iterations,
-                                    **with_options) if args.runtime else None
-        sweep = run_alpha_sweep(kinds, seeds, args.output, iterations=args.iterations, interval=args.interval,
-                                **common) if args.alpha_sweep else None
-    except ConnectionError as err:
-        if args.dask is None:
-            raise
-        raise UsageError(f"--dask: {err}; start a scheduler there or leave --dask out") from None
-
-    out = Path(args.output)
-    files = [str(out / n) for n in scene_coverage_files(kinds, args.runtime, args.alpha_sweep)]
-    summary = {k: [s._asdict() for s in summarise(rows, k, methods)] for k in kinds}
-    if args.json:
-        from ptz3d.files.results import to_jsonable
-
-        doc = {"experiment": "scene-coverage", "output": str(out), "kinds": list(kinds), "seeds": args.seeds,
-               "methods": list(methods), "iterations": args.iterations, "interval": args.interval,
-               "size": args.size, "cameras": args.cameras, "runs": len(rows), "files": files, "summary": summary}
-        if runtime is not None:
-            doc["runtime"] = runtime
-        if sweep is not None:
-            doc["alpha_sweep"] = sweep
-        print(json.dumps(to_jsonable(doc), indent=2))
-        return 0
-    for k in kinds:
-        print(f"{k}: {args.seeds} scenes")
-        for s in summarise(rows, k, methods):
-            succ = f"   targets {s.target_successes}/{s.targets}" if s.targets else ""
-            print(f"  {s.method:10s} coverage {100 * s.coverage:6.2f} %   overlap {100 * s.overlap:6.2f} %{succ}"
-                  f"   median {s.median_time_s:.3f} s")
-    print(f"wrote {len(files)} files to {out}: {', '.join(Path(f).name for f in files)}")
-    return 0
-
-
-def _importable(method: str) -> bool:
-    try:
-        options_for(method)
-    except ImportError:
-        return False
-    except Exception:
-        return True
-    return True

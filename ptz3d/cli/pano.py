@@ -1,4 +1,4 @@
-"""The panorama commands of the ``ptz3d`` CLI: ``pano render|extract|stitch`` and ``views``.
+"""``ptz3d pano render|extract|stitch`` and ``ptz3d views``: equirectangular panoramas and the views cut from them.
 
 A *poses file* (JSON) lists perspective views by name, the format that
 ``pano extract --poses`` reads and ``pano stitch --poses`` pairs with images
@@ -23,8 +23,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ptz3d import defaults
+from ptz3d.cli.common import console, load, result_cameras, save_png, scene_mesh
 from ptz3d.errors import RenderError, UsageError
-from ptz3d.cli import _console, _load, _mesh, _save_png, cameras_from_result
 
 
 class Pose(NamedTuple):
@@ -130,7 +130,7 @@ def _size(text: str) -> tuple[int, int]:
 def cmd_pano_render(args: argparse.Namespace) -> int:
     from ptz3d.render.views import render_panorama
 
-    scene = _load(args.file)
+    scene = load(args.file)
     names = [c.name for c in scene.cameras]
     if args.camera not in names:
         raise UsageError(f"--camera: no camera named {args.camera!r} in {args.file}; use one of: {', '.join(names) or '(none: add a camera)'}")
@@ -138,11 +138,11 @@ def cmd_pano_render(args: argparse.Namespace) -> int:
         raise UsageError(f"--width: {args.width} is not an even number of pixels >= 8; give for example 4096")
     cam = next(c for c in scene.cameras if c.name == args.camera)
     try:
-        with _console().status(f"rendering a {args.width}x{args.width // 2} panorama from {cam.name}..."):
-            pano = render_panorama(scene, cam, _mesh(scene), width=args.width, backend=args.backend)
+        with console().status(f"rendering a {args.width}x{args.width // 2} panorama from {cam.name}..."):
+            pano = render_panorama(scene, cam, scene_mesh(scene), width=args.width, backend=args.backend)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
-    _save_png(pano.color, Path(args.output))
+    save_png(pano.color, Path(args.output))
     print(f"rendered {args.output} ({args.width}x{args.width // 2}, equirectangular, centre column at pan "
           f"{math.degrees(pano.yaw_offset):g} deg) with {pano.backend}")
     return 0
@@ -161,15 +161,15 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
     else:
         poses = [make_pose("command line", Path(args.output).stem, args.pan, args.tilt, args.zoom, args.hfov, args.size)]
     yaw = math.radians(args.yaw_offset)
-    with _console().status(f"extracting {len(poses)} view(s)..."):
+    with console().status(f"extracting {len(poses)} view(s)..."):
         images = extract_views(pano, [p.pinhole() for p in poses], yaw_offset=yaw)
     out = Path(args.output)
     if args.poses is None:
-        _save_png(images[0], out)
+        save_png(images[0], out)
         print(f"wrote {out} ({poses[0].size[0]}x{poses[0].size[1]})")
         return 0
     for pose, image in zip(poses, images):
-        _save_png(image, out / f"{pose.name}.png")
+        save_png(image, out / f"{pose.name}.png")
     print(f"wrote {len(poses)} views into {out}/ ({', '.join(p.name + '.png' for p in poses)})")
     return 0
 
@@ -191,11 +191,11 @@ def cmd_pano_stitch(args: argparse.Namespace) -> int:
         views.append(pose.pinhole())
     if args.width < 8 or args.width % 2:
         raise UsageError(f"--width: {args.width} is not an even number of pixels >= 8; give for example 4096")
-    with _console().status(f"stitching {len(images)} images..."):
+    with console().status(f"stitching {len(images)} images..."):
         pano, covered = stitch(images, views, (args.width, args.width // 2), yaw_offset=math.radians(args.yaw_offset))
     # Uncovered pixels are transparent: marked, not invented.
     rgba = np.dstack([pano, np.where(covered, 255, 0).astype(np.uint8)])
-    _save_png(rgba, Path(args.output))
+    save_png(rgba, Path(args.output))
     print(f"wrote {args.output} ({args.width}x{args.width // 2} RGBA): {100 * covered.mean():.1f} % of the sphere "
           "covered, the rest transparent")
     return 0
@@ -204,15 +204,15 @@ def cmd_pano_stitch(args: argparse.Namespace) -> int:
 def cmd_views(args: argparse.Namespace) -> int:
     from ptz3d.render.panorama import extract_view, pinhole_of
 
-    scene = _load(args.file)
-    cams = cameras_from_result(scene, args.result) if args.result else list(scene.cameras)
+    scene = load(args.file)
+    cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     with_pano = [c for c in cams if c.panorama is not None]
     if not with_pano:
         raise UsageError(f"{args.file}: cameras: no camera has a panorama; add panorama = \"FILE\" to a camera")
     out = Path(args.output)
     for cam in with_pano:
         pano = read_panorama(cam.panorama)
-        _save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), out / f"{cam.name}.png")
+        save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), out / f"{cam.name}.png")
     skipped = [c.name for c in cams if c.panorama is None]
     print(f"wrote {len(with_pano)} views cut from panoramas into {out}/ ({', '.join(c.name for c in with_pano)})"
           + (f"; no panorama for {', '.join(skipped)}" if skipped else ""))
@@ -223,7 +223,7 @@ def cmd_views(args: argparse.Namespace) -> int:
 # the parser
 # --------------------------------------------------------------------------
 
-def add_parsers(sub) -> None:
+def add_parser(sub) -> None:
     """Add ``pano`` (render, extract, stitch) and ``views`` to the ``ptz3d`` subcommands."""
     pano = sub.add_parser("pano", help="equirectangular panoramas: render one, cut views from it, stitch views into one")
     psub = pano.add_subparsers(dest="pano_command", required=True, metavar="SUBCOMMAND")

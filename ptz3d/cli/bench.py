@@ -1,0 +1,104 @@
+"""``ptz3d bench``: time visibility, evaluation and a controller (or rendering, ALUL, acquisition) in one run."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+
+from ptz3d.cli.common import console, positive_float, print_json
+from ptz3d.errors import RenderError, UsageError
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from ptz3d.bench import run_benchmark, run_controller_benchmark
+
+    if args.repeat < 1:
+        raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
+    if args.render:
+        return _bench_render(args)
+    if args.acquisition:
+        from ptz3d.bench import run_acquisition_benchmark
+
+        res = run_acquisition_benchmark()
+        if args.json:
+            print_json(res)
+        else:
+            console().print(
+                f"{res['scene']}: {res['n_cameras']} cameras, {res['n_roi']} ROI cells, {res['n_pans']} pans, "
+                f"{res['n_targets']} targets\n"
+                f"  pan masks {res['precompute_ms']:.1f} ms, trajectories {res['targets_ms']:.1f} ms\n"
+                f"  hill-climb, {res['steps']} steps: {res['run_ms']:.1f} ms (goal < 2000 ms), {res['ms_per_step']:.3f} ms per step; "
+                f"recomputing coverage per candidate {res['reference_ms_per_step']:.1f} ms per step, ratio {res['speedup']:.0f}x")
+        return 0
+    if args.alul:
+        from ptz3d.bench import run_alul_benchmark
+
+        res = run_alul_benchmark(repeat=args.repeat)
+        if args.json:
+            print_json(res)
+        else:
+            console().print(f"Max-ALUL of a {res['size']}x{res['size']} raster ({res['regions']} uncovered regions): "
+                             f"{res['alul_ms']:.3f} ms (goal < 5 ms); one pass per region {res['reference_ms']:.3f} ms, "
+                             f"ratio {res['speedup']:.1f}x")
+        return 0
+    con = console()
+    with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
+        res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
+        res["controller"] = run_controller_benchmark(args.method, repeat=max(1, args.repeat // 10), seed=args.seed)
+    if args.json:
+        print_json(res)
+        return 0
+    con.print(f"{res['scene']}: {res['samples']} samples, {res['cameras']} cameras, medians of {res['repeat']} runs")
+    con.print(f"  visibility precomputation   {res['visibility_ms']:8.2f} ms   (goal <= 100 ms)")
+    for label, r in res["configurations"].items():
+        con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
+                  f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
+    for r in res["controller"]:
+        con.print(f"  {r['method']}, {r['iterations']} iterations, interval {r['interval']:g} ({r['samples']} samples), "
+                  f"visibility included  {r['solve_ms']:8.1f} ms" + ("   (goal <= 300 ms)" if r["interval"] == 1 else ""))
+    return 0
+
+
+def _bench_render(args: argparse.Namespace) -> int:
+    from ptz3d.bench_render import run_render_benchmark
+
+    con = console()
+    try:
+        with con.status("benchmarking mesh, rendering and panoramas...") if not args.json else contextlib.nullcontext():
+            res = run_render_benchmark(repeat=min(args.repeat, 5))
+    except RenderError as err:
+        raise UsageError(f"--render: {err}") from None
+    if args.json:
+        print_json(res)
+        return 0
+    w, h = res["resolution"]
+    con.print(f"{res['scene']}: {res['triangles']} triangles, {res['samples']} samples, {res['cameras']} cameras, "
+              f"{res['backend']}, medians of {res['repeat']} runs")
+    con.print(f"  mesh load + heightmap + visibility  {res['prepare_ms']:8.1f} ms   (first in this process {res['prepare_first_ms']:.1f} ms)")
+    con.print(f"  one view {w}x{h}                  {res['one_view_ms']:8.1f} ms")
+    con.print(f"  all {res['cameras']} views                        {res['all_views_ms']:8.1f} ms   (goal < 1000 ms; "
+              f"first in this process, OpenGL start-up included, {res['all_views_first_ms']:.1f} ms)")
+    con.print(f"  panorama render {res['pano_width']}x{res['pano_width'] // 2}           {res['pano_render_ms']:8.1f} ms")
+    ex = res["extraction"]
+    peer = ex.get("py360convert_one_ms") is not None
+    con.print(f"  extraction, one view                {ex['ptz3d_one_ms']:8.1f} ms"
+              + (f"   py360convert {ex['py360convert_one_ms']:.1f} ms, ratio {ex['one_ratio']:.1f}x" if peer else "   (py360convert not installed)"))
+    con.print(f"  extraction, {ex['n_views']} views               {ex['ptz3d_batch_ms']:8.1f} ms"
+              + (f"   py360convert {ex['py360convert_batch_ms']:.1f} ms, ratio {ex['batch_ratio']:.1f}x" if peer else ""))
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``bench`` to the ``ptz3d`` subcommands."""
+    from ptz3d.control import CONTROLLERS
+
+    be = sub.add_parser("bench", help="time visibility and one evaluation on a protocol scene")
+    be.add_argument("--repeat", type=int, default=50, help="runs per median (default 50)")
+    be.add_argument("--seed", type=int, default=0)
+    be.add_argument("--interval", type=positive_float, default=1.0)
+    be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
+    be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
+    be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
+    be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
+    be.add_argument("--json", action="store_true", help="print one JSON object")
+    be.set_defaults(func=cmd_bench)

@@ -1,0 +1,54 @@
+"""``ptz3d evaluate``: the coverage metrics of the cameras as the scene file sets them."""
+
+from __future__ import annotations
+
+import argparse
+
+from ptz3d import defaults
+from ptz3d.cli.common import console, load, positive_float, prepare, print_json
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from ptz3d.coverage import covered_samples
+    from ptz3d.metrics import evaluate_coverage
+
+    scene = load(args.file)
+    grid, vis = prepare(scene, args.rho_min)
+    cov = covered_samples(scene.cameras, grid, vis)
+    ev = evaluate_coverage(scene, grid, cov)
+    doc = ev.to_dict()
+    if scene.roi_mask is not None:
+        # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
+        from ptz3d.files.rasters import roi_mask
+
+        in_roi = roi_mask(scene, grid)[grid.ground]
+        doc |= {"roi_samples": int(in_roi.sum()),
+                "roi_coverage": float((cov.counts[in_roi] > 0).mean()) if in_roi.any() else 0.0}
+    if args.json:
+        print_json(doc)
+        return 0
+    from rich.table import Table
+
+    con = console()
+    con.print(f"[bold]{scene.name}[/bold]: {ev.samples} ground samples, {len(scene.cameras)} cameras")
+    con.print(f"  coverage   {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}")
+    if "roi_coverage" in doc:
+        con.print(f"  region of interest {100 * doc['roi_coverage']:6.2f} % of its {doc['roi_samples']} samples covered")
+    if ev.targets:
+        con.print(f"  targets    {100 * ev.target_coverage:6.2f} % covered, {ev.target_successes}/{ev.targets} succeed (>= {100 * defaults.TARGET_SUCCESS:.0f} % of a disk)")
+    if ev.pedestrians:
+        con.print(f"  pedestrians {100 * ev.pedestrian_coverage:5.1f} % of {ev.pedestrians} covered")
+    table = Table("camera", "pan", "tilt", "zoom", "covered", "g", box=None, padding=(0, 2))
+    for c in ev.cameras:
+        table.add_row(c["name"], f"{c['pan']:.1f}", f"{c['tilt']:.1f}", f"{c['zoom']:.2f}", str(c["covered"]), f"{c['effectiveness']:.4f}")
+    con.print(table)
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``evaluate`` to the ``ptz3d`` subcommands."""
+    ev = sub.add_parser("evaluate", help="coverage metrics for the cameras as the file sets them")
+    ev.add_argument("file")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    ev.set_defaults(func=cmd_evaluate)

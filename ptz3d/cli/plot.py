@@ -1,0 +1,56 @@
+"""``ptz3d plot``: a top-down figure of a scene and its coverage, quality, potential or rendered overview."""
+
+from __future__ import annotations
+
+import argparse
+
+from ptz3d import defaults
+from ptz3d.cli.common import load, positive_float, prepare, scene_mesh
+from ptz3d.errors import RenderError, UsageError
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ptz3d.coverage import covered_samples
+    from ptz3d import viz
+
+    scene = load(args.file)
+    if args.layer == "potential":
+        if not scene.cameras:
+            raise UsageError(f"{args.file}: cameras: the potential layer needs a camera; add one or use --layer coverage")
+        names = [c.name for c in scene.cameras]
+        if args.camera is not None and args.camera not in names:
+            raise UsageError(f"--camera: no camera named {args.camera!r} in {args.file}; use one of: {', '.join(names)}")
+    grid, vis = prepare(scene, args.rho_min)
+    cov = covered_samples(scene.cameras, grid, vis)
+    if args.layer == "coverage":
+        fig = viz.coverage_figure(scene, grid, cov)
+    elif args.layer == "quality":
+        fig = viz.quality_figure(scene, grid, cov)
+    elif args.layer == "overview":
+        from ptz3d.render.views import render_overview
+
+        try:
+            top = render_overview(scene, scene_mesh(scene), backend=args.backend)
+        except RenderError as err:
+            raise UsageError(f"--backend: {err}") from None
+        fig = viz.overview_figure(scene, top.color, top.extent, grid=grid, cov=cov, rho_min=args.rho_min)
+    else:
+        cam = next(c for c in scene.cameras if args.camera in (None, c.name))
+        fig = viz.potential_figure(scene, grid, vis, cam)
+    viz.save_figure(fig, args.output)
+    print(f"wrote {args.output} ({args.layer} layer)")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``plot`` to the ``ptz3d`` subcommands."""
+    from ptz3d.viz import LAYERS
+
+    pl = sub.add_parser("plot", help="top-down figure of a scene and its coverage")
+    pl.add_argument("file")
+    pl.add_argument("-o", "--output", required=True, help="image to write (.png, .pdf, .svg)")
+    pl.add_argument("--layer", choices=LAYERS, default="coverage")
+    pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
+    pl.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform of the overview layer's top-down render (default egl, osmesa the fallback)")
+    pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    pl.set_defaults(func=cmd_plot)

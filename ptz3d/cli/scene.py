@@ -1,0 +1,84 @@
+"""``ptz3d scene generate|check``: write a protocol scene, validate and summarise a scene file."""
+
+from __future__ import annotations
+
+import argparse
+
+from ptz3d.cli.common import load, print_json, scene_mesh
+from ptz3d.errors import UsageError
+
+
+def cmd_scene_generate(args: argparse.Namespace) -> int:
+    from ptz3d.experiments.protocol import protocol_scene
+    from ptz3d.files.scene_file import write_scene
+
+    if args.cameras < 0:
+        raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
+    if not args.interval > 0:
+        raise UsageError(f"--interval: {args.interval} is not positive; give a sampling step in metres > 0")
+    scene = protocol_scene(args.kind, args.seed, n_cameras=args.cameras, interval=args.interval)
+    write_scene(scene, args.output)
+    print(f"wrote {args.output} ({scene.name}: {len(scene.cameras)} cameras, {len(scene.buildings)} buildings, {len(scene.targets)} targets)")
+    return 0
+
+
+def scene_summary(scene) -> dict:
+    """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded and its heightmap cast)."""
+    from ptz3d.grid import check_cameras, make_grid
+
+    mesh = scene_mesh(scene)
+    grid = make_grid(scene, mesh)
+    check_cameras(scene, grid)
+    cells = grid.shape[0] * grid.shape[1]
+    return {
+        "file": str(scene.source) if scene.source else None,
+        "name": scene.name,
+        "size": list(scene.size),
+        "interval": scene.interval,
+        "grid": [grid.shape[1], grid.shape[0]],
+        "samples": grid.n_samples,
+        "building_fraction": float(grid.building.sum() / cells),
+        "ground_height": [float(grid.height[grid.ground].min()), float(grid.height[grid.ground].max())] if grid.n_samples else None,
+        "buildings": len(scene.buildings),
+        "targets": len(scene.targets),
+        "pedestrians": len(scene.pedestrians),
+        "cameras": len(scene.cameras),
+        "mesh": str(scene.mesh) if scene.mesh else None,
+        "mesh_faces": int(len(mesh.faces)) if mesh is not None else 0,
+    }
+
+
+def cmd_scene_check(args: argparse.Namespace) -> int:
+    scene = load(args.file)
+    summary = scene_summary(scene)
+    if args.json:
+        print_json(summary | {"valid": True})
+        return 0
+    print(f"{args.file}: valid scene '{summary['name']}'")
+    print(f"  ROI {summary['size'][0]:g} m x {summary['size'][1]:g} m, interval {summary['interval']:g} m: "
+          f"{summary['grid'][0]} x {summary['grid'][1]} cells, {summary['samples']} ground samples")
+    print(f"  {summary['buildings']} box buildings; buildings and mesh obstacles cover {100 * summary['building_fraction']:.1f} % of the ROI; "
+          f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
+    if summary["mesh"]:
+        print(f"  mesh {summary['mesh']}")
+    print(f"  {summary['mesh_faces']} occluder triangles (buildings and mesh)")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``scene`` (generate, check) to the ``ptz3d`` subcommands."""
+    from ptz3d.experiments.protocol import KINDS
+
+    scene = sub.add_parser("scene", help="generate or check scene files")
+    ssub = scene.add_subparsers(dest="scene_command", required=True, metavar="SUBCOMMAND")
+    gen = ssub.add_parser("generate", help="a protocol scene of the papers' simulations (2026 Table 1)")
+    gen.add_argument("--kind", choices=KINDS, required=True)
+    gen.add_argument("--seed", type=int, required=True)
+    gen.add_argument("--cameras", type=int, default=20, help="number of cameras (default 20)")
+    gen.add_argument("--interval", type=float, default=1.0, help="sampling step in metres (default 1)")
+    gen.add_argument("-o", "--output", required=True, help="scene file to write (.toml or .json)")
+    gen.set_defaults(func=cmd_scene_generate)
+    chk = ssub.add_parser("check", help="validate a scene file and summarise it")
+    chk.add_argument("file")
+    chk.add_argument("--json", action="store_true", help="print one JSON object")
+    chk.set_defaults(func=cmd_scene_check)

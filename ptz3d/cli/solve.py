@@ -1,0 +1,126 @@
+"""``ptz3d solve`` and ``ptz3d compare``: choose every camera's pan, tilt and zoom with one method, or several side by side."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ptz3d import defaults
+from ptz3d.cli.common import console, load, parse_options, positive_float, scene_mesh, versions
+from ptz3d.errors import UsageError
+
+
+def _solve(scene, method: str, rho_min: float, options: dict, status: str | None = None):
+    """Run one controller on a scene; bad methods and options are usage errors."""
+    from rich.console import Console
+
+    from ptz3d.control import CONTROLLERS, Problem, options_for, solve
+
+    if method not in CONTROLLERS:
+        raise UsageError(f"--method: unknown method {method!r}; use one of: {', '.join(CONTROLLERS)}")
+    try:
+        options_for(method, **options)
+    except TypeError as err:
+        raise UsageError(f"--set: {err}") from None
+    with Console(stderr=True).status(status or f"solving with {method}..."):
+        problem = Problem.from_scene(scene, rho_min, mesh=scene_mesh(scene))
+        return problem, solve(problem, method, **options)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from ptz3d import viz
+    from ptz3d.files.results import to_jsonable, write_result
+    from ptz3d.files.scene_file import write_scene
+
+    scene = load(args.file)
+    options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
+    if args.iterations < 0:
+        raise UsageError(f"--iterations: {args.iterations} is negative; give 0 or more")
+    problem, result = _solve(scene, args.method, args.rho_min, options)
+    doc = to_jsonable(result.to_dict() | {"scene_file": str(Path(args.file).resolve()), "versions": versions()})
+    if args.output:
+        out = Path(args.output)
+        solved = scene.with_cameras(result.cameras)
+        write_result(out / "result.json", doc)
+        write_scene(solved, out / "scene.toml")
+        fig = viz.coverage_figure(solved, problem.grid, problem.coverage(result.cameras), f"{scene.name}: {args.method}")
+        viz.save_figure(fig, out / "map.png")
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    ev = result.evaluation
+    con = console()
+    con.print(f"[bold]{scene.name}[/bold] solved with {args.method} in {result.time_s:.2f} s ({result.iterations} iterations)")
+    con.print(f"  coverage {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}"
+              + (f"   targets {ev.target_successes}/{ev.targets}" if ev.targets else ""))
+    for key, value in result.extra.items():
+        if isinstance(value, (int, float, str, bool)):
+            con.print(f"  {key}: {value}")
+    if args.output:
+        con.print(f"  wrote {args.output}/result.json, scene.toml, map.png")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ptz3d import viz
+    from ptz3d.files.atomic import atomic_write_text
+
+    scene = load(args.file)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    if not methods:
+        raise UsageError("--methods: no method given; write for example --methods initial,vpf,pq-vpf")
+    options = {"iterations": args.iterations, "seed": args.seed}
+    rows, panels = [], []
+    problem = None
+    for m in methods:
+        problem, result = _solve(scene, m, args.rho_min, options, f"solving with {m} ({len(rows) + 1}/{len(methods)})...")
+        ev = result.evaluation
+        rows.append({"method": m, "coverage": ev.coverage, "overlap": ev.overlap, "rho": ev.rho,
+                     "target_successes": ev.target_successes, "targets": ev.targets, "time_s": result.time_s,
+                     "iterations": result.iterations})
+        panels.append((m, result.cameras))
+    table = compare_table(rows)
+    print(table)
+    if args.output:
+        out = Path(args.output)
+        atomic_write_text(out / "compare.md", f"# {scene.name}\n\n{table}\n")
+        atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
+        viz.save_figure(viz.comparison_figure(scene, problem.grid, [(m, problem.coverage(c), c) for m, c in panels]),
+                        out / "compare.png")
+        print(f"wrote {out}/compare.md, compare.json, compare.png")
+    return 0
+
+
+def compare_table(rows: list[dict]) -> str:
+    """A Markdown table of methods: coverage, overlap, rho, target successes, time."""
+    lines = ["| method | coverage | overlap | rho | targets | time (s) |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        targets = f"{r['target_successes']}/{r['targets']}" if r["targets"] else "-"
+        lines.append(f"| {r['method']} | {100 * r['coverage']:.2f} % | {100 * r['overlap']:.2f} % | {r['rho']:.4f} | {targets} | {r['time_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def add_parser(sub) -> None:
+    """Add ``solve`` and ``compare`` to the ``ptz3d`` subcommands."""
+    from ptz3d.control import CONTROLLERS
+
+    so = sub.add_parser("solve", help="choose every camera's pan, tilt and zoom with one method")
+    so.add_argument("file")
+    so.add_argument("--method", required=True, help=f"one of: {', '.join(CONTROLLERS)}")
+    so.add_argument("--iterations", type=int, default=50, help="iteration limit (default 50)")
+    so.add_argument("--seed", type=int, default=0, help="seed of the method's randomness (default 0)")
+    so.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a method option, for example --set alpha_g=2 (repeatable)")
+    so.add_argument("-o", "--output", help="folder for result.json, scene.toml and map.png")
+    so.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    so.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    so.set_defaults(func=cmd_solve)
+
+    co = sub.add_parser("compare", help="solve one scene with several methods, side by side")
+    co.add_argument("file")
+    co.add_argument("--methods", required=True, help="comma-separated, for example initial,vpf,pq-vpf")
+    co.add_argument("--iterations", type=int, default=50)
+    co.add_argument("--seed", type=int, default=0)
+    co.add_argument("-o", "--output", help="folder for compare.md, compare.json and compare.png")
+    co.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN)
+    co.set_defaults(func=cmd_compare)
