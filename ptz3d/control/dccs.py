@@ -39,9 +39,10 @@ The gradient
 ------------
 Central finite differences with respect to each camera's (pan, tilt, log zoom),
 in radians and natural-log units. Every camera's per-sample quality is cached
-(:class:`CoverageFunctional`), so a perturbation of camera i costs that one
-camera's coverage and quality on its footprint window, and the change of H is
-summed over the samples that the perturbed footprints touch.
+(:class:`CoverageFunctional`, per camera and as one sparse sample-by-camera
+matrix), so a perturbation of camera i costs that one camera's coverage and
+quality on its footprint window, and the change of H is summed over the
+samples that the perturbed footprints touch.
 
 A probe may step one FD step past a tilt or zoom bound: the model is defined
 there (a tilt past nadir is the same view as pan + 180 deg, tilt 180 deg minus
@@ -90,6 +91,7 @@ import time
 from typing import Literal, NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
@@ -251,8 +253,51 @@ def probe_camera(cam: PTZCamera, pan: float, tilt: float, log_zoom: float) -> PT
 # the functional with every camera's quality cached
 # --------------------------------------------------------------------------
 
+def reduce_rows(by_sample: sp.csr_matrix, combine: Combine = "max", temperature: float = 0.05) -> np.ndarray:
+    """:func:`reduce_qualities` of a sparse ``(k, n_cameras)`` quality matrix, one value per row, ``(k,)``.
+
+    Each row is reduced in camera order, one camera at a time, as the dense
+    reduction over axis 0 does (its extra terms for cameras that do not cover
+    a sample are exact no-ops), so the two agree to the last bit.
+    """
+    rows = by_sample.shape[0]
+    neutral = 1.0 if combine == "union" else 0.0
+    out = np.full(rows, neutral)
+    counts = np.diff(by_sample.indptr)
+    full = counts > 0
+    if not full.any():
+        return out
+    data = by_sample.data
+    starts = by_sample.indptr[:-1][full]
+    if combine == "max":
+        out[full] = np.maximum(np.maximum.reduceat(data, starts), 0.0)
+    elif combine == "union":
+        out[full] = np.multiply.reduceat(1.0 - data, starts)
+    else:
+        out[full] = np.add.reduceat(np.expm1(data / temperature), starts)
+    return out
+
+
+def sample_major(samples: list[CameraSamples], n_samples: int) -> sp.csr_matrix:
+    """``(N, n_cameras)`` CSR of Q_c: row = sample, column = camera (sorted), only covered pairs stored."""
+    sizes = [len(s.indices) for s in samples]
+    if not sum(sizes):
+        return sp.csr_matrix((n_samples, len(samples)))
+    owner = np.repeat(np.arange(len(samples)), sizes)
+    idx = np.concatenate([s.indices for s in samples])
+    q = np.concatenate([s.quality for s in samples])
+    # Explicit zeros stay stored: a zero quality on the FoV border is still a covered sample.
+    out = sp.csr_matrix((q, (idx, owner)), shape=(n_samples, len(samples)))
+    out.sort_indices()
+    return out
+
+
 class CoverageFunctional:
     """H of a camera network, with each camera's per-sample quality cached.
+
+    The qualities are kept per camera (its covered samples only) and, for the
+    sums over samples, as one sparse sample-by-camera matrix: no dense
+    ``(n_cameras, N)`` array is made.
 
     Parameters
     ----------
@@ -267,8 +312,6 @@ class CoverageFunctional:
     cameras : list of PTZCamera
     samples : list of CameraSamples
         X_ci and Q_c of each camera.
-    qualities : (n_cameras, N) float
-        The same, dense (0 where a camera does not cover a sample).
     weights : (N,) float
     """
 
@@ -281,15 +324,14 @@ class CoverageFunctional:
         self.weights = problem.sample_weights()
         self.cameras = list(cameras)
         self.samples = [camera_samples(problem, c, rho_work) for c in self.cameras]
-        self.qualities = np.zeros((len(self.cameras), problem.grid.n_samples))
-        for i, s in enumerate(self.samples):
-            self.qualities[i, s.indices] = s.quality
+        self._by_sample = sample_major(self.samples, problem.grid.n_samples)
 
     # -- values --------------------------------------------------------------
-    def value(self, qualities: np.ndarray | None = None) -> float:
-        """H of the cached cameras (or of another ``(n, N)`` quality matrix)."""
-        q = self.qualities if qualities is None else qualities
-        return coverage_functional(q, self.weights, self.combine, self.temperature)
+    def value(self, samples: list[CameraSamples] | None = None) -> float:
+        """H of the cached cameras (or of other per-camera samples)."""
+        by_sample = self._by_sample if samples is None else sample_major(samples, self.problem.grid.n_samples)
+        agg = reduce_rows(by_sample, self.combine, self.temperature)
+        return float(self.weights @ merge_quality(agg, np.zeros_like(agg), self.combine, self.temperature))
 
     def coverage(self) -> Coverage:
         """The network's :class:`~ptz3d.coverage.Coverage`, from the cache (no recomputation)."""
@@ -303,9 +345,9 @@ class CoverageFunctional:
         the entries are exact differences of H.
         """
         touched = np.unique(np.concatenate([v.indices for v in variants]))
-        others = self.qualities[:, touched]          # a copy
-        others[i] = 0.0                              # 0 is neutral in every combine
-        agg = reduce_qualities(others, self.combine, self.temperature)
+        others = self._by_sample[touched]            # a copy
+        others.data[others.indices == i] = 0.0       # 0 is neutral in every combine
+        agg = reduce_rows(others, self.combine, self.temperature)
         w = self.weights[touched]
         out = np.empty(len(variants))
         for k, v in enumerate(variants):
@@ -337,21 +379,18 @@ class CoverageFunctional:
         return (c[1::2] - c[0::2]) / np.array(spans)
 
     # -- updates -------------------------------------------------------------
-    def trial(self, moves: dict[int, PTZCamera]) -> tuple[float, dict[int, CameraSamples], np.ndarray]:
+    def trial(self, moves: dict[int, PTZCamera]) -> tuple[float, dict[int, CameraSamples], list[CameraSamples]]:
         """H if the cameras in ``moves`` took their new values; the cache is left as it is."""
         samples = {i: camera_samples(self.problem, c, self.rho_work) for i, c in moves.items()}
-        q = self.qualities.copy()
-        for i, s in samples.items():
-            q[i] = 0.0
-            q[i, s.indices] = s.quality
-        return self.value(q), samples, q
+        trial = [samples.get(i, s) for i, s in enumerate(self.samples)]
+        return self.value(trial), samples, trial
 
-    def accept(self, moves: dict[int, PTZCamera], samples: dict[int, CameraSamples], qualities: np.ndarray) -> None:
+    def accept(self, moves: dict[int, PTZCamera], samples: dict[int, CameraSamples], trial: list[CameraSamples]) -> None:
         """Take the values of a :meth:`trial`."""
         for i, c in moves.items():
             self.cameras[i] = c
-            self.samples[i] = samples[i]
-        self.qualities = qualities
+        self.samples = trial
+        self._by_sample = sample_major(trial, self.problem.grid.n_samples)
 
 
 # --------------------------------------------------------------------------
