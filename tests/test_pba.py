@@ -128,7 +128,7 @@ def test_a_facade_point_behind_the_building_is_never_covered():
     assert in_view(model.facade.points[back], aimed, problem.rho_min)
     assert back not in model.facade_coverage([aimed])[0]
     # No pan, tilt or zoom sees any of the far wall.
-    assert not np.any(east[model.visibility(cam).indices])
+    assert not np.any(east[model.visibility.view(cam).indices])
     rng = np.random.default_rng(0)
     cams = [cam.with_ptz(pan=p, tilt=t, zoom=z) for p, t, z in
             zip(rng.uniform(0, 2 * math.pi, 200), rng.uniform(0, math.pi / 2, 200), rng.uniform(1, 4, 200))]
@@ -141,8 +141,7 @@ def test_facade_coverage_respects_the_density_limit():
     problem = _facade_scene(cam)
     model = VoxelModel(problem, facade_points(problem.scene.buildings, problem.scene.size, 1.0))
     # At rho_min = 100 px/m the range at zoom 1 is 11.1 m: only the nearest wall points remain.
-    view = model.visibility(cam)
-    idx = covered_facade(cam, model.facade.points, view, rho_min=100.0)
+    idx = covered_facade(cam, model.visibility, rho_min=100.0)
     d = np.linalg.norm(model.facade.points[idx] - cam.center, axis=1)
     assert len(idx) > 0 and d.max() <= cam.range(100.0)
 

@@ -17,7 +17,7 @@ The voxels here (DESIGN.md section 3 model for both kinds):
   holds (inside the image, density ``>= rho_min``) and the segment from the
   camera centre to it is clear of the scene mesh. That line of sight depends
   only on the camera's position, so :class:`FacadeVisibility` casts it once per
-  position and caches it, range-culled to ``R(L_max)``.
+  position and point, for the points a camera could cover when first asked.
 
 The search (:class:`PBA`): one decision vector holds ``(pan, tilt, zoom)`` of
 every camera, ``x = [pan_1, tilt_1, zoom_1, pan_2, ...]`` (radians, zoom
@@ -43,6 +43,7 @@ generation's front, scored on the ground with :func:`history_entry`.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import time
 from typing import Any, NamedTuple, Sequence
@@ -58,7 +59,7 @@ from ptz3d.camera import PTZCamera, in_view
 from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
 from ptz3d.coverage import Coverage
 from ptz3d.scene import Building
-from ptz3d.visibility import line_of_sight
+from ptz3d.raycast import line_of_sight
 
 # Distance (metres) a facade voxel sits in front of its wall, so that the ray
 # to it does not end on the wall itself. It must exceed the line-of-sight
@@ -173,74 +174,106 @@ class CameraFacadeView(NamedTuple):
 
 
 class FacadeVisibility:
-    """Cached line of sight from camera positions to facade points.
+    """Line of sight from camera positions to facade points, cast when first needed and cached.
+
+    Like the ground's :class:`~ptz3d.visibility.Visibility`: only the points a
+    camera could cover now (within its current range, found with a k-d tree,
+    and inside its image) are tested, each once per camera position; every
+    position keeps a byte per facade point (untested, hidden or clear) and its
+    nearest points in order of distance. The positions together stay under
+    ``cache_bytes`` (least recently used dropped first).
 
     Parameters
     ----------
     points : (F, 3) float
         Facade voxels, world metres.
     raycaster : open3d.t.geometry.RaycastingScene or None
-        The scene's occluders (the :class:`~ptz3d.visibility.Visibility`'s);
-        None when nothing blocks.
+        The site's occluders; None when nothing blocks.
     rho_min : float
         Density that bounds the range, px/m.
     """
 
-    def __init__(self, points: np.ndarray, raycaster, rho_min: float = defaults.RHO_MIN):
-        self.points = np.asarray(points, dtype=float)
+    def __init__(self, points: np.ndarray, raycaster, rho_min: float = defaults.RHO_MIN,
+                 cache_bytes: int = defaults.VISIBILITY_CACHE_BYTES):
+        from scipy.spatial import cKDTree
+
+        self.points = np.asarray(points, dtype=float).reshape(-1, 3)
         self.raycaster = raycaster
         self.rho_min = rho_min
-        self._cache: dict[tuple, CameraFacadeView] = {}
+        self.cache_bytes = cache_bytes
+        self._tree = cKDTree(self.points) if len(self.points) else None
+        self._cache: collections.OrderedDict[tuple, list] = collections.OrderedDict()
+        self._bytes = 0
 
-    def _key(self, cam: PTZCamera) -> tuple:
-        return (cam.position, round(cam.range(self.rho_min, zoom=cam.zoom_range[1]), 9))
+    def _entry(self, cam: PTZCamera) -> list:
+        """The position's cache entry ``[state, radius, indices, distances]``, most recently used."""
+        key = tuple(cam.position)
+        entry = self._cache.pop(key, None)
+        if entry is None:
+            # state: 0 untested, 1 hidden, 2 clear; then the points nearest first, out to `radius`.
+            entry = [np.zeros(len(self.points), dtype=np.uint8), -1.0, np.zeros(0, dtype=np.int64), np.zeros(0)]
+            self._bytes += entry[0].nbytes
+        self._cache[key] = entry
+        return entry
 
-    def __call__(self, cam: PTZCamera) -> CameraFacadeView:
-        key = self._key(cam)
-        if key not in self._cache:
-            self.precompute([cam])
-        return self._cache[key]
+    def _evict(self) -> None:
+        while self._bytes > self.cache_bytes and len(self._cache) > 1:
+            _, (state, _, idx, d) = self._cache.popitem(last=False)
+            self._bytes -= state.nbytes + idx.nbytes + d.nbytes
 
-    def precompute(self, cameras: Sequence[PTZCamera]) -> None:
-        """Cast the rays of every camera position not cached yet, in one batch."""
-        todo = {}
-        for cam in cameras:
-            key = self._key(cam)
-            if key not in self._cache:
-                todo.setdefault(key, cam)
-        if not todo:
-            return
-        jobs = []
-        for key, cam in todo.items():
-            d = np.linalg.norm(self.points - cam.center, axis=1)
-            idx = np.flatnonzero(d <= key[1])
-            jobs.append((key, cam.center, idx, d[idx]))
-        clear = None
-        if self.raycaster is not None and any(len(j[2]) for j in jobs):
-            origins = np.concatenate([np.broadcast_to(c, (len(idx), 3)) for _, c, idx, _ in jobs])
-            targets = np.concatenate([self.points[idx] for _, _, idx, _ in jobs])
-            clear = line_of_sight(self.raycaster, origins, targets)
-        start = 0
-        for key, _, idx, d in jobs:
-            if clear is not None:
-                ok = clear[start:start + len(idx)]
-                start += len(idx)
-                idx, d = idx[ok], d[ok]
-            order = np.argsort(d, kind="stable")
-            self._cache[key] = CameraFacadeView(idx[order], d[order])
+    def near(self, cam: PTZCamera, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Facade points within ``radius`` of the camera (and within ``R(L_max)``), by distance then number.
+
+        Returns ``(indices (k,) int64, distance (k,) float)``. Each position
+        keeps its points sorted out to the largest radius asked so far.
+        """
+        r_max = cam.range(self.rho_min, zoom=cam.zoom_range[1])
+        radius = min(radius, r_max)
+        if self._tree is None or radius <= 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        entry = self._entry(cam)
+        if entry[1] < radius:
+            grown = min(r_max, max(radius, 1.5 * entry[1]))
+            idx = np.array(self._tree.query_ball_point(cam.center, grown * (1.0 + 1e-6)), dtype=np.int64)
+            d = np.linalg.norm(self.points[idx] - cam.center, axis=1)
+            keep = d <= grown
+            idx, d = idx[keep], d[keep]
+            order = np.lexsort((idx, d))
+            self._bytes += idx.nbytes + d.nbytes - entry[2].nbytes - entry[3].nbytes
+            entry[1:] = [grown, idx[order], d[order]]
+            self._evict()
+        k = int(np.searchsorted(entry[3], radius, side="right"))
+        return entry[2][:k], entry[3][:k]
+
+    def clear(self, cam: PTZCamera, idx: np.ndarray) -> np.ndarray:
+        """(k,) bool: line of sight from the camera to facade points ``idx``, cast where not known."""
+        state = self._entry(cam)[0]
+        todo = idx[state[idx] == 0]
+        if len(todo):
+            ok = np.ones(len(todo), dtype=bool) if self.raycaster is None else \
+                line_of_sight(self.raycaster, cam.center, self.points[todo])
+            state[todo] = np.where(ok, 2, 1)
+        self._evict()
+        return state[idx] == 2
+
+    def view(self, cam: PTZCamera, radius: float | None = None) -> CameraFacadeView:
+        """Facade points in line of sight within ``radius`` (default ``R(L_max)``), sorted by distance."""
+        idx, d = self.near(cam, np.inf if radius is None else radius)
+        ok = self.clear(cam, idx)
+        return CameraFacadeView(idx[ok], d[ok])
 
 
-def covered_facade(cam: PTZCamera, points: np.ndarray, view: CameraFacadeView,
-                   rho_min: float = defaults.RHO_MIN) -> np.ndarray:
+def covered_facade(cam: PTZCamera, visibility: FacadeVisibility, rho_min: float = defaults.RHO_MIN) -> np.ndarray:
     """Facade point numbers (sorted by distance) that one camera covers now.
 
-    In line of sight (``view``), inside the image and with density
-    ``>= rho_min``: the ground's coverage model applied to facade points.
-    Only the points nearer than ``R(L)`` are projected.
+    Inside the image, with density ``>= rho_min`` and in line of sight: the
+    ground's coverage model applied to facade points. Only the points nearer
+    than ``R(L)`` are projected, and only those in view are cast.
     """
     r = cam.range(rho_min) * (1.0 + defaults.BORDER_RTOL)
-    near = view.indices[: int(np.searchsorted(view.distance, r, side="right"))]
-    return near[in_view(points[near], cam, rho_min)]
+    near, _ = visibility.near(cam, r)
+    near = near[in_view(visibility.points[near], cam, rho_min)]
+    return near[visibility.clear(cam, near)]
 
 
 # --------------------------------------------------------------------------
@@ -281,8 +314,7 @@ class VoxelModel:
     def __init__(self, problem: Problem, facade: FacadePoints):
         self.problem = problem
         self.facade = facade
-        # The Visibility's Open3D scene; ptz3d.visibility has no public accessor yet.
-        self.visibility = FacadeVisibility(facade.points, problem.visibility.raycaster, problem.rho_min)
+        self.visibility = FacadeVisibility(facade.points, problem.site.raycaster, problem.rho_min)
 
     @property
     def n_ground(self) -> int:
@@ -294,8 +326,7 @@ class VoxelModel:
 
     def facade_coverage(self, cameras: Sequence[PTZCamera]) -> tuple[np.ndarray, ...]:
         """For every camera, the facade point numbers it covers."""
-        self.visibility.precompute(cameras)
-        return tuple(covered_facade(c, self.facade.points, self.visibility(c), self.problem.rho_min) for c in cameras)
+        return tuple(covered_facade(c, self.visibility, self.problem.rho_min) for c in cameras)
 
     def score(self, cameras: Sequence[PTZCamera]) -> VoxelScore:
         """Voxel coverage and overlap of a configuration."""
