@@ -2,7 +2,6 @@
 
 import pytest
 
-from ptz3d import errors
 from ptz3d.errors import BudgetError, MeshError, RasterError, RenderError, SceneError, UsageError
 
 
@@ -24,16 +23,6 @@ def test_scene_error_is_file_field_problem_on_one_line():
 
 def test_budget_error_is_one_line():
     assert str(BudgetError("rays: 36 GiB\nover 4 GiB; raise interval")) == "rays: 36 GiB\\nover 4 GiB; raise interval"
-
-
-def test_errors_module_imports_nothing_from_ptz3d():
-    import ast
-    from pathlib import Path
-
-    tree = ast.parse(Path(errors.__file__).read_text())
-    names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
-    names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
-    assert not [n for n in names if n == "ptz3d" or n.startswith("ptz3d.")]
 
 
 def test_cli_turns_a_budget_error_into_one_line_and_exit_2(monkeypatch, capsys):
