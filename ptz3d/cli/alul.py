@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, positive_float, print_json, result_cameras, scene_mesh
+from ptz3d.cli.common import console, load, load_site, positive_float, print_json, result_cameras
 from ptz3d.errors import UsageError
 
 
@@ -15,16 +15,15 @@ def cmd_alul(args: argparse.Namespace) -> int:
     from ptz3d.alul import uncovered_regions
     from ptz3d.control import Problem
     from ptz3d.sim.acquisition import pan_masks, visible_cells
-    from ptz3d.files.rasters import roi_mask
 
     scene = load(args.file)
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     if 360.0 / args.pan_step != round(360.0 / args.pan_step):
         raise UsageError(f"--pan-step: {args.pan_step:g} does not divide 360; give for example 5 or 10")
     with console().status("line of sight and the pan sweep..."):
-        problem = Problem.from_scene(scene.with_cameras(cams), args.rho_min, mesh=scene_mesh(scene))
+        problem = Problem(load_site(scene, args.rho_min), cams)
         grid = problem.grid
-        roi = roi_mask(scene, grid)
+        roi = problem.site.roi
         seen = np.zeros(grid.shape, dtype=bool)
         seen[grid.ground] = problem.coverage(cams).counts > 0
         regions = uncovered_regions(roi & ~seen, grid.interval)

@@ -32,15 +32,21 @@ def scene_mesh(scene):
         raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
 
 
-def prepare(scene, rho_min: float):
-    """Grid and line of sight of a scene, with a spinner while the mesh loads and rays are cast."""
+def load_site(scene, rho_min: float, status: str = "loading the site..."):
+    """The scene's :class:`~ptz3d.site.Site`, built once, with a spinner; an unusable mesh is a scene error.
+
+    A site too large for the resource budget is refused before anything large
+    is built (:class:`~ptz3d.errors.BudgetError`).
+    """
     from rich.console import Console
 
     from ptz3d.site import Site
 
-    with Console(stderr=True).status("loading the site..."):
-        site = Site.from_scene(scene, rho_min, mesh=scene_mesh(scene))
-    return site.grid, site.visibility
+    with Console(stderr=True).status(status):
+        try:
+            return Site.from_scene(scene, rho_min)
+        except MeshError as err:
+            raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
 
 
 def result_cameras(scene, path: str):

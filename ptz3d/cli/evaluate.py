@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, positive_float, prepare, print_json
+from ptz3d.cli.common import console, load, load_site, positive_float, print_json
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -13,15 +13,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from ptz3d.metrics import evaluate_coverage
 
     scene = load(args.file)
-    grid, vis = prepare(scene, args.rho_min)
-    cov = covered_samples(scene.cameras, grid, vis)
-    ev = evaluate_coverage(scene, grid, cov)
+    site = load_site(scene, args.rho_min)
+    cov = covered_samples(scene.cameras, site.grid, site.visibility)
+    ev = evaluate_coverage(scene, site.grid, cov)
     doc = ev.to_dict()
     if scene.roi_mask is not None:
         # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
-        from ptz3d.files.rasters import roi_mask
-
-        in_roi = roi_mask(scene, grid)[grid.ground]
+        in_roi = site.roi_samples
         doc |= {"roi_samples": int(in_roi.sum()),
                 "roi_coverage": float((cov.counts[in_roi] > 0).mean()) if in_roi.any() else 0.0}
     if args.json:

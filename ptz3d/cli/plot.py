@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, positive_float, prepare, scene_mesh
+from ptz3d.cli.common import load, load_site, positive_float
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -20,7 +20,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
         names = [c.name for c in scene.cameras]
         if args.camera is not None and args.camera not in names:
             raise UsageError(f"--camera: no camera named {args.camera!r} in {args.file}; use one of: {', '.join(names)}")
-    grid, vis = prepare(scene, args.rho_min)
+    site = load_site(scene, args.rho_min)
+    grid, vis = site.grid, site.visibility
     cov = covered_samples(scene.cameras, grid, vis)
     if args.layer == "coverage":
         fig = viz.coverage_figure(scene, grid, cov)
@@ -30,7 +31,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         from ptz3d.render.views import render_overview
 
         try:
-            top = render_overview(scene, scene_mesh(scene), backend=args.backend)
+            top = render_overview(scene, site.mesh, backend=args.backend)
         except RenderError as err:
             raise UsageError(f"--backend: {err}") from None
         fig = viz.overview_figure(scene, top.color, top.extent, grid=grid, cov=cov, rho_min=args.rho_min)

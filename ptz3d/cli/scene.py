@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from ptz3d.cli.common import load, print_json, scene_mesh
+from ptz3d import defaults
+from ptz3d.cli.common import load, load_site, print_json
 from ptz3d.errors import UsageError
 
 
@@ -24,11 +25,8 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
 
 def scene_summary(scene) -> dict:
     """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded and its heightmap cast)."""
-    from ptz3d.grid import check_cameras, make_grid
-
-    mesh = scene_mesh(scene)
-    grid = make_grid(scene, mesh)
-    check_cameras(scene, grid)
+    site = load_site(scene, defaults.RHO_MIN)
+    grid, mesh = site.grid, site.mesh
     cells = grid.shape[0] * grid.shape[1]
     return {
         "file": str(scene.source) if scene.source else None,

@@ -7,24 +7,30 @@ import json
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, parse_options, positive_float, scene_mesh, versions
+from ptz3d.cli.common import console, load, load_site, parse_options, positive_float, versions
 from ptz3d.errors import UsageError
 
 
-def _solve(scene, method: str, rho_min: float, options: dict, status: str | None = None):
-    """Run one controller on a scene; bad methods and options are usage errors."""
-    from rich.console import Console
-
-    from ptz3d.control import CONTROLLERS, Problem, options_for, solve
+def check_method(method: str, options: dict) -> None:
+    """A bad method or option is a usage error, found before the site is built."""
+    from ptz3d.control import CONTROLLERS, options_for
 
     if method not in CONTROLLERS:
         raise UsageError(f"--method: unknown method {method!r}; use one of: {', '.join(CONTROLLERS)}")
     try:
         options_for(method, **options)
-    except TypeError as err:
+    except (TypeError, ValueError) as err:
         raise UsageError(f"--set: {err}") from None
+
+
+def _solve(site, method: str, options: dict, status: str | None = None):
+    """Run one controller on the site's installed cameras."""
+    from rich.console import Console
+
+    from ptz3d.control import Problem, solve
+
     with Console(stderr=True).status(status or f"solving with {method}..."):
-        problem = Problem.from_scene(scene, rho_min, mesh=scene_mesh(scene))
+        problem = Problem(site)
         return problem, solve(problem, method, **options)
 
 
@@ -37,14 +43,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
     if args.iterations < 0:
         raise UsageError(f"--iterations: {args.iterations} is negative; give 0 or more")
-    problem, result = _solve(scene, args.method, args.rho_min, options)
+    check_method(args.method, options)
+    problem, result = _solve(load_site(scene, args.rho_min), args.method, options)
     doc = to_jsonable(result.to_dict() | {"scene_file": str(Path(args.file).resolve()), "versions": versions()})
     if args.output:
         out = Path(args.output)
         solved = scene.with_cameras(result.cameras)
         write_result(out / "result.json", doc)
         write_scene(solved, out / "scene.toml")
-        fig = viz.coverage_figure(solved, problem.grid, problem.coverage(result.cameras), f"{scene.name}: {args.method}")
+        fig = viz.coverage_figure(solved, problem.grid, result.coverage, f"{scene.name}: {args.method}")
         viz.save_figure(fig, out / "map.png")
     if args.json:
         print(json.dumps(doc, indent=2))
@@ -71,22 +78,25 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if not methods:
         raise UsageError("--methods: no method given; write for example --methods initial,vpf,pq-vpf")
     options = {"iterations": args.iterations, "seed": args.seed}
+    for m in methods:
+        check_method(m, options)
+    site = load_site(scene, args.rho_min)
     rows, panels = [], []
     problem = None
     for m in methods:
-        problem, result = _solve(scene, m, args.rho_min, options, f"solving with {m} ({len(rows) + 1}/{len(methods)})...")
+        problem, result = _solve(site, m, options, f"solving with {m} ({len(rows) + 1}/{len(methods)})...")
         ev = result.evaluation
         rows.append({"method": m, "coverage": ev.coverage, "overlap": ev.overlap, "rho": ev.rho,
                      "target_successes": ev.target_successes, "targets": ev.targets, "time_s": result.time_s,
                      "iterations": result.iterations})
-        panels.append((m, result.cameras))
+        panels.append((m, result.coverage, result.cameras))
     table = compare_table(rows)
     print(table)
     if args.output:
         out = Path(args.output)
         atomic_write_text(out / "compare.md", f"# {scene.name}\n\n{table}\n")
         atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
-        viz.save_figure(viz.comparison_figure(scene, problem.grid, [(m, problem.coverage(c), c) for m, c in panels]),
+        viz.save_figure(viz.comparison_figure(scene, problem.grid, panels),
                         out / "compare.png")
         print(f"wrote {out}/compare.md, compare.json, compare.png")
     return 0

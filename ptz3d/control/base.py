@@ -208,6 +208,9 @@ class Result:
         The options used, defaults filled in.
     extra : dict
         Method-specific numbers (for example the MILP's bound and gap).
+    coverage : Coverage or None
+        X_ci of the chosen cameras, computed once for ``evaluation``, for
+        figures (not written to result files).
     """
 
     method: str
@@ -218,6 +221,7 @@ class Result:
     iterations: int
     options: dict[str, Any]
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+    coverage: Coverage | None = dataclasses.field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: the metrics of ``ptz3d evaluate --json`` plus method, iterations, time_s, history."""
@@ -255,11 +259,12 @@ class CommonOptions:
 
 
 def finish(name: str, problem: Problem, cameras, history: list[dict], started: float, options: Any,
-           iterations: int, **extra: Any) -> Result:
-    """Build a Result: evaluate the final cameras, stamp the time and the options."""
+           iterations: int, cov: Coverage | None = None, **extra: Any) -> Result:
+    """Build a Result: evaluate the final cameras (``cov`` if already known), stamp the time and the options."""
     cameras = tuple(cameras)
+    cov = problem.coverage(cameras) if cov is None else cov
     return Result(
-        method=name, cameras=cameras, evaluation=problem.evaluate(cameras), history=history,
+        method=name, cameras=cameras, evaluation=problem.evaluate(cameras, cov), history=history,
         time_s=time.perf_counter() - started, iterations=iterations,
-        options=dataclasses.asdict(options), extra=extra,
+        options=dataclasses.asdict(options), extra=extra, coverage=cov,
     )

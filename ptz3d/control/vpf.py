@@ -404,18 +404,21 @@ class VPFEngine:
             aims = best[1]
         cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
         covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
-        history.append(history_entry(problem, t, cams, float("nan"), Coverage.from_indices(covered, problem.grid.n_samples),
+        cov = Coverage.from_indices(covered, problem.grid.n_samples)
+        history.append(history_entry(problem, t, cams, float("nan"), cov,
                                      stage="forces", best_iteration=best[2] if best else 0))
         if options.zoom_step > 0:
             zoomed = region_partition_zoom(problem, cams, covered, options.zoom_step)
             cams = [c if h else z for c, z, h in zip(cams, zoomed, held)]
-            history.append(history_entry(problem, t, cams, float("nan"), stage="zoom"))
+            cov = problem.coverage(cams)
+            history.append(history_entry(problem, t, cams, float("nan"), cov, stage="zoom"))
         extra: dict = {}
         if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
             cams, aims, extra = pedestrian_stage(problem, options, cams, aims, reach, history)
+            cov = None
             if options.recover_restarts > 0:
                 cams = self._recover(problem, options, cams, extra, history)
-        return finish(self.name, problem, cams, history, started, options, t, aims=aims.tolist(), **extra)
+        return finish(self.name, problem, cams, history, started, options, t, cov, aims=aims.tolist(), **extra)
 
     def _recover(self, problem: Problem, options: VPFOptions, cams: list[PTZCamera], extra: dict,
                  history: list[dict]) -> list[PTZCamera]:
