@@ -145,30 +145,39 @@ class GroundGrid:
         return out
 
 
+def _footprint(xs: np.ndarray, ys: np.ndarray, b: Building) -> tuple[slice, slice]:
+    """Rows and columns of the cell centres inside a building's footprint (borders included)."""
+    x0, y0 = b.corner
+    cols = slice(int(np.searchsorted(xs, x0, side="left")), int(np.searchsorted(xs, x0 + b.size[0], side="right")))
+    rows = slice(int(np.searchsorted(ys, y0, side="left")), int(np.searchsorted(ys, y0 + b.size[1], side="right")))
+    return rows, cols
+
+
 def building_mask(xs: np.ndarray, ys: np.ndarray, buildings: tuple[Building, ...]) -> np.ndarray:
-    """(ny, nx) bool: cell centres inside any building footprint (borders included)."""
+    """(ny, nx) bool: cell centres inside any building footprint (borders included).
+
+    xs, ys : (nx,), (ny,) float, increasing cell centres, metres.
+    """
     mask = np.zeros((len(ys), len(xs)), dtype=bool)
     for b in buildings:
-        x0, y0 = b.corner
-        cols = (xs >= x0) & (xs <= x0 + b.size[0])
-        rows = (ys >= y0) & (ys <= y0 + b.size[1])
-        mask |= rows[:, None] & cols[None, :]
+        mask[_footprint(xs, ys, b)] = True
     return mask
 
 
 def make_grid(scene: Scene, mesh=None, raycaster=None) -> GroundGrid:
     """The sampling grid of a scene at its interval.
 
-    A scene without a mesh file has flat ground at z = 0 and its box buildings.
-    With one, the ground comes from the mesh's heightmap (:func:`ptz3d.mesh.heightmap`):
-    cells standing more than 0.5 m above the terrain are obstacles, like
-    buildings, and every ground sample sits on the mesh surface.
+    A scene without terrain of its own has flat ground at z = 0 and its box
+    buildings. With a mesh file or a heightmap, the ground comes from the
+    mesh's heightmap (:func:`ptz3d.mesh.heightmap`): cells standing more than
+    0.5 m above the terrain are obstacles, like buildings, and every ground
+    sample sits on the mesh surface.
 
     Parameters
     ----------
     mesh : trimesh.Trimesh, optional
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`), to avoid loading
-        them twice; loaded from the scene when it has a mesh file and none is given.
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`); needed when the
+        scene brings its own terrain (``scene.has_terrain``).
     raycaster : open3d.t.geometry.RaycastingScene, optional
         The mesh's, to avoid building it twice.
     """
@@ -181,12 +190,14 @@ def make_grid(scene: Scene, mesh=None, raycaster=None) -> GroundGrid:
     height = np.zeros((ny, nx))
     surface = np.zeros((ny, nx))
     for b in scene.buildings:
-        inside = building_mask(xs, ys, (b,))
+        inside = _footprint(xs, ys, b)
         surface[inside] = np.maximum(surface[inside], b.size[2])
-    if scene.mesh is not None:
-        from ptz3d.mesh import heightmap, scene_mesh
+    if scene.has_terrain:
+        from ptz3d.mesh import heightmap
 
-        hm = heightmap(scene_mesh(scene) if mesh is None else mesh, xs, ys, raycaster=raycaster)
+        if mesh is None:
+            raise ValueError(f"scene {scene.name} brings its own terrain: pass its mesh (ptz3d.site.scene_mesh) to make_grid")
+        hm = heightmap(mesh, xs, ys, raycaster=raycaster)
         building |= hm.obstacle
         height = np.where(np.isfinite(hm.top) & ~hm.obstacle, hm.top, hm.ground)
         surface = np.where(np.isfinite(hm.top), np.maximum(hm.top, surface), np.maximum(height, surface))
@@ -202,23 +213,3 @@ def make_grid(scene: Scene, mesh=None, raycaster=None) -> GroundGrid:
                       points=cells[ground], cells=cells, surface=surface)
 
 
-def check_cameras(scene: Scene, grid: GroundGrid) -> None:
-    """Refuse a camera that stands inside an obstacle or under the ground of the grid.
-
-    The scene file's own check knows only box buildings; this one also sees the
-    buildings of a mesh (its heightmap). Raises :class:`ptz3d.io.SceneError`.
-    """
-    from ptz3d.errors import SceneError
-
-    if not scene.cameras:
-        return
-    xy = np.array([c.position[:2] for c in scene.cameras])
-    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
-    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
-    for i, cam in enumerate(scene.cameras):
-        top = grid.surface[r[i], c[i]]
-        if cam.position[2] <= top:
-            what = "inside a building of the mesh" if grid.building[r[i], c[i]] else "below the ground of the mesh"
-            raise SceneError(scene.source, f"cameras[{i}].position",
-                             f"({cam.position[0]:g}, {cam.position[1]:g}, {cam.position[2]:g}) is {what} "
-                             f"(surface at {top:.2f} m there); raise it above {top:.2f} m or move it")

@@ -14,11 +14,9 @@ import numpy as np
 import trimesh
 
 from ptz3d import defaults
-from ptz3d.errors import MeshError, RasterError
-from ptz3d.files.rasters import load_heightmap
+from ptz3d.errors import MeshError
 from ptz3d.raycast import first_hits, raycasting_scene
-from ptz3d.scene import Building, Scene
-from ptz3d.terrain import heightmap_mesh
+from ptz3d.scene import Building
 
 # A scene mesh spans between these, metres (after units); beyond, the units are wrong.
 MESH_EXTENT = (1.0, 50_000.0)
@@ -66,32 +64,6 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
         raise MeshError(f"{path.name} lies {far:.3g} m from the scene origin; set the scene's origin to a point "
                         f"of the mesh, for example {np.round(mesh.bounds[0] + np.asarray(origin), 1).tolist()}")
     return mesh
-
-
-def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
-    """Every occluder of a scene as one mesh, or None if there is none.
-
-    The box buildings, and the mesh file or the blocky surface of the
-    heightmap (:func:`ptz3d.terrain.heightmap_mesh`, cells ``scene.interval``
-    metres square).
-
-    Raises
-    ------
-    MeshError
-        When the mesh file or the heightmap cannot be used.
-    """
-    parts = [box_mesh(b) for b in scene.buildings]
-    if scene.heightmap is not None:
-        try:
-            heights = load_heightmap(scene.heightmap, scene.height_scale)
-        except RasterError as err:
-            raise MeshError(str(err)) from None
-        parts.append(heightmap_mesh(heights, scene.interval))
-    elif scene.mesh is not None:
-        parts.append(load_mesh(scene.mesh, scene.up, scene.units, scene.origin))
-    if not parts:
-        return None
-    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
 
 
 # --------------------------------------------------------------------------

@@ -121,7 +121,7 @@ def write_intersection(folder: str | Path, panorama_width: int | None = 2048) ->
     if panorama_width is not None:
         from PIL import Image
 
-        from ptz3d.mesh import scene_mesh
+        from ptz3d.site import scene_mesh
         from ptz3d.render.views import render_panorama
 
         occluders = scene_mesh(scene)

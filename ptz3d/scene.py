@@ -79,12 +79,10 @@ class Scene:
         Ground sampling step, metres.
     buildings, targets, pedestrians, cameras : tuples of records
     mesh : Path or None
-        Absolute path of the file the scene's terrain and obstacles come from:
-        a mesh file or, on a heightmap scene, the heightmap itself (set from
-        ``heightmap``). ``mesh is not None`` therefore means "the scene brings
-        its own ground"; :func:`ptz3d.mesh.scene_mesh` builds the occluders.
-        (To drop a heightmap with ``dataclasses.replace``, set both
-        ``heightmap`` and ``mesh`` to None.)
+        Absolute path of the mesh file the scene's terrain and obstacles come
+        from (None on a heightmap scene). :attr:`has_terrain` says whether the
+        scene brings its own ground; :func:`ptz3d.site.scene_mesh` builds the
+        occluders.
     up, units, origin
         How to read a mesh file: up axis, metres per mesh unit, and the mesh
         point (metres) that maps to the scene origin.
@@ -118,16 +116,16 @@ class Scene:
     roi_mask: Path | None = None
 
     def __post_init__(self) -> None:
-        if self.heightmap is not None:
-            hm = Path(self.heightmap)
-            # A raster in `mesh` is the alias of an earlier heightmap (dataclasses.replace
-            # copies it along); anything else there is a real mesh file.
-            if self.mesh is not None and Path(self.mesh) != hm and Path(self.mesh).suffix.lower() not in (".npy", ".png"):
-                raise ValueError(f"scene {self.name}: a scene has a mesh or a heightmap, not both")
-            object.__setattr__(self, "heightmap", hm)
-            object.__setattr__(self, "mesh", hm)
-        if self.roi_mask is not None:
-            object.__setattr__(self, "roi_mask", Path(self.roi_mask))
+        if self.heightmap is not None and self.mesh is not None:
+            raise ValueError(f"scene {self.name}: a scene has a mesh or a heightmap, not both")
+        for key in ("mesh", "heightmap", "roi_mask"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, Path(getattr(self, key)))
+
+    @property
+    def has_terrain(self) -> bool:
+        """The scene brings its own ground (a mesh file or a heightmap); otherwise it is flat at z = 0."""
+        return self.mesh is not None or self.heightmap is not None
 
     def with_cameras(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...]) -> "Scene":
         """A copy with other cameras (for example the solved PTZ values)."""

@@ -24,13 +24,44 @@ import functools
 from typing import Sequence
 
 import numpy as np
+import trimesh
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
-from ptz3d.errors import BudgetError, SceneError
+from ptz3d.errors import BudgetError, MeshError, RasterError, SceneError
+from ptz3d.files.rasters import load_heightmap, roi_mask
 from ptz3d.grid import GroundGrid, make_grid
+from ptz3d.mesh import box_mesh, load_mesh
+from ptz3d.raycast import raycasting_scene
 from ptz3d.scene import Scene
+from ptz3d.terrain import heightmap_mesh
 from ptz3d.visibility import Visibility
+
+
+def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
+    """Every occluder of a scene as one ``trimesh.Trimesh`` in world metres, or None if there is none.
+
+    The box buildings, and the mesh file or the blocky surface of the
+    heightmap (:func:`ptz3d.terrain.heightmap_mesh`, cells ``scene.interval``
+    metres square).
+
+    Raises
+    ------
+    MeshError
+        When the mesh file or the heightmap cannot be used.
+    """
+    parts = [box_mesh(b) for b in scene.buildings]
+    if scene.heightmap is not None:
+        try:
+            heights = load_heightmap(scene.heightmap, scene.height_scale)
+        except RasterError as err:
+            raise MeshError(str(err)) from None
+        parts.append(heightmap_mesh(heights, scene.interval))
+    elif scene.mesh is not None:
+        parts.append(load_mesh(scene.mesh, scene.up, scene.units, scene.origin))
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
 
 
 def _gib(n: float) -> str:
@@ -98,7 +129,7 @@ class Site:
     scene : Scene
         As read; its cameras are the installed configuration.
     mesh : trimesh.Trimesh or None
-        Every occluder in world metres (:func:`ptz3d.mesh.scene_mesh`).
+        Every occluder in world metres (:func:`ptz3d.site.scene_mesh`).
     raycaster : open3d.t.geometry.RaycastingScene or None
         The one raycasting scene of ``mesh``; None when nothing occludes.
     grid : GroundGrid
@@ -132,10 +163,6 @@ class Site:
         MeshError
             A mesh file that cannot be used.
         """
-        from ptz3d.mesh import scene_mesh
-        from ptz3d.raycast import raycasting_scene
-        from ptz3d.files.rasters import roi_mask
-
         check_budget(scene, 0, budget)
         mesh = scene_mesh(scene) if mesh is None else mesh
         faces = len(mesh.faces) if mesh is not None else 0

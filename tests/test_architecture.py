@@ -28,14 +28,16 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ptz3d"
 # is the module or a package above it. ``ptz3d`` itself (the package facade) has no layer.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("base", ("ptz3d.errors", "ptz3d.defaults")),
-    ("geometry", ("ptz3d.camera", "ptz3d.scene", "ptz3d.mesh", "ptz3d.raycast", "ptz3d.grid", "ptz3d.terrain")),
+    # visibility is the line of sight from camera positions to grid cells: geometry, and the Site holds its cache.
+    ("geometry", ("ptz3d.camera", "ptz3d.scene", "ptz3d.mesh", "ptz3d.raycast", "ptz3d.grid", "ptz3d.terrain",
+                  "ptz3d.visibility")),
     ("files", ("ptz3d.files",)),
     ("site", ("ptz3d.site",)),
-    ("model", ("ptz3d.visibility", "ptz3d.coverage", "ptz3d.quality", "ptz3d.pedestrians", "ptz3d.metrics", "ptz3d.alul")),
+    ("model", ("ptz3d.coverage", "ptz3d.quality", "ptz3d.pedestrians", "ptz3d.metrics", "ptz3d.alul")),
     ("control", ("ptz3d.control",)),
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
-    ("outputs", ("ptz3d.viz", "ptz3d.report", "ptz3d.export")),
+    ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),
     # procedural writes sample scenes (and renders their panoramas); bench* time everything.
     ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.bench", "ptz3d.bench_render",
               "ptz3d.bench_scale")),
@@ -43,15 +45,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 # Imports that break the layer order today, each with the reason and who removes it.
 # Keep this list short and explicit; an entry that no longer matches fails the test.
-KNOWN_LAYER_EXCEPTIONS: dict[tuple[str, str], str] = {
-    # lead: scene_mesh reads a heightmap file (Scene.mesh / Scene.heightmap); the Site should read it and pass the heights.
-    ("ptz3d.mesh", "ptz3d.files.rasters"): "lead",
-    # lead: the Site holds the line-of-sight cache (Visibility), which DESIGN.md puts in the model layer.
-    ("ptz3d.site", "ptz3d.visibility"): "lead",
-    # lead: the tracking animation draws with viz and renders views; it is an output (outputs layer), not the simulation.
-    ("ptz3d.sim.animation", "ptz3d.viz"): "lead",
-    ("ptz3d.sim.animation", "ptz3d.render"): "lead",
-}
+KNOWN_LAYER_EXCEPTIONS: dict[tuple[str, str], str] = {}
 # Private names imported across modules today, (importer, module, name) -> reason; none now.
 KNOWN_PRIVATE_IMPORTS: dict[tuple[str, str, str], str] = {}
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ptz3d.camera import PTZCamera, project_points
-from ptz3d.mesh import scene_mesh
+from ptz3d.site import scene_mesh
 from ptz3d.pedestrians import analytic_boxes, body_corners, pedestrians_at
 from ptz3d.render.boxes import RenderBoxSource, instance_boxes, render_boxes
 from ptz3d.render.detectors import assign_detections, box_iou

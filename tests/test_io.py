@@ -428,7 +428,7 @@ def test_heightmap_scene_reads_and_round_trips(tmp_path, fmt):
     del doc["scene"]["size"]  # derived from the heightmap's cells
     scene = read_scene(write_doc(tmp_path, doc, fmt))
     assert scene.size == (20.0, 10.0)
-    assert scene.heightmap == (tmp_path / "ground.npy").resolve() == scene.mesh
+    assert scene.heightmap == (tmp_path / "ground.npy").resolve() and scene.mesh is None and scene.has_terrain
     assert scene.roi_mask == (tmp_path / "roi.npy").resolve() and scene.height_scale == 1.0
     out = write_scene(scene, tmp_path / f"out.{fmt}")
     text = out.read_text(encoding="utf-8")

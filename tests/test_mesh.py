@@ -5,7 +5,8 @@ import pytest
 import trimesh
 
 from ptz3d.errors import MeshError
-from ptz3d.mesh import box_mesh, load_mesh, scene_mesh
+from ptz3d.mesh import box_mesh, load_mesh
+from ptz3d.site import scene_mesh
 from ptz3d.scene import Building, Scene
 
 

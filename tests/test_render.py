@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from ptz3d.camera import PTZCamera, project_points, unproject_pixels
-from ptz3d.mesh import raycasting_scene, scene_mesh
+from ptz3d.raycast import raycasting_scene
+from ptz3d.site import scene_mesh
 from ptz3d.render import render_views
 from ptz3d.render.views import render_mesh
 from ptz3d.scene import Building, Scene

@@ -15,7 +15,8 @@ import pytest
 from PIL import Image
 
 from ptz3d.grid import make_grid
-from ptz3d.mesh import raycasting_scene, scene_mesh
+from ptz3d.raycast import raycasting_scene
+from ptz3d.site import Site, scene_mesh
 from ptz3d.scene import Scene
 from ptz3d.errors import RasterError
 from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask, roi_mask, write_png
@@ -78,7 +79,7 @@ def test_the_south_west_file_pixel_is_cell_0_0_of_the_grid(tmp_path):
     makes of so small a grid.
     """
     np.save(tmp_path / "h.npy", np.array([[0.5, 0.25], [0.125, 0.375], [0.0, 0.0625]]))
-    grid = make_grid(Scene("s", (10.0, 15.0), 5.0, heightmap=tmp_path / "h.npy"))
+    grid = Site.from_scene(Scene("s", (10.0, 15.0), 5.0, heightmap=tmp_path / "h.npy")).grid
     assert grid.shape == (3, 2) and not grid.building.any()
     r, c = grid.cell_of(np.array([[2.5, 2.5], [7.5, 2.5], [2.5, 12.5], [7.5, 12.5]]))
     np.testing.assert_allclose(grid.height[r, c], [0.0, 0.0625, 0.5, 0.25], rtol=0, atol=1e-6)
@@ -230,8 +231,8 @@ def terrace_scene(tmp_path, roi: np.ndarray | None = None) -> tuple[Scene, np.nd
 
 def test_make_grid_on_a_heightmap_scene(tmp_path):
     scene, h, tall = terrace_scene(tmp_path)
-    assert scene.mesh == scene.heightmap  # the grid treats it as a scene with its own ground
-    grid = make_grid(scene)
+    assert scene.has_terrain and scene.mesh is None  # the grid treats it as a scene with its own ground
+    grid = Site.from_scene(scene).grid
     assert grid.shape == (16, 20)
     np.testing.assert_array_equal(grid.building, tall)
     np.testing.assert_allclose(grid.height[~tall], h[~tall], rtol=0, atol=1e-6)
@@ -254,13 +255,13 @@ def test_roi_mask_excludes_buildings(tmp_path):
     roi = np.zeros((16, 20), dtype=bool)
     roi[2:7, 2:12] = True  # overlaps the 10 m block at rows 3-5, columns 4-7
     scene, _, tall = terrace_scene(tmp_path, roi)
-    grid = make_grid(scene)
+    grid = Site.from_scene(scene).grid
     got = roi_mask(scene, grid)
     np.testing.assert_array_equal(got, roi & ~tall)
     assert got.sum() == 5 * 10 - 3 * 4
     # Without a mask file: every ground cell.
     scene, _, tall = terrace_scene(tmp_path)
-    np.testing.assert_array_equal(roi_mask(scene, make_grid(scene)), ~tall)
+    np.testing.assert_array_equal(roi_mask(scene, Site.from_scene(scene).grid), ~tall)
 
 
 def test_roi_mask_on_a_flat_scene(tmp_path):
@@ -268,7 +269,7 @@ def test_roi_mask_on_a_flat_scene(tmp_path):
 
     np.save(tmp_path / "roi.npy", np.ones((4, 6)))
     scene = Scene("flat", (6.0, 4.0), 1.0, buildings=(Building((0.0, 0.0), (2.0, 1.0, 3.0)),), roi_mask=tmp_path / "roi.npy")
-    grid = make_grid(scene)
+    grid = Site.from_scene(scene).grid
     np.testing.assert_array_equal(roi_mask(scene, grid), grid.ground)
     assert roi_mask(scene, grid).sum() == 24 - 2  # the building's two cells (centres inside it)
 
@@ -276,12 +277,13 @@ def test_roi_mask_on_a_flat_scene(tmp_path):
 def test_scene_refuses_a_mesh_and_a_heightmap(tmp_path):
     with pytest.raises(ValueError, match="not both"):
         Scene("s", (2.0, 3.0), 1.0, mesh=tmp_path / "m.glb", heightmap=tmp_path / "h.npy")
-    # Replacing the heightmap of a heightmap scene moves its mesh alias along.
+    # A heightmap is not a mesh: replacing it leaves no mesh behind, and dropping it leaves flat ground.
     import dataclasses
 
     s = Scene("s", (2.0, 3.0), 1.0, heightmap=tmp_path / "h.npy")
     t = dataclasses.replace(s, heightmap=tmp_path / "g.png")
-    assert t.mesh == t.heightmap == tmp_path / "g.png"
+    assert t.heightmap == tmp_path / "g.png" and t.mesh is None and t.has_terrain
+    assert not dataclasses.replace(s, heightmap=None).has_terrain
 
 
 # --------------------------------------------------------------------------
@@ -319,7 +321,7 @@ def test_campus_scene():
 
     mc = make_campus()
     scene = read_scene(CAMPUS / "campus.toml")
-    grid = make_grid(scene)
+    grid = Site.from_scene(scene).grid
     assert grid.shape == (73, 109) and grid.shape[0] * grid.shape[1] == 7957
     assert scene.interval == 5.0 and scene.height_scale == 0.01
     roi = roi_mask(scene, grid)

@@ -12,7 +12,7 @@ import argparse
 
 from ptz3d.files.results import cameras_from_result
 from ptz3d.files.scene_file import read_scene
-from ptz3d.mesh import scene_mesh
+from ptz3d.site import scene_mesh
 from ptz3d.render.detectors import detection_report
 
 

@@ -23,11 +23,11 @@ def load(path: str):
 
 
 def scene_mesh(scene):
-    """The scene's occluder mesh (:func:`ptz3d.mesh.scene_mesh`); a mesh file that cannot be used is a scene error."""
-    from ptz3d import mesh
+    """The scene's occluder mesh (:func:`ptz3d.site.scene_mesh`); a mesh file that cannot be used is a scene error."""
+    from ptz3d import site
 
     try:
-        return mesh.scene_mesh(scene)
+        return site.scene_mesh(scene)
     except MeshError as err:
         raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
 

@@ -42,6 +42,7 @@ def scene_summary(scene) -> dict:
         "pedestrians": len(scene.pedestrians),
         "cameras": len(scene.cameras),
         "mesh": str(scene.mesh) if scene.mesh else None,
+        "heightmap": str(scene.heightmap) if scene.heightmap else None,
         "mesh_faces": int(len(mesh.faces)) if mesh is not None else 0,
     }
 
@@ -59,6 +60,8 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
           f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
     if summary["mesh"]:
         print(f"  mesh {summary['mesh']}")
+    if summary["heightmap"]:
+        print(f"  heightmap {summary['heightmap']}")
     print(f"  {summary['mesh_faces']} occluder triangles (buildings and mesh)")
     return 0
 

@@ -101,7 +101,7 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from ptz3d.mesh import scene_mesh
+    from ptz3d.site import scene_mesh
     from ptz3d.render import render_views
 
     mesh = scene_mesh(scene)
@@ -146,7 +146,7 @@ def hog_table(scene, cameras: dict[str, tuple]) -> str | None:
 
     if importlib.util.find_spec("cv2") is None:
         return None
-    from ptz3d.mesh import scene_mesh
+    from ptz3d.site import scene_mesh
     from ptz3d.render.detectors import detection_report
 
     mesh = scene_mesh(scene)
@@ -229,8 +229,8 @@ def write_track(scene, options, out: Path, animation: bool = True, every: int = 
     atomic_write_text(out / "steps.jsonl", "".join(json.dumps(to_jsonable(s)) + "\n" for s in result.steps))
     atomic_write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
     if animation:
-        from ptz3d.mesh import scene_mesh
-        from ptz3d.sim.animation import write_animation
+        from ptz3d.site import scene_mesh
+        from ptz3d.animation import write_animation
 
         write_animation(Problem.from_scene(scene), result, out / "animation.gif", mesh=scene_mesh(scene), every=every)
     return summary

@@ -85,7 +85,7 @@ def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     cameras : sequence of PTZCamera
         With the pan, tilt and zoom to render.
     mesh : trimesh.Trimesh or None
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`).
     pedestrians : sequence of Pedestrian, optional
         Where the pedestrians are, for example :func:`ptz3d.pedestrians.pedestrians_at`
         at time t; default the scene's. Each stands on the terrain under it
@@ -121,7 +121,7 @@ class RenderBoxSource:
     scene : Scene
         Its ground and buildings; its pedestrians are replaced by each call's.
     mesh : trimesh.Trimesh or None
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`).
     backend : "egl" or "osmesa"
     min_pixels : int
         See :func:`render_boxes`.

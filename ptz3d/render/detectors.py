@@ -139,7 +139,7 @@ class HOGBoxSource:
     scene : Scene
         Ground and buildings to render; the pedestrians come with each call.
     mesh : trimesh.Trimesh or None
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`).
     backend : "egl" or "osmesa"
     min_iou : float
         A detection counts for a pedestrian from this IoU with its analytic box.
@@ -163,7 +163,7 @@ class HOGBoxSource:
         self._hog = cv2.HOGDescriptor()
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
         self._grid = None
-        if scene.mesh is not None:
+        if scene.has_terrain:
             from ptz3d.grid import make_grid
 
             self._grid = make_grid(scene, mesh)  # once: the terrain the proxies stand on
@@ -255,7 +255,7 @@ def detection_report(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.T
     scene : Scene
     cameras : sequence of PTZCamera
     mesh : trimesh.Trimesh or None
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`).
     backend, min_iou, **hog_params
         See :class:`HOGBoxSource`.
     """

@@ -96,7 +96,7 @@ def pedestrian_ground(scene: Scene, mesh: trimesh.Trimesh | None, pedestrians: S
         The scene's grid, to avoid building it again.
     """
     peds = scene.pedestrians if pedestrians is None else pedestrians
-    if scene.mesh is None or not len(peds):
+    if not scene.has_terrain or not len(peds):
         return np.zeros(len(peds))
     if grid is None:
         from ptz3d.grid import make_grid
@@ -140,7 +140,7 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
     grid = None
     if mesh is not None:
-        if scene.mesh is None:
+        if not scene.has_terrain:
             parts["building"].append(_coloured(mesh, BUILDING_COLOUR))
         else:
             from ptz3d.grid import make_grid
@@ -153,7 +153,7 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh
             for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
                 if len(faces):
                     parts[label].append(coloured.submesh([faces], append=True))
-    if scene.mesh is None:
+    if not scene.has_terrain:
         sx, sy = scene.size
         ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])
         parts["ground"].append(_coloured(ground, GROUND_COLOUR))
@@ -190,7 +190,7 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     cameras : sequence of PTZCamera
         With the pan, tilt and zoom to render.
     mesh : trimesh.Trimesh or None
-        The scene's occluders (:func:`ptz3d.mesh.scene_mesh`).
+        The scene's occluders (:func:`ptz3d.site.scene_mesh`).
     backend : "egl" or "osmesa"
         OpenGL platform to try first.
     depth : bool

@@ -1,0 +1,130 @@
+"""Scale benchmark: box cities of 250 m to 1 km, built, evaluated and solved (``ptz3d bench --scale``).
+
+Each city (:func:`ptz3d.procedural.box_city`: one camera per 1,000 m^2 on a
+10 m pole, one building per 3,300 m^2, interval 1 m, seeded) runs in a fresh
+process, so that its peak resident set is its own. In it are timed:
+
+* the site set-up (:meth:`Site.from_scene`: box mesh, raycaster, grid, ROI);
+* one evaluation of the cameras as the city installs them, from a cold
+  line-of-sight cache (every ray it needs is cast here), metrics included;
+* ``pq-vpf`` at 50 iterations on the same site.
+
+The growth ratios are taken from the smallest city, in the same run. With
+``baseline`` (a checkout of an earlier ptz3d), ``ptz3d evaluate`` of one
+city is also timed end to end with both versions, in this run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+SIZES = (250.0, 500.0, 1000.0)
+
+
+def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | None = None) -> dict[str, Any]:
+    """Build, evaluate and solve one city in this process; seconds and bytes."""
+    from ptz3d.control import Problem, solve
+    from ptz3d.procedural import box_city
+    from ptz3d.site import Site
+
+    scene = box_city(size, seed, n_cameras=n_cameras)
+    t0 = time.perf_counter()
+    site = Site.from_scene(scene)
+    t1 = time.perf_counter()
+    problem = Problem(site)
+    ev = problem.evaluate(problem.cameras)
+    t2 = time.perf_counter()
+    rays_evaluate = site.visibility.rays_cast
+    result = solve(problem, "pq-vpf", iterations=iterations, seed=seed)
+    t3 = time.perf_counter()
+    return {
+        "size_m": size, "samples": site.grid.n_samples, "cameras": len(scene.cameras),
+        "buildings": len(scene.buildings), "site_s": t1 - t0, "evaluate_s": t2 - t1,
+        "evaluate_rays": rays_evaluate, "evaluate_coverage": ev.coverage,
+        "pq_vpf_s": t3 - t2, "pq_vpf_iterations": result.iterations, "pq_vpf_coverage": result.evaluation.coverage,
+        "rays_total": site.visibility.rays_cast, "cache_bytes": site.visibility.cached_bytes,
+        "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+    }
+
+
+def _in_fresh_process(fn: Callable, *args) -> Any:
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        return pool.submit(fn, *args).result()
+
+
+def _time_evaluate_command(code_root: Path | None, scene_file: Path) -> float:
+    """Wall seconds of ``ptz3d evaluate FILE --json`` run from ``code_root`` (None: this ptz3d)."""
+    env = dict(os.environ)
+    cwd = None
+    if code_root is not None:
+        env["PYTHONPATH"] = str(code_root)
+        cwd = str(code_root)
+    cmd = [sys.executable, "-c", "import sys; from ptz3d.cli import main; sys.exit(main(sys.argv[1:]))",
+           "evaluate", str(scene_file), "--json"]
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError(f"ptz3d evaluate from {code_root or 'this ptz3d'} failed: {done.stderr.strip()[-300:]}")
+    return elapsed
+
+
+def compare_with_baseline(baseline: Path, size: float = 300.0, n_cameras: int = 180, seed: int = 0) -> dict[str, Any]:
+    """``ptz3d evaluate`` of one city with this ptz3d and with the one at ``baseline``, in this run."""
+    from ptz3d.files.scene_file import write_scene
+    from ptz3d.procedural import box_city
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_scene(box_city(size, seed, n_cameras=n_cameras), Path(tmp) / "city.toml")
+        ours = _time_evaluate_command(None, path)
+        theirs = _time_evaluate_command(Path(baseline).resolve(), path)
+    return {"size_m": size, "cameras": n_cameras, "baseline": str(baseline), "ours_s": ours, "baseline_s": theirs,
+            "speedup": theirs / ours}
+
+
+def run_scale_benchmark(sizes=SIZES, seed: int = 0, iterations: int = 50, baseline: str | Path | None = None,
+                        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every city in its own process, the growth ratios from the first, and the baseline comparison."""
+    rows = []
+    for size in sizes:
+        if progress is not None:
+            progress(f"city {size:g} m")
+        rows.append(_in_fresh_process(run_city, float(size), seed, iterations))
+    first = rows[0]
+    for r in rows:
+        r["growth"] = {key: r[key] / first[key] if first[key] else float("nan")
+                       for key in ("samples", "cameras", "evaluate_s", "pq_vpf_s", "peak_rss_bytes")}
+    out: dict[str, Any] = {"seed": seed, "iterations": iterations, "cities": rows}
+    if baseline is not None:
+        if progress is not None:
+            progress("ptz3d evaluate beside the baseline")
+        out["baseline"] = compare_with_baseline(Path(baseline), seed=seed)
+    return out
+
+
+def scale_table(res: dict[str, Any]) -> str:
+    """The benchmark as a Markdown table (and the baseline line)."""
+    lines = ["| city | samples | cameras | site set-up (s) | evaluate (s) | pq-vpf, 50 it. (s) | peak RSS (GiB) "
+             "| growth: evaluate | growth: pq-vpf | growth: samples |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in res["cities"]:
+        g = r["growth"]
+        lines.append(f"| {r['size_m']:g} m | {r['samples']:,} | {r['cameras']:,} | {r['site_s']:.2f} | {r['evaluate_s']:.3f} "
+                     f"| {r['pq_vpf_s']:.2f} | {r['peak_rss_bytes'] / 2**30:.2f} | {g['evaluate_s']:.1f}x "
+                     f"| {g['pq_vpf_s']:.1f}x | {g['samples']:.1f}x |")
+    if "baseline" in res:
+        b = res["baseline"]
+        lines.append("")
+        lines.append(f"`ptz3d evaluate` of the {b['size_m']:g} m city with {b['cameras']} cameras, whole command: "
+                     f"{b['ours_s']:.2f} s here, {b['baseline_s']:.2f} s with {b['baseline']}: {b['speedup']:.1f}x faster.")
+    return "\n".join(lines)
