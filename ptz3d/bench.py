@@ -16,7 +16,10 @@ camera aimed at a random ground point (tilted views with large footprints,
 like a solved network).
 
 Then a controller end to end (default ``pq-vpf``, 50 iterations) at sampling
-intervals 1-4, visibility included: ``Problem.from_scene`` plus ``solve``.
+intervals 1-4, the site included: ``Problem.from_scene`` plus ``solve``; and,
+as the reference it is held to, one *plain* evaluation (every camera's line of
+sight cast to every sample in range with no cache, every sample tested with
+no culling): 50 iterations should cost at most half of 50 plain evaluations.
 """
 
 from __future__ import annotations
@@ -88,7 +91,22 @@ def run_benchmark(repeat: int = 50, seed: int = 0, interval: float = 1.0) -> dic
             "coverage": evaluate(True)[0],
         }
     out["visibility_ms"] = max(r["visibility_ms"] for r in out["configurations"].values())
+    out["interval"] = interval
+    out["plain_evaluation_ms"] = median_ms(lambda: plain_evaluation(site, list(scene.cameras)), max(3, repeat // 10))
     return out
+
+
+def plain_evaluation(site: Site, cameras) -> tuple[float, float]:
+    """Coverage and overlap as the straightforward code computes them, for the benchmark's reference.
+
+    A fresh line of sight for every camera to every sample within its full
+    range (no cache), then every camera tests every sample (no culling).
+    """
+    vis = Visibility(site.grid, site.raycaster, site.rho_min)
+    for cam in cameras:
+        vis.domain(cam)
+    cov = covered_samples(cameras, site.grid, vis, cull=False)
+    return coverage_rate(cov), overlap_rate(cov)
 
 
 def run_controller_benchmark(method: str = "pq-vpf", intervals=(1.0, 2.0, 3.0, 4.0), repeat: int = 5,

@@ -97,6 +97,30 @@ def rotation(pan: float, tilt: float) -> np.ndarray:
     ])
 
 
+def pan_tilt(rot: np.ndarray) -> tuple[float, float]:
+    """Pan and tilt (radians) of a camera-to-world rotation made by :func:`rotation`: its inverse.
+
+    The pan comes from the right column ``(sin p, -cos p, 0)``, defined at every
+    tilt, nadir included; the tilt from the forward column's z, ``-sin t``.
+
+    Parameters
+    ----------
+    rot : (3, 3) float
+        Columns camera x (right), y (down), z (forward) in the world frame, no roll.
+
+    Returns
+    -------
+    pan : float
+        In ``(-pi, pi]``.
+    tilt : float
+        In ``[-pi/2, pi/2]``.
+    """
+    rot = np.asarray(rot, dtype=float)
+    pan = math.atan2(rot[0, 0], -rot[1, 0])
+    tilt = -math.asin(float(np.clip(rot[2, 2], -1.0, 1.0)))
+    return pan, tilt
+
+
 def pose_opengl(position: np.ndarray, pan: float, tilt: float) -> np.ndarray:
     """4x4 camera-to-world matrix in the OpenGL convention (x right, y up, looks along -z).
 

@@ -15,6 +15,7 @@ import functools
 
 import numpy as np
 
+from ptz3d.camera import PTZCamera
 from ptz3d.scene import Building, Scene
 
 
@@ -128,6 +129,25 @@ class GroundGrid:
         r = np.clip(r, 0, len(self.ys) - 1)
         c = np.clip(c, 0, len(self.xs) - 1)
         return self.height[r, c].astype(float)
+
+    def aim_point(self, cam: PTZCamera, rounds: int = 8) -> np.ndarray | None:
+        """Where the camera's optical axis meets the terrain (:meth:`ground_height`), or None above the horizon.
+
+        Fixed-point rounds of the plane intersection: the plane at the height
+        under the last point, starting under the camera, until the height no
+        longer changes (at once on flat ground).
+        """
+        z = float(self.ground_height(np.asarray(cam.position[:2], dtype=float)[None])[0])
+        point = None
+        for _ in range(rounds):
+            point = cam.aim_point(z)
+            if point is None:
+                return None
+            z_next = float(self.ground_height(point[None, :2])[0])
+            if z_next == z:
+                break
+            z = z_next
+        return point
 
     def samples_in_disk(self, center: tuple[float, float], radius: float) -> np.ndarray:
         """Sample numbers within ``radius`` of ``center`` (inclusive), sorted."""

@@ -30,7 +30,6 @@ from ptz3d.visibility import Visibility
 # Cell classes of the coverage layer, and their colours.
 COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
 COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
-LAYERS = ("coverage", "quality", "potential", "overview")
 
 
 def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:

@@ -13,6 +13,7 @@ from ptz3d.camera import (
     fov,
     in_view,
     look_at,
+    pan_tilt,
     pixel_density,
     pose_opengl,
     project_points,
@@ -32,6 +33,17 @@ def test_focal_length_and_fov_follow_zoom():
     assert v1 == pytest.approx(2 * math.atan(480.0 / F1), rel=1e-12)  # 46.83 deg
     h3, _ = fov(HFOV, (1280, 960), 3.0)
     assert h3 == pytest.approx(2 * math.atan(math.tan(HFOV / 2) / 3.0), rel=1e-12)
+
+
+def test_pan_tilt_inverts_rotation_at_every_tilt_nadir_included():
+    rng = np.random.default_rng(11)
+    pans = np.concatenate([rng.uniform(-math.pi, math.pi, 50), [0.0, math.pi, -math.pi / 2]])
+    tilts = np.concatenate([rng.uniform(-math.pi / 2, math.pi / 2, 50), [math.pi / 2, -math.pi / 2, 0.0]])
+    for pan, tilt in zip(pans, tilts):
+        p, t = pan_tilt(rotation(pan, tilt))
+        assert t == pytest.approx(tilt, abs=1e-7)
+        # Pans are equal modulo 2 pi.
+        assert math.remainder(p - pan, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_rotation_is_proper_and_matches_named_directions():

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+from pathlib import Path
 
 from ptz3d.cli.common import console, positive_float, print_json
+from ptz3d.files.results import to_jsonable
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -16,6 +19,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     if args.render:
         return _bench_render(args)
+    if args.scale:
+        return _bench_scale(args)
     if args.acquisition:
         from ptz3d.bench import run_acquisition_benchmark
 
@@ -49,13 +54,63 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print_json(res)
         return 0
     con.print(f"{res['scene']}: {res['samples']} samples, {res['cameras']} cameras, medians of {res['repeat']} runs")
-    con.print(f"  visibility precomputation   {res['visibility_ms']:8.2f} ms   (goal <= 100 ms)")
+    for label, r in res["configurations"].items():
+        con.print(f"  line of sight for one evaluation, {label:5s} cameras, cold cache  {r['visibility_ms']:8.3f} ms")
     for label, r in res["configurations"].items():
         con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
                   f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
+    con.print(f"  plain evaluation (every camera's line of sight cast to every sample in range, no culling, no cache) "
+              f"{res['plain_evaluation_ms']:8.2f} ms")
     for r in res["controller"]:
         con.print(f"  {r['method']}, {r['iterations']} iterations, interval {r['interval']:g} ({r['samples']} samples), "
-                  f"visibility included  {r['solve_ms']:8.1f} ms" + ("   (goal <= 300 ms)" if r["interval"] == 1 else ""))
+                  f"site included  {r['solve_ms']:8.1f} ms" + ("   (goal <= 300 ms)" if r["interval"] == 1 else ""))
+    first = res["controller"][0]
+    if first["interval"] == res["interval"]:
+        ratio = first["solve_ms"] / (first["iterations"] * res["plain_evaluation_ms"])
+        con.print(f"  {first['method']} at {first['iterations']} iterations / {first['iterations']} plain evaluations: "
+                  f"{ratio:.2f}   (goal <= 0.5)")
+    return 0
+
+
+def _bench_scale(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from ptz3d.bench_scale import run_scale_benchmark, scale_table
+    from ptz3d.files.atomic import atomic_write_text
+
+    try:
+        sizes = tuple(float(v) for v in args.sizes.split(","))
+    except ValueError:
+        sizes = ()
+    if not sizes or not all(50.0 <= s <= 5000.0 for s in sizes):
+        raise UsageError(f"--sizes: {args.sizes!r} is not a list of city sides in metres (50 to 5000); write for example --sizes 250,500,1000")
+    if args.baseline is not None and not (Path(args.baseline) / "ptz3d" / "__init__.py").is_file():
+        raise UsageError(f"--baseline: {args.baseline} holds no ptz3d package; give a checkout of an earlier ptz3d (git worktree add DIR COMMIT)")
+    with Progress(transient=True, disable=args.json) as bar:
+        task = bar.add_task("scale benchmark", total=len(sizes) + (args.baseline is not None))
+        started = []
+
+        def progress(what: str) -> None:
+            # Called as each part starts: the one before it is done.
+            bar.update(task, description=what, advance=1 if started else 0)
+            started.append(what)
+
+        res = run_scale_benchmark(sizes, seed=args.seed, iterations=args.iterations, baseline=args.baseline,
+                                  progress=progress)
+    table = scale_table(res)
+    if args.output:
+        out = Path(args.output)
+        command = "ptz3d bench --scale " + " ".join(
+            f"--{k} {v}" for k, v in (("sizes", args.sizes), ("seed", args.seed), ("iterations", args.iterations),
+                                      ("baseline", args.baseline)) if v is not None) + f" -o {args.output}"
+        atomic_write_text(out / "scale.json", json.dumps(to_jsonable(res | {"command": command}), indent=2) + "\n")
+        atomic_write_text(out / "scale.md", f"# Scale benchmark\n\n```bash\n{command}\n```\n\n{table}\n")
+    if args.json:
+        print_json(res)
+        return 0
+    print(table)
+    if args.output:
+        print(f"wrote {args.output}/scale.md, scale.json")
     return 0
 
 
@@ -100,5 +155,11 @@ def add_parser(sub) -> None:
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
     be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
     be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
+    be.add_argument("--scale", action="store_true",
+                    help="instead: box cities of 250 m, 500 m and 1 km (site set-up, one evaluation, pq-vpf, peak memory)")
+    be.add_argument("--sizes", default="250,500,1000", help="--scale: city sides in metres (default 250,500,1000)")
+    be.add_argument("--iterations", type=int, default=50, help="--scale: pq-vpf iterations (default 50)")
+    be.add_argument("--baseline", help="--scale: a checkout of an earlier ptz3d; times its `ptz3d evaluate` of the 300 m city beside this one")
+    be.add_argument("-o", "--output", help="--scale: folder for scale.md and scale.json")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)

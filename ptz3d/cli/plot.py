@@ -43,10 +43,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+# The figures of ptz3d.viz that --layer picks; named here so that building the
+# parser does not import matplotlib for every command.
+LAYERS = ("coverage", "quality", "potential", "overview")
+
+
 def add_parser(sub) -> None:
     """Add ``plot`` to the ``ptz3d`` subcommands."""
-    from ptz3d.viz import LAYERS
-
     pl = sub.add_parser("plot", help="top-down figure of a scene and its coverage")
     pl.add_argument("file")
     pl.add_argument("-o", "--output", required=True, help="image to write (.png, .pdf, .svg)")

@@ -65,7 +65,7 @@ def coverage_centroids(problem: Problem, cams, covered: tuple[np.ndarray, ...]) 
         if len(idx):
             out[i] = pts[idx].mean(axis=0)
         else:
-            aim = cam.aim_point()
+            aim = problem.grid.aim_point(cam)
             out[i] = aim[:2] if aim is not None else cam.position[:2]
     return out
 

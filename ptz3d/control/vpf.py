@@ -12,7 +12,8 @@ meets it (DESIGN.md section 4). At every iteration each particle feels:
 The particles then all move at once, ``a_i += step(alpha_g F_g + alpha_q F_q)``.
 The step is ``gain * F`` bounded by ``max_step`` metres, and each aim point is kept
 inside the ROI and within the camera's zoom-1 ground range. Pan and tilt are the
-exact look-at angles to a_i, with the tilt clamped to the camera's range. The loop
+exact look-at angles to a_i on the terrain (the height of its grid cell, 0 on
+flat scenes), with the tilt clamped to the camera's range. The loop
 stops after ``iterations`` or when every step is shorter than ``eps`` metres.
 
 A region partition then sets the zoom (ICME 3.3, 2026 3.2.2):
@@ -199,10 +200,17 @@ def _reach(cam: PTZCamera, rho_min: float) -> float:
     return float(np.sqrt(max(r * r - cam.position[2] ** 2, 0.0)))
 
 
-def _aimed(cam: PTZCamera, aim: np.ndarray, zoom: float) -> PTZCamera:
+def _aimed(cam: PTZCamera, aim: np.ndarray, zoom: float, z: float) -> PTZCamera:
+    """The camera looking at the aim point ``(x, y)`` on the terrain at height ``z``."""
     if np.hypot(aim[0] - cam.position[0], aim[1] - cam.position[1]) < 1e-9:
         return cam.with_ptz(tilt=float(np.clip(np.pi / 2, *cam.tilt_range)), zoom=zoom)
-    return cam.aimed_at(np.array([aim[0], aim[1], 0.0]), zoom=zoom)
+    return cam.aimed_at(np.array([aim[0], aim[1], z]), zoom=zoom)
+
+
+def _aimed_all(problem: Problem, cams, aims: np.ndarray, zooms) -> list[PTZCamera]:
+    """Every camera looking at its aim point on the terrain (:meth:`GroundGrid.ground_height`)."""
+    z = problem.grid.ground_height(aims) if len(aims) else np.zeros(0)
+    return [_aimed(c, a, zoom, h) for c, a, zoom, h in zip(cams, aims, zooms, z)]
 
 
 def _clamp_aims(aims: np.ndarray, problem: Problem, reach: np.ndarray) -> np.ndarray:
@@ -247,7 +255,7 @@ def initial_aims(problem: Problem, options: VPFOptions) -> np.ndarray:
         return np.array(aims, dtype=float).reshape(-1, 2)
     aims = []
     for cam in problem.cameras:
-        p = cam.aim_point()
+        p = problem.grid.aim_point(cam)
         aims.append(p[:2] if p is not None else np.asarray(cam.position[:2]))
     return np.array(aims, dtype=float).reshape(-1, 2)
 
@@ -372,7 +380,7 @@ class VPFEngine:
         best = None  # (objective, aims, iteration) of the best configuration visited
         t = 0
         for t in range(1, options.iterations + 1):
-            cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
+            cams = _aimed_all(problem, cams0, aims, force_zoom)
             views = covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min)
             covered = tuple(v.indices for v in views)
             if options.potential == "pq":
@@ -396,13 +404,13 @@ class VPFEngine:
             aims = _clamp_aims(aims + move, problem, reach)
         else:
             # The last move has not been scored yet.
-            cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
+            cams = _aimed_all(problem, cams0, aims, force_zoom)
             history.append(history_entry(problem, t, cams, float("nan")))
             if best is None or history[-1]["objective"] > best[0]:
                 best = (history[-1]["objective"], aims.copy(), t)
         if options.keep_best and best is not None:
             aims = best[1]
-        cams = [_aimed(c, a, z) for c, a, z in zip(cams0, aims, force_zoom)]
+        cams = _aimed_all(problem, cams0, aims, force_zoom)
         covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
         cov = Coverage.from_indices(covered, problem.grid.n_samples)
         history.append(history_entry(problem, t, cams, float("nan"), cov,
@@ -521,7 +529,7 @@ def reacquire(problem: Problem, cams: list[PTZCamera], aims: np.ndarray, sel: np
             continue
         i = min(free, key=lambda k: float(np.hypot(*(np.asarray(cams[k].position[:2]) - ped.position))))
         aims[i] = ped.position
-        cams[i] = _aimed(cams[i], aims[i], cams[i].zoom_range[0])
+        cams[i] = _aimed_all(problem, [cams[i]], aims[i:i + 1], [cams[i].zoom_range[0]])[0]
         if problem.pedestrian_views([cams[i]]).seen[0, j]:
             sel[j] = i
             busy.add(i)
@@ -582,7 +590,7 @@ def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera
         move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
         aims = _clamp_aims(aims + move, problem, reach)
         for i in moving:
-            cam = _aimed(cams[i], aims[i], cams[i].zoom)
+            cam = _aimed_all(problem, [cams[i]], aims[i:i + 1], [cams[i].zoom])[0]
             boxes = problem.pedestrian_views([cam]).boxes[0, sel == i]
             boxes = boxes[~np.isnan(boxes[:, 0])]
             cams[i] = cam.with_ptz(zoom=follow_zoom(cam, boxes, options.follow_margin)) if len(boxes) else cam

@@ -89,7 +89,7 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, focal_px, rotation
+from ptz3d.camera import PTZCamera, focal_px, pan_tilt, rotation
 
 # Worker threads. On a 2-core machine 2 threads made a batch of 20 views 1.6x
 # faster than 1, and a single view about 1.1x (its map is built serially).
@@ -174,9 +174,7 @@ def e2p_kwargs(view: Pinhole, yaw_offset: float = 0.0) -> dict[str, Any]:
         ``fov_deg``, ``u_deg``, ``v_deg``, ``out_hw``: pass as ``e2p(img, **kw)``.
     """
     w, h, f, rot = _check_view(view)
-    # Pan from the right column (sin p, -cos p, 0): defined at every tilt, nadir included.
-    pan = math.atan2(rot[0, 0], -rot[1, 0])
-    tilt = -math.asin(float(np.clip(rot[2, 2], -1.0, 1.0)))
+    pan, tilt = pan_tilt(rot)
     u_deg = (math.degrees(_finite("yaw_offset", yaw_offset) - pan) + 180.0) % 360.0 - 180.0
     return {
         "fov_deg": (math.degrees(2.0 * math.atan((w - 1) / (2.0 * f))), math.degrees(2.0 * math.atan((h - 1) / (2.0 * f)))),

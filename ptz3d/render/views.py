@@ -72,21 +72,16 @@ def _coloured(m: trimesh.Trimesh, colour) -> trimesh.Trimesh:
     return m
 
 
-def _cells(grid: "GroundGrid", xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column of the grid cell containing each point ``(m, 2+)``, clipped to the ROI."""
-    r, c = grid.cell_of(xy[:, :2])
-    return np.clip(r, 0, len(grid.ys) - 1), np.clip(c, 0, len(grid.xs) - 1)
-
-
 def pedestrian_ground(scene: Scene, mesh: trimesh.Trimesh | None, pedestrians: Sequence[Pedestrian] | None = None,
                       grid: "GroundGrid | None" = None) -> np.ndarray:
     """(n,) float: the ground height (metres) that each pedestrian proxy stands on.
 
-    0 on a flat scene (no mesh file: the ground is z = 0). On a mesh scene the
-    terrain height ``grid.height`` of the grid cell containing the pedestrian's
-    position, ``grid`` being :func:`ptz3d.grid.make_grid` of the scene unless
-    given. Pass it as ``ground_z`` to :func:`ptz3d.pedestrians.analytic_boxes`
-    to get the boxes of the bodies that are drawn.
+    0 on a flat scene (the ground is z = 0). On a scene with its own terrain,
+    the one rule :meth:`GroundGrid.ground_height` (the terrain of the cell that
+    holds the position, the nearest edge cell off the grid), on ``grid``, the
+    scene's grid (:func:`ptz3d.grid.make_grid`) unless given. The analytic
+    boxes of :meth:`ptz3d.control.base.Problem.pedestrian_views` use the same
+    rule, so the bodies drawn are the bodies boxed.
 
     Parameters
     ----------
@@ -102,8 +97,7 @@ def pedestrian_ground(scene: Scene, mesh: trimesh.Trimesh | None, pedestrians: S
         from ptz3d.grid import make_grid
 
         grid = make_grid(scene, mesh)
-    r, c = _cells(grid, np.array([p.position for p in peds], dtype=float))
-    return grid.height[r, c].astype(float)
+    return grid.ground_height(np.array([p.position for p in peds], dtype=float))
 
 
 def _body_faces() -> np.ndarray:
@@ -147,8 +141,7 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh
 
             grid = make_grid(scene, mesh)
             centroids = mesh.triangles_center
-            r, c = _cells(grid, centroids)
-            tall = centroids[:, 2] > grid.height[r, c] + defaults.OBSTACLE_HEIGHT
+            tall = centroids[:, 2] > grid.ground_height(centroids[:, :2]) + defaults.OBSTACLE_HEIGHT
             coloured = _coloured(mesh, BUILDING_COLOUR)
             for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
                 if len(faces):
