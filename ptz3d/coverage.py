@@ -22,7 +22,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, corner_rays, in_view, in_view_in_frame, to_camera_frame
+from ptz3d.camera import PTZCamera, in_view, in_view_in_frame, to_camera_frame
 from ptz3d.grid import GroundGrid
 from ptz3d.visibility import Request, Visibility
 
@@ -63,19 +63,42 @@ class Coverage(NamedTuple):
 def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
     """Grid window that holds every sample the camera can cover now.
 
-    The bounding box of the range disk, narrowed to the box of the four corner
-    rays' ground hits when all four reach the ground. Ground heights within
-    ``[min, max]`` of the grid are bounded by the hits on both planes.
+    A covered sample lies in the image's pyramid no deeper than ``R(L)`` (its
+    distance is at most ``R(L)``, and depth never exceeds distance), and its
+    height lies between the grid's lowest and highest ground. The window is
+    the bounding box of that truncated pyramid within that slab of heights (a
+    convex set: the box of its vertices and of its edges' crossings of the two
+    planes), narrowed to the box of the range sphere. It also holds a camera
+    that looks above the horizon to what it sees before the range ends.
     """
     c = cam.center
     r = cam.range(rho_min)
-    xmin, xmax, ymin, ymax = c[0] - r, c[0] + r, c[1] - r, c[1] + r
-    rays = corner_rays(cam)
-    if np.all(rays[:, 2] < 0.0):
-        hits = [c + rays * ((c[2] - z) / -rays[:, 2])[:, None] for z in grid.height_range]
-        hits = np.concatenate(hits)
-        xmin, xmax = max(xmin, hits[:, 0].min()), min(xmax, hits[:, 0].max())
-        ymin, ymax = max(ymin, hits[:, 1].min()), min(ymax, hits[:, 1].max())
+    lo, hi = grid.height_range
+    w, h = cam.resolution
+    # A hair wider and deeper than exact, like the inclusive tests of the model.
+    grow = 1.0 + 10.0 * defaults.BORDER_RTOL
+    tx, ty, depth = grow * 0.5 * w / cam.focal_px, grow * 0.5 * h / cam.focal_px, grow * r
+    # Eight numbers per corner are cheaper in plain floats than in small numpy arrays.
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = cam.rotation.tolist()
+    cx, cy, cz = float(c[0]), float(c[1]), float(c[2])
+    corners = [(cx, cy, cz)]                                         # the apex, then the base at depth R
+    for sx, sy in ((-tx, -ty), (tx, -ty), (tx, ty), (-tx, ty)):
+        corners.append((cx + depth * (r00 * sx + r01 * sy + r02), cy + depth * (r10 * sx + r11 * sy + r12),
+                        cz + depth * (r20 * sx + r21 * sy + r22)))
+    points = [(x, y) for x, y, z in corners if lo <= z <= hi]
+    for a, b in ((0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)):
+        (ax, ay, az), (bx, by, bz) = corners[a], corners[b]
+        if az == bz:
+            continue
+        for plane in (lo, hi):
+            t = (plane - az) / (bz - az)
+            if 0.0 <= t <= 1.0:
+                points.append((ax + t * (bx - ax), ay + t * (by - ay)))
+    if not points:
+        return slice(0, 0), slice(0, 0)
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    xmin, xmax = max(cx - r, min(xs)), min(cx + r, max(xs))
+    ymin, ymax = max(cy - r, min(ys)), min(cy + r, max(ys))
     # Widen by a hair so that a sample exactly on a border is not lost to rounding.
     pad = 1e-9 * max(1.0, r)
     return grid.window(xmin - pad, xmax + pad, ymin - pad, ymax + pad)

@@ -105,3 +105,23 @@ def test_lower_density_than_the_visibility_is_refused():
     grid, vis = _setup(Scene("s", (10.0, 10.0), 1.0, cameras=(cam,)))
     with pytest.raises(ValueError, match="rho_min"):
         covered_samples([cam], grid, vis, rho_min=10.0)
+
+
+def test_culled_equals_unculled_on_terrain_and_above_the_horizon(tmp_path):
+    # A ramp with a mound on it: ground heights from 0 to 6.5 m, so the window's slab of heights
+    # matters; half the cameras look at or above the horizon (tilt <= 0), the others down.
+    rng = np.random.default_rng(8)
+    y, x = np.mgrid[0:60, 0:60]
+    heights = 0.1 * x + 2.0 * np.exp(-((x - 30) ** 2 + (y - 30) ** 2) / 50.0)
+    np.save(tmp_path / "ramp.npy", heights[::-1])  # file row 0 is the north edge
+    cams = tuple(PTZCamera(f"c{i}", (rng.uniform(5, 55), rng.uniform(5, 55), rng.uniform(7.5, 9) if i % 2 else rng.uniform(12, 30)),
+                           pan=rng.uniform(0, 2 * np.pi), tilt=rng.uniform(-0.15, 0.0) if i % 2 else rng.uniform(0.1, 1.5),
+                           zoom=1.0 if i % 2 else rng.uniform(1, 3), tilt_range=(-0.5, np.pi / 2)) for i in range(12))
+    scene = Scene("ramp", (60.0, 60.0), 1.0, heightmap=tmp_path / "ramp.npy", cameras=cams)
+    grid, vis = _setup(scene)
+    assert grid.height_range[1] - grid.height_range[0] > 5.0
+    fast = covered_samples(cams, grid, vis)
+    slow = covered_samples(cams, grid, vis, cull=False)
+    for a, b in zip(fast.indices, slow.indices):
+        np.testing.assert_array_equal(a, b)
+    assert sum(len(a) > 0 for a in fast.indices[1::2]) >= 3  # the level cameras do cover something

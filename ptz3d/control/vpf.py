@@ -307,18 +307,41 @@ def vpf_forces(problem: Problem, options: VPFOptions, aims: np.ndarray, covered:
             where[counts > 0] = mean[counts > 0] / counts[counts > 0, None]
     else:
         where = aims
-    diff = where[:, None, :] - where[None, :, :]          # (n, n, 2): p_i - p_j
-    d2 = np.einsum("ijk,ijk->ij", diff, diff)
-    near = (d2 <= options.r_c**2) & ~np.eye(n, dtype=bool)
+    return gravity, repulsion_forces(where, charges, options)
+
+
+def repulsion_forces(where: np.ndarray, charges: np.ndarray, options: VPFOptions) -> np.ndarray:
+    """(n, 2) sum over the neighbours j within ``r_c`` of ``k_q * charge / d_ij^2`` along unit(p_i - p_j).
+
+    The neighbour pairs come from a k-d tree, so the cost grows with the pairs
+    within ``r_c``, not with n^2; each sum runs over j in increasing order, as
+    a dense (n, n) sum would.
+    """
+    from scipy.spatial import cKDTree
+
+    n = len(where)
+    out = np.zeros((n, 2))
+    if n < 2:
+        return out
+    r2 = options.r_c**2
+    pairs = cKDTree(where).query_pairs(options.r_c * (1.0 + 1e-9), output_type="ndarray")
+    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
+    diff = where[i] - where[j]                            # p_i - p_j
+    d2 = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1]
+    near = d2 <= r2                                       # the tree's radius is a hair wider
+    i, j, diff, d2 = i[near], j[near], diff[near], d2[near]
     # Coincident particles (d = 0) exert no force: their direction is undefined.
     with np.errstate(divide="ignore", invalid="ignore"):
-        unit = np.where(d2[..., None] > 1e-12, diff / np.sqrt(d2)[..., None], 0.0)
-        if options.potential == "pq":
-            mag = options.k_q * charges[None, :] / np.maximum(d2, 1e-6)
-        else:
-            mag = options.k_q * charges[:, None] * charges[None, :] / np.maximum(d2, 1e-6)
-    repulsion = np.where(near[..., None], mag[..., None] * unit, 0.0).sum(axis=1)
-    return gravity, repulsion
+        unit = np.where(d2[:, None] > 1e-12, diff / np.sqrt(d2)[:, None], 0.0)
+    if options.potential == "pq":
+        mag = options.k_q * charges[j] / np.maximum(d2, 1e-6)
+    else:
+        mag = options.k_q * charges[i] * charges[j] / np.maximum(d2, 1e-6)
+    np.add.at(out, i, mag[:, None] * unit)
+    return out
 
 
 def region_partition_zoom(problem: Problem, cams: list[PTZCamera], covered: tuple[np.ndarray, ...],
