@@ -13,6 +13,7 @@ import pytest
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.cli import main
+from ptz3d.site import Site
 from ptz3d.control import Problem, solve
 from ptz3d.control.vpf import follow_zoom, select_cameras
 from ptz3d.files.scene_file import write_scene
@@ -156,17 +157,20 @@ def test_attraction_pulls_the_camera_toward_an_under_served_pedestrian():
     aim0, aim1 = scene.cameras[0].aim_point(), r.cameras[0].aim_point()
     ped = np.array(scene.pedestrians[0].position)
     assert np.linalg.norm(aim1[:2] - ped) < np.linalg.norm(aim0[:2] - ped) - 1.0
-    assert r.extra["pedestrians"][0]["camera"] == "C1" and r.extra["pedestrians"][0]["qp"] > q0
+    assert r.following[0].camera == "C1" and r.following[0].qp > q0
+    # The result file carries the same, as plain JSON.
+    assert r.to_dict()["extra"]["pedestrians"][0] == {"name": r.following[0].pedestrian, "camera": "C1",
+                                                      "qp": r.following[0].qp, "best_qp": r.following[0].best_qp}
     assert r.cameras[0].zoom > 1.0  # eq. 32 zoomed it in
 
 
 def test_pedestrian_stage_is_off_by_default_and_deterministic():
     problem = Problem.from_scene(edge_scene())
     plain = solve(problem, "pq-vpf", seed=3)
-    assert "pedestrians" not in plain.extra
+    assert not plain.following and "pedestrians" not in plain.to_dict()["extra"]
     a = solve(problem, "pq-vpf", seed=3, pedestrian_iterations=5)
     b = solve(problem, "pq-vpf", seed=3, pedestrian_iterations=5)
-    assert a.cameras == b.cameras and a.extra == b.extra
+    assert a.cameras == b.cameras and a.extra == b.extra and a.following == b.following
 
 
 # --------------------------------------------------------------------------
@@ -191,7 +195,7 @@ def handoff_scene() -> Scene:
 
 
 def test_a_walker_is_handed_from_one_camera_to_the_other():
-    result = track(handoff_scene(), TrackOptions(duration=44.0, dt=2.0, scene_iterations0=20))
+    result = track(Site.from_scene(handoff_scene()), TrackOptions(duration=44.0, dt=2.0, scene_iterations0=20))
     cams = [s["pedestrians"][0]["camera"] for s in result.steps]
     x = [8.0 + s["time"] for s in result.steps]
     assert cams[0] == "A" and cams[-1] == "B"
@@ -206,8 +210,8 @@ def test_a_walker_is_handed_from_one_camera_to_the_other():
 
 
 def test_tracking_is_deterministic():
-    a = track(handoff_scene(), TrackOptions(duration=6.0, dt=2.0, scene_iterations0=10))
-    b = track(handoff_scene(), TrackOptions(duration=6.0, dt=2.0, scene_iterations0=10))
+    a = track(Site.from_scene(handoff_scene()), TrackOptions(duration=6.0, dt=2.0, scene_iterations0=10))
+    b = track(Site.from_scene(handoff_scene()), TrackOptions(duration=6.0, dt=2.0, scene_iterations0=10))
     assert a.steps == b.steps
 
 
@@ -275,13 +279,14 @@ def test_recover_restarts_only_gain_and_keep_the_following_cameras():
     from ptz3d.experiments.pedestrian_scenes import static_scene
 
     scene = static_scene()
-    start = solve(Problem.from_scene(scene), "pq-vpf", iterations=20, seed=0)
-    problem = Problem.from_scene(scene.with_cameras(start.cameras))
+    base = Problem.from_scene(scene)
+    start = solve(base, "pq-vpf", iterations=20, seed=0)
+    problem = base.with_cameras(start.cameras)
     plain = solve(problem, "pq-vpf", init="current", iterations=0, pedestrian_iterations=10)
     again = solve(problem, "pq-vpf", init="current", iterations=0, pedestrian_iterations=10, recover_restarts=2,
                   recover_iterations=10)
     assert again.evaluation.rho >= plain.evaluation.rho
-    following = {r["camera"] for r in plain.extra["pedestrians"] if r["camera"]}
+    following = {f.camera for f in plain.following if f.camera}
     assert following
     for a, b in zip(plain.cameras, again.cameras):
         if a.name in following:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ptz3d.cli.common import console, load, positive_float
+from ptz3d import defaults
+from ptz3d.cli.common import console, load, load_site, positive_float
 from ptz3d.errors import UsageError
 
 
@@ -31,7 +32,8 @@ def cmd_track(args: argparse.Namespace) -> int:
 
     with Progress(transient=True) as bar:
         task = bar.add_task(f"tracking {len(scene.pedestrians)} pedestrians", total=None)
-        summary = write_track(scene, options, Path(args.output), animation=not args.no_animation, every=args.every,
+        summary = write_track(load_site(scene, defaults.RHO_MIN), options, Path(args.output),
+                              animation=not args.no_animation, every=args.every,
                               progress=lambda k, n: bar.update(task, completed=k, total=n))
     con = console()
     con.print(f"[bold]{scene.name}[/bold]: {summary['steps']} steps of {args.dt:g} s, mean scene coverage "

@@ -1,7 +1,9 @@
 """What every controller shares: the Problem it solves and the Result it returns.
 
-A controller is a class with a ``name``, an ``Options`` dataclass (its
-documented defaults) and ``solve(problem, options) -> Result``. The registry
+A controller is a :class:`Controller` with a ``name``, an ``Options``
+dataclass (its documented defaults) and ``run(problem, options) -> Run``;
+the one run template, :meth:`Controller.solve`, turns that into a
+:class:`Result`. The registry
 in :mod:`ptz3d.control` finds them by name, so the CLI, the experiments and the
 plots treat every method alike.
 
@@ -15,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
-from typing import Any, ClassVar, NamedTuple, Protocol
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -29,6 +31,24 @@ from ptz3d.metrics import (
 from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
 from ptz3d.scene import Scene
 from ptz3d.site import Site, check_mounts
+
+
+class Follow(NamedTuple):
+    """One pedestrian after a pedestrian stage: the camera that follows it and how well it sees it.
+
+    pedestrian : str
+    camera : str or None
+        The following camera's name, None when no camera sees the pedestrian.
+    qp : float
+        Q_p of the pedestrian in that camera (0 without one).
+    best_qp : float
+        The best Q_p any camera has of it.
+    """
+
+    pedestrian: str
+    camera: str | None
+    qp: float
+    best_qp: float
 
 
 class PedestrianViews(NamedTuple):
@@ -211,6 +231,9 @@ class Result:
     coverage : Coverage or None
         X_ci of the chosen cameras, computed once for ``evaluation``, for
         figures (not written to result files).
+    following : tuple of Follow
+        Who follows each pedestrian, for controllers that follow pedestrians
+        (empty otherwise); written to result files as ``extra["pedestrians"]``.
     """
 
     method: str
@@ -222,26 +245,66 @@ class Result:
     options: dict[str, Any]
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
     coverage: Coverage | None = dataclasses.field(default=None, repr=False)
+    following: tuple[Follow, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: the metrics of ``ptz3d evaluate --json`` plus method, iterations, time_s, history."""
+        extra = self.extra
+        if self.following:
+            rows = [{"name": f.pedestrian, "camera": f.camera, "qp": f.qp, "best_qp": f.best_qp} for f in self.following]
+            extra = extra | {"pedestrians": rows, "mean_qp": float(np.mean([f.qp for f in self.following]))}
         return self.evaluation.to_dict() | {
             "method": self.method,
             "iterations": self.iterations,
             "time_s": self.time_s,
             "options": self.options,
-            "extra": self.extra,
+            "extra": extra,
             "history": self.history,
         }
 
 
-class Controller(Protocol):
-    """The interface of every controller (see the module docstring)."""
+class Run:
+    """What a controller's :meth:`Controller.run` hands back; the run template makes it a :class:`Result`.
+
+    cameras : the chosen cameras; history : one dict per iteration;
+    iterations : how many ran; cov : their :class:`Coverage` when the run
+    already knows it (else it is computed once); following : who follows each
+    pedestrian (:class:`Follow`); ``extra`` : method-specific numbers for
+    :attr:`Result.extra`.
+    """
+
+    def __init__(self, cameras, history: list[dict[str, Any]], iterations: int, cov: Coverage | None = None,
+                 following: tuple[Follow, ...] = (), **extra: Any):
+        self.cameras = tuple(cameras)
+        self.history = history
+        self.iterations = int(iterations)
+        self.coverage = cov
+        self.following = tuple(following)
+        self.extra = extra
+
+
+class Controller:
+    """Base of every controller: the one run template.
+
+    A controller names itself (``name``), documents its options (``Options``)
+    and implements :meth:`run`; :meth:`solve` times the run and builds the
+    :class:`Result` (final evaluation, time, options) the same way for all.
+    """
 
     name: ClassVar[str]
     Options: ClassVar[type]
 
-    def solve(self, problem: Problem, options: Any) -> Result: ...
+    def solve(self, problem: Problem, options: Any) -> Result:
+        started = time.perf_counter()
+        run = self.run(problem, options)
+        result = finish(self.name, problem, run.cameras, run.history, started, options, run.iterations, run.coverage,
+                        **run.extra)
+        result.following = run.following
+        return result
+
+    def run(self, problem: Problem, options: Any) -> Run:
+        """Choose the cameras; see the module docstring for what every run records."""
+        raise NotImplementedError
 
 
 @dataclasses.dataclass(frozen=True)

@@ -66,12 +66,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 
 from ptz3d.camera import PTZCamera
-from ptz3d.control.base import CommonOptions, PedestrianViews, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, PedestrianViews, Problem, Run, history_entry
 from ptz3d.control.vsntmt import qp_report
 from ptz3d.pedestrians import body_centres, pedestrians_at, zoom_for_box
 
@@ -192,12 +191,11 @@ def reassign(problem: Problem, cams: list[PTZCamera], assigned: list[int], front
     return cams, assigned
 
 
-class CSDVSN:
+class CSDVSN(Controller):
     name = "csdvsn"
     Options = CSDVSNOptions
 
-    def solve(self, problem: Problem, options: CSDVSNOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: CSDVSNOptions) -> Run:
         cams = list(problem.cameras)
         peds = problem.scene.pedestrians
         centres = body_centres(peds, problem.pedestrian_ground)
@@ -229,7 +227,7 @@ class CSDVSN:
                 faces = front & views.seen
                 history.append(history_entry(problem, t, cams, cov=cov, mean_qp=mean_qp,
                                              faces=int(faces.any(axis=0).sum()), changed=changed))
-        return finish(self.name, problem, cams, history, started, options, t,
-                      pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp,
-                      assignment={p.name: cams[a].name if a >= 0 else None for p, a in zip(peds, assigned)},
-                      faces_seen=[p.name for p, f in zip(peds, faces.any(axis=0)) if f])
+        return Run(cams, history, t,
+                   pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp,
+                   assignment={p.name: cams[a].name if a >= 0 else None for p, a in zip(peds, assigned)},
+                   faces_seen=[p.name for p, f in zip(peds, faces.any(axis=0)) if f])

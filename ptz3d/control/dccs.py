@@ -87,7 +87,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -95,7 +94,7 @@ import scipy.sparse as sp
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Problem, Run, history_entry
 from ptz3d.coverage import Coverage, covered_by_camera
 from ptz3d.quality import camera_quality
 
@@ -454,14 +453,13 @@ def movement(start, end) -> dict[str, float]:
             "mean_abs_delta_zoom": float(np.mean(dz)) if dz else 0.0}
 
 
-class DCCS:
+class DCCS(Controller):
     """Gradient ascent of the anisotropic coverage functional over every camera's (pan, tilt, zoom)."""
 
     name = "dccs"
     Options = DCCSOptions
 
-    def solve(self, problem: Problem, options: DCCSOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: DCCSOptions) -> Run:
         field = CoverageFunctional(problem, problem.cameras, options.combine, options.temperature, options.rho_work)
         h = field.value()
         h_initial = h
@@ -491,5 +489,5 @@ class DCCS:
             if not accepted:
                 stop = "no_ascent"
                 break
-        return finish(self.name, problem, field.cameras, history, started, options, len(history),
-                      H_initial=h_initial, H_final=h, stop=stop, **movement(problem.cameras, field.cameras))
+        return Run(field.cameras, history, len(history),
+                   H_initial=h_initial, H_final=h, stop=stop, **movement(problem.cameras, field.cameras))

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Problem, Run, history_entry
 
 
 @dataclasses.dataclass(frozen=True)
@@ -13,11 +12,10 @@ class InitialOptions(CommonOptions):
     """No options of its own; ``iterations`` and ``seed`` are ignored."""
 
 
-class Initial:
+class Initial(Controller):
     name = "initial"
     Options = InitialOptions
 
-    def solve(self, problem: Problem, options: InitialOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: InitialOptions) -> Run:
         cams = problem.cameras
-        return finish(self.name, problem, cams, [history_entry(problem, 0, cams, 0.0)], started, options, 0)
+        return Run(cams, [history_entry(problem, 0, cams, 0.0)], 0)

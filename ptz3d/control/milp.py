@@ -54,7 +54,7 @@ import numpy as np
 import scipy.optimize
 import scipy.sparse as sp
 
-from ptz3d.control.base import Problem, Result, finish, history_entry
+from ptz3d.control.base import Controller, Problem, Run, history_entry
 from ptz3d.control.candidates import CandidateOptions, CandidateSet, SampleClasses, build_candidates, merge_samples
 
 OVERLAP_WEIGHT = 1.0      # lambda, the price of one unit of weighted excess coverage
@@ -399,7 +399,7 @@ def reduce_problem(problem: Problem, options: CandidateOptions) -> tuple[Candida
     return cands, classes, sizes
 
 
-class MILP:
+class MILP(Controller):
     """``milp``: the exact optimum of F over the candidate grid, or the best HiGHS finds in time.
 
     Greedy runs first (it is cheap); the result is HiGHS's incumbent, or
@@ -418,12 +418,11 @@ class MILP:
     name = "milp"
     Options = MILPOptions
 
-    def solve(self, problem: Problem, options: MILPOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: MILPOptions) -> Run:
         history = [history_entry(problem, 0, problem.cameras)]
         if not problem.cameras:
-            return finish(self.name, problem, (), history, started, options, 0, objective=0.0, bound=0.0, gap=0.0,
-                          optimal=True, status="no cameras")
+            return Run((), history, 0, objective=0.0, bound=0.0, gap=0.0,
+                       optimal=True, status="no cameras")
         cands, classes, sizes = reduce_problem(problem, options)
         greedy = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
         sol = solve_milp(classes.incidence, cands.camera, classes.weights, options.overlap_weight,
@@ -438,8 +437,8 @@ class MILP:
         gap = (bound - objective) / max(abs(objective), 1e-12)
         cams = cands.cameras(problem.cameras, chosen)
         history.append(history_entry(problem, 1, cams, model_objective=objective))
-        return finish(
-            self.name, problem, cams, history, started, options, 1,
+        return Run(
+            cams, history, 1,
             objective=objective, bound=bound, gap=gap, status=sol.status, optimal=sol.optimal,
             time_limit_hit=sol.time_limit_hit, solution=solution,
             milp_objective=None if sol.chosen is None else sol.objective, greedy_objective=greedy.objective,
@@ -448,7 +447,7 @@ class MILP:
         )
 
 
-class Greedy:
+class Greedy(Controller):
     """``greedy``: lazy greedy over the candidate grid (see :func:`greedy_select` for its guarantee).
 
     History: iteration 0 the starting cameras, then iteration k once k cameras
@@ -459,11 +458,10 @@ class Greedy:
     name = "greedy"
     Options = GreedyOptions
 
-    def solve(self, problem: Problem, options: GreedyOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: GreedyOptions) -> Run:
         history = [history_entry(problem, 0, problem.cameras)]
         if not problem.cameras:
-            return finish(self.name, problem, (), history, started, options, 0, objective=0.0)
+            return Run((), history, 0, objective=0.0)
         cands, classes, sizes = reduce_problem(problem, options)
         sol = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
         cams = list(problem.cameras)
@@ -473,5 +471,5 @@ class Greedy:
             objective += g
             history.append(history_entry(problem, k, cams, camera=problem.cameras[i].name, gain=float(g),
                                          model_objective=objective))
-        return finish(self.name, problem, cams, history, started, options, len(sol.order),
-                      objective=sol.objective, **sizes)
+        return Run(cams, history, len(sol.order),
+                   objective=sol.objective, **sizes)

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import time
 from typing import Any, NamedTuple, Sequence
 
 import numpy as np
@@ -56,7 +55,7 @@ from pymoo.optimize import minimize
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, in_view
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Problem, Run, history_entry
 from ptz3d.coverage import Coverage
 from ptz3d.scene import Building
 from ptz3d.raycast import line_of_sight
@@ -461,23 +460,21 @@ class PBAOptions(CommonOptions):
             raise ValueError(f"pba: facade_offset must exceed the line-of-sight tolerance {defaults.LOS_EPS} m, got {self.facade_offset}")
 
 
-class PBA:
+class PBA(Controller):
     """NSGA-II over every camera's (pan, tilt, zoom) on ground and facade voxels; returns the front's knee."""
 
     name = "pba"
     Options = PBAOptions
 
-    def solve(self, problem: Problem, options: PBAOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: PBAOptions) -> Run:
         base = problem.cameras
         spacing = problem.grid.interval if options.facade_spacing is None else options.facade_spacing
         facade = facade_points(problem.scene.buildings, problem.scene.size, spacing, options.facade_offset)
         model = VoxelModel(problem, facade)
         if not base:
             s = model.score(base)
-            return finish(self.name, problem, base, [history_entry(problem, 0, base, cov=s.ground)], started,
-                          options, 0, front=[], front_size=0, voxels_ground=model.n_ground,
-                          voxels_facade=model.n_facade)
+            return Run(base, [history_entry(problem, 0, base, cov=s.ground)], 0, front=[], front_size=0,
+                       voxels_ground=model.n_ground, voxels_facade=model.n_facade)
 
         xl, xu = search_bounds(base, options.max_zoom)
         rng = np.random.default_rng(options.seed)
@@ -491,8 +488,8 @@ class PBA:
         k = knee_index(f)
         cams = decode(base, x[k])
         order = np.argsort(f[:, 0], kind="stable")
-        return finish(
-            self.name, problem, cams, callback.rows, started, options, len(callback.rows),
+        return Run(
+            cams, callback.rows, len(callback.rows),
             front=[[float(-f[i, 0]), float(f[i, 1])] for i in order],
             front_size=int(len(f)),
             knee_voxel_coverage=float(-f[k, 0]),

@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Literal
 
 import numpy as np
 
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Problem, Run, history_entry
 from ptz3d.coverage import Coverage, covered_samples
 
 
@@ -80,12 +79,11 @@ def repulsion(centroids: np.ndarray, k_q: float, r_c: float) -> np.ndarray:
     return f.sum(axis=1)
 
 
-class RotationalVPF:
+class RotationalVPF(Controller):
     name = "vpf"
     Options = RotationalOptions
 
-    def solve(self, problem: Problem, options: RotationalOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: RotationalOptions) -> Run:
         cams = list(problem.cameras)
         n = len(cams)
         dpan, dtilt = math.radians(options.delta_pan_deg), math.radians(options.delta_tilt_deg)
@@ -118,4 +116,4 @@ class RotationalVPF:
         history.append(history_entry(problem, t, cams, float("nan"), stage="final"))
         if options.keep_best and best is not None and best[0] > history[-1]["objective"]:
             cams = best[1]
-        return finish(self.name, problem, cams, history, started, options, t)
+        return Run(cams, history, t)

@@ -48,14 +48,13 @@ experiments report, maximising coverage - overlap (docs/controllers.md).
 from __future__ import annotations
 
 import dataclasses
-import time
 from typing import Literal
 
 import numpy as np
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Follow, Problem, Run, history_entry
 from ptz3d.coverage import Coverage, covered_in_frames
 from ptz3d.quality import CameraPotentials, camera_quality, distance_to_zero_set, mean_camera_quality, scene_quality
 
@@ -381,14 +380,13 @@ def region_partition_zoom(problem: Problem, cams: list[PTZCamera], covered: tupl
     return out
 
 
-class VPFEngine:
+class VPFEngine(Controller):
     """The engine both configurations run; subclasses only fix the defaults."""
 
     name = "vpf-engine"
     Options = VPFOptions
 
-    def solve(self, problem: Problem, options: VPFOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: VPFOptions) -> Run:
         cams0 = list(problem.cameras)
         n = len(cams0)
         reach = np.array([_reach(c, problem.rho_min) for c in cams0])
@@ -443,15 +441,15 @@ class VPFEngine:
             cams = [c if h else z for c, z, h in zip(cams, zoomed, held)]
             cov = problem.coverage(cams)
             history.append(history_entry(problem, t, cams, float("nan"), cov, stage="zoom"))
-        extra: dict = {}
+        following: tuple[Follow, ...] = ()
         if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
-            cams, aims, extra = pedestrian_stage(problem, options, cams, aims, reach, history)
+            cams, aims, following = pedestrian_stage(problem, options, cams, aims, reach, history)
             cov = None
             if options.recover_restarts > 0:
-                cams = self._recover(problem, options, cams, extra, history)
-        return finish(self.name, problem, cams, history, started, options, t, cov, aims=aims.tolist(), **extra)
+                cams = self._recover(problem, options, cams, following, history)
+        return Run(cams, history, t, cov, following, aims=aims.tolist())
 
-    def _recover(self, problem: Problem, options: VPFOptions, cams: list[PTZCamera], extra: dict,
+    def _recover(self, problem: Problem, options: VPFOptions, cams: list[PTZCamera], following: tuple[Follow, ...],
                  history: list[dict]) -> list[PTZCamera]:
         """Let the cameras that follow nobody cover the scene again, from fresh starts.
 
@@ -462,7 +460,7 @@ class VPFEngine:
         by rho, the configuration it started from included: it can only gain.
         (ptz3d's addition; the paper's Algorithm 2 has no restarts.)
         """
-        hold = tuple(sorted({r["camera"] for r in extra["pedestrians"] if r["camera"] is not None}))
+        hold = tuple(sorted({f.camera for f in following if f.camera is not None}))
         if not hold:
             return cams
         here = problem.with_cameras(cams)
@@ -621,10 +619,10 @@ def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera
     sel = select_cameras(seen.quality, sel)
     q = seen.quality
     history.append(history_entry(problem, options.pedestrian_iterations, cams, float("nan"), stage="pedestrians-done"))
-    rows = [{"name": p.name, "camera": cams[sel[j]].name if sel[j] >= 0 else None,
-             "qp": float(q[sel[j], j]) if sel[j] >= 0 else 0.0,
-             "best_qp": float(q[:, j].max(initial=0.0))} for j, p in enumerate(peds)]
-    return cams, aims, {"pedestrians": rows, "mean_qp": float(np.mean([r["qp"] for r in rows]))}
+    following = tuple(Follow(p.name, cams[sel[j]].name if sel[j] >= 0 else None,
+                             float(q[sel[j], j]) if sel[j] >= 0 else 0.0, float(q[:, j].max(initial=0.0)))
+                      for j, p in enumerate(peds))
+    return cams, aims, following
 
 
 class PQVPF(VPFEngine):

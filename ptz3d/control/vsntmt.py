@@ -76,13 +76,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Any
 
 import numpy as np
 
 from ptz3d.camera import PTZCamera
-from ptz3d.control.base import CommonOptions, Problem, Result, finish, history_entry
+from ptz3d.control.base import CommonOptions, Controller, Problem, Run, history_entry
 from ptz3d.pedestrians import best_cameras, body_centres, centre_distance
 from ptz3d.quality import camera_quality
 
@@ -179,12 +178,11 @@ def best_move(problem: Problem, cam: PTZCamera, centres: np.ndarray, options: VS
     return best
 
 
-class VSNTMT:
+class VSNTMT(Controller):
     name = "vsntmt"
     Options = VSNTMTOptions
 
-    def solve(self, problem: Problem, options: VSNTMTOptions) -> Result:
-        started = time.perf_counter()
+    def run(self, problem: Problem, options: VSNTMTOptions) -> Run:
         cams = list(problem.cameras)
         peds = problem.scene.pedestrians
         centres = body_centres(peds, problem.pedestrian_ground)
@@ -203,5 +201,5 @@ class VSNTMT:
                 cov = problem.coverage(cams)
                 rows, mean_qp = qp_report(peds, cams, problem.pedestrian_views(cams).quality)
                 history.append(history_entry(problem, t, cams, cov=cov, mean_qp=mean_qp, moved=moved))
-        return finish(self.name, problem, cams, history, started, options, t,
-                      pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp)
+        return Run(cams, history, t,
+                   pedestrians=rows, mean_qp=mean_qp, mean_qp_start=start_qp)

@@ -47,16 +47,15 @@ def _label(cams: str) -> str:
 
 def _setup(scene_file: str | Path, cams: str, pan_step: float):
     from ptz3d.control import Problem
-    from ptz3d.files.rasters import roi_mask
     from ptz3d.files.scene_file import read_scene
     from ptz3d.sim.acquisition import pan_masks
+    from ptz3d.site import Site
 
-    scene = read_scene(scene_file)
-    by_name = {c.name: c for c in scene.cameras}
+    site = Site.from_scene(read_scene(scene_file))
+    by_name = {c.name: c for c in site.cameras}
     chosen = [by_name[n] for n in cams]
-    problem = Problem.from_scene(scene.with_cameras(chosen))
-    roi = roi_mask(scene, problem.grid)
-    return problem, pan_masks(problem, chosen, roi, pan_step_deg=pan_step)
+    problem = Problem(site, chosen)
+    return problem, pan_masks(problem, chosen, site.roi, pan_step_deg=pan_step)
 
 
 def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_step: float, seed: int,

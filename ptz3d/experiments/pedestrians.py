@@ -31,6 +31,7 @@ from ptz3d.control import Problem, solve
 from ptz3d.experiments.pedestrian_scenes import crowd_scene, static_scene, street_scene
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.pedestrians import best_cameras
+from ptz3d.site import Site
 
 PARTS = ("static", "crowds", "tracking")
 # The methods of the static table, in order: the scene-only start, then the pedestrian methods from it.
@@ -62,7 +63,7 @@ def run_static(scene_iterations: int = 150, pedestrian_iterations: int = 50, see
     t0 = time.perf_counter()
     start = solve(problem, "pq-vpf", iterations=scene_iterations, seed=seed)
     results = {STATIC_METHODS[0]: (start.cameras, time.perf_counter() - t0)}
-    from_start = Problem.from_scene(scene.with_cameras(start.cameras))
+    from_start = problem.with_cameras(start.cameras)
     runs = {
         # The scene stage already ran (the start); the free cameras then re-cover the scene from 4 restarts.
         STATIC_METHODS[1]: ("pq-vpf", dict(init="current", iterations=0, pedestrian_iterations=pedestrian_iterations,
@@ -101,10 +102,9 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from ptz3d.site import scene_mesh
     from ptz3d.render import render_views
 
-    mesh = scene_mesh(scene)
+    mesh = problem.site.mesh
     peds = scene.pedestrians
     fig = Figure(figsize=(2.0 * len(peds) + 1.4, 2.9 * len(cameras)), layout="constrained")
     axes = fig.subplots(len(cameras), len(peds), squeeze=False)
@@ -135,7 +135,7 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
     return fig
 
 
-def hog_table(scene, cameras: dict[str, tuple]) -> str | None:
+def hog_table(scene, cameras: dict[str, tuple], mesh) -> str | None:
     """How OpenCV's HOG people detector does on each method's views (None without OpenCV).
 
     Default detector settings and a permissive one (SVM threshold -1, no
@@ -146,10 +146,8 @@ def hog_table(scene, cameras: dict[str, tuple]) -> str | None:
 
     if importlib.util.find_spec("cv2") is None:
         return None
-    from ptz3d.site import scene_mesh
     from ptz3d.render.detectors import detection_report
 
-    mesh = scene_mesh(scene)
     lines = ["| method | settings | pedestrian views in an image | found | recall | detections | unmatched |",
              "|---|---|---|---|---|---|---|"]
     for label, cams in cameras.items():
@@ -170,6 +168,7 @@ def run_crowds(sizes=(50, 100), iterations=CROWD_ITERATIONS, seed: int = 0) -> l
         scene = crowd_scene(n, seed)
         for it in iterations:
             t0 = time.perf_counter()
+            # Each timed run from scratch: its site, then the solve (line of sight cast as it needs).
             problem = Problem.from_scene(scene)
             r = solve(problem, "pq-vpf", iterations=it, pedestrian_iterations=it, seed=seed)
             seconds = time.perf_counter() - t0
@@ -216,23 +215,22 @@ def figure9(rows: list[dict]):
 # tracking
 # --------------------------------------------------------------------------
 
-def write_track(scene, options, out: Path, animation: bool = True, every: int = 2,
+def write_track(site: Site, options, out: Path, animation: bool = True, every: int = 2,
                 progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Run :func:`ptz3d.sim.tracking.track` and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``)."""
+    """Run :func:`ptz3d.sim.tracking.track` on a site and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``)."""
     from ptz3d.files.results import to_jsonable
     from ptz3d.sim.tracking import track
 
     t0 = time.perf_counter()
-    result = track(scene, options, progress=progress)
+    result = track(site, options, progress=progress)
     summary = dict(result.summary, time_s=time.perf_counter() - t0, dt=options.dt, duration=options.duration,
                    alpha=list(options.alpha))
     atomic_write_text(out / "steps.jsonl", "".join(json.dumps(to_jsonable(s)) + "\n" for s in result.steps))
     atomic_write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
     if animation:
-        from ptz3d.site import scene_mesh
         from ptz3d.animation import write_animation
 
-        write_animation(Problem.from_scene(scene), result, out / "animation.gif", mesh=scene_mesh(scene), every=every)
+        write_animation(Problem(site), result, out / "animation.gif", mesh=site.mesh, every=every)
     return summary
 
 
@@ -272,7 +270,8 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
                              "zoom": float(c.zoom)} for c in cams] for label, cams in st["cameras"].items()}
         atomic_write_text(out / "static" / "cameras.json", json.dumps(cams_doc, indent=2) + "\n")
         # Reduced: the detector on one method's views only (rendering 1960 x 1080 views is the cost).
-        hog = hog_table(st["scene"], dict(list(st["cameras"].items())[:1]) if reduced else st["cameras"])
+        hog = hog_table(st["scene"], dict(list(st["cameras"].items())[:1]) if reduced else st["cameras"],
+                        st["problem"].site.mesh)
         if hog:
             atomic_write_text(out / "static" / "hog.md", "# OpenCV HOG on the rendered proxies\n\n" + hog + "\n")
         report["static"] = st["rows"]
@@ -290,7 +289,8 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
         summaries = {}
         for trajectory, duration in (("line", 118.0), ("circle", 120.0)):
             progress(f"tracking, {trajectory}...")
-            summaries[trajectory] = write_track(street_scene(trajectory), TrackOptions(duration=8.0 if reduced else duration),
+            summaries[trajectory] = write_track(Site.from_scene(street_scene(trajectory)),
+                                                TrackOptions(duration=8.0 if reduced else duration),
                                                 out / "tracking" / trajectory, animation=True, every=4 if reduced else 2)
         atomic_write_text(out / "tracking" / "tracking.md", "# Tracking with hand-off (2026 Appendix E)\n\n"
                           + tracking_table(summaries) + "\n")

@@ -28,8 +28,9 @@ import numpy as np
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem, solve
+from ptz3d.control.base import Follow
 from ptz3d.pedestrians import pedestrians_at
-from ptz3d.scene import Scene
+from ptz3d.site import Site
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,49 +77,72 @@ def visible_at_all(problem: Problem) -> np.ndarray:
     return problem.pedestrian_reachable(problem.cameras).any(axis=0)
 
 
-def track(scene: Scene, options: TrackOptions, progress: Callable[[int, int], None] | None = None) -> TrackResult:
-    """Run the tracking simulation; ``progress(step, n_steps)`` is called after each step."""
+@dataclasses.dataclass(frozen=True)
+class TrackState:
+    """Where a tracking run stands after a step: the cameras and who follows whom.
+
+    cameras : tuple of PTZCamera
+        Their pan, tilt and zoom after the step.
+    following : tuple of Follow
+        For each pedestrian, the camera following it (None for none) and its Q_p.
+    """
+
+    cameras: tuple[PTZCamera, ...]
+    following: tuple[Follow, ...] = ()
+
+    @property
+    def selection(self) -> tuple[tuple[str, str], ...]:
+        """(pedestrian, camera) of every followed pedestrian: the next step keeps these while it can."""
+        return tuple((f.pedestrian, f.camera) for f in self.following if f.camera is not None)
+
+    @property
+    def held(self) -> tuple[str, ...]:
+        """The cameras that follow someone: the next step's scene stage leaves them where they are."""
+        return tuple(sorted({f.camera for f in self.following if f.camera is not None}))
+
+
+def track(site: Site, options: TrackOptions, progress: Callable[[int, int], None] | None = None) -> TrackResult:
+    """Run the tracking simulation on a site (its scene's cameras and walking pedestrians).
+
+    ``progress(step, n_steps)`` is called after each step.
+    """
     if not options.dt > 0 or not options.duration >= 0:
         raise ValueError(f"dt must be > 0 and duration >= 0 (got dt={options.dt}, duration={options.duration})")
     a_g, a_q, a_p = options.alpha
     n_steps = int(np.floor(options.duration / options.dt + 1e-9)) + 1
-    base = Problem.from_scene(scene)
-    start = solve(base, "pq-vpf", init=options.init, iterations=options.scene_iterations0, seed=options.seed,
+    scene = site.scene
+    start = solve(Problem(site), "pq-vpf", init=options.init, iterations=options.scene_iterations0, seed=options.seed,
                   alpha_g=a_g, alpha_q=a_q)
     scene_only = start.evaluation.coverage
-    cams = tuple(start.cameras)
-    selection: tuple[tuple[str, str], ...] = ()
+    state = TrackState(tuple(start.cameras))
     steps, cam_history, ped_history = [], [], []
     for k in range(n_steps):
         t = k * options.dt
         peds = pedestrians_at(scene.pedestrians, t)
-        problem = Problem(base.site, cams, peds)
-        hold = tuple(sorted({c for _, c in selection}))
+        problem = Problem(site, state.cameras, peds)
         result = solve(problem, "pq-vpf", init="current", iterations=0 if k == 0 else options.scene_iterations,
                        pedestrian_iterations=options.pedestrian_iterations, alpha_g=a_g, alpha_q=a_q, alpha_p=a_p,
-                       selection=selection, hold=hold)
-        cams = tuple(result.cameras)
-        rows = result.extra.get("pedestrians", [])
-        selection = tuple((r["name"], r["camera"]) for r in rows if r["camera"] is not None)
+                       selection=state.selection, hold=state.held)
+        state = TrackState(tuple(result.cameras), result.following)
         # Reachability depends on where the cameras stand, not where they point.
-        steps.append(step_record(k, t, cams, rows, visible_at_all(problem), result.evaluation.coverage))
-        cam_history.append(cams)
+        steps.append(step_record(k, t, state, visible_at_all(problem), result.evaluation.coverage))
+        cam_history.append(state.cameras)
         ped_history.append(peds)
         if progress is not None:
             progress(k + 1, n_steps)
     return TrackResult(steps, summarise(steps, scene_only), cam_history, ped_history)
 
 
-def step_record(k: int, t: float, cams, rows: list[dict], visible: np.ndarray, coverage: float) -> dict[str, Any]:
+def step_record(k: int, t: float, state: TrackState, visible: np.ndarray, coverage: float) -> dict[str, Any]:
     """One line of ``steps.jsonl``: time, each camera's PTZ (degrees), each pedestrian's camera and Q_p, coverage."""
     return {
         "step": k,
         "time": t,
         "scene_coverage": coverage,
         "cameras": [{"name": c.name, "pan": float(np.degrees(c.pan)), "tilt": float(np.degrees(c.tilt)),
-                     "zoom": float(c.zoom)} for c in cams],
-        "pedestrians": [{"name": r["name"], "camera": r["camera"], "qp": r["qp"], "visible": bool(v)}
-                        for r, v in zip(rows, visible)],
+                     "zoom": float(c.zoom)} for c in state.cameras],
+        "pedestrians": [{"name": f.pedestrian, "camera": f.camera, "qp": f.qp, "visible": bool(v)}
+                        for f, v in zip(state.following, visible)],
     }
 
 
