@@ -35,14 +35,19 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import CommonOptions, Problem
 from ptz3d.coverage import covered_by_camera
+from ptz3d.errors import BudgetError
 
 # Defaults of the candidate grid (DESIGN.md section 5: 24 pans x 9 tilts = 216 per camera).
 PAN_STEP_DEG = 15.0
 TILT_VALUES_DEG = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0)
 ZOOMS = (1.0,)
+# The CSR incidence keeps an int64 column and a float64 value per (pose, sample)
+# pair, and the merge of identical columns about as much again.
+CANDIDATE_BYTES_PER_NONZERO = 32
 # Angles (radians) within this of a range's end count as inside it (degree-to-radian rounding).
 ANGLE_TOL = 1e-12
 # Fixed seed of the row hashes, so that the reductions are deterministic.
@@ -148,7 +153,7 @@ def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
     if not cams:
         return CandidateSet(np.zeros(0, np.int64), np.zeros((0, 3)), sp.csr_matrix((0, problem.grid.n_samples)), 0)
     camera, poses, rows = [], [], []
-    n_poses = 0
+    n_poses = nonzeros = 0
     for i, cam in enumerate(cams):
         vis = problem.visibility
         cam_poses = candidate_poses(cam, pan_step_deg, tilt_values_deg, zooms)
@@ -164,6 +169,11 @@ def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
         camera.append(np.full(len(keep), i, dtype=np.int64))
         poses.append(cam_poses[keep])
         rows.extend(cam_rows[k] for k in keep)
+        nonzeros += sum(len(cam_rows[k]) for k in keep)
+        if nonzeros * CANDIDATE_BYTES_PER_NONZERO > defaults.MEMORY_BUDGET_BYTES:
+            raise BudgetError(f"candidates: the first {i + 1} of {len(cams)} cameras already cover {nonzeros:,} "
+                              f"(pose, sample) pairs, over the {defaults.MEMORY_BUDGET_BYTES / 2**30:.0f} GiB budget; "
+                              f"use fewer cameras, a coarser interval or candidate grid (pan_step_deg, tilt_values_deg)")
     camera, poses = np.concatenate(camera), np.concatenate(poses)
     incidence = _rows_to_csr(rows, problem.grid.n_samples)
     # Two poses of one camera that cover the same samples are interchangeable: keep the first.
