@@ -3,8 +3,9 @@
 Run as ``ptz3d bench``. On a protocol scene (100 m x 100 m, interval 1,
 20 cameras, 3 buildings) it times, as medians over repeats:
 
-* the line of sight one evaluation needs, cast into a fresh cache (the
-  cameras' footprint cells only: nothing is cast up front any more);
+* one evaluation from a fresh cache: the line of sight it needs cast (the
+  cameras' footprint cells only: nothing is cast up front any more), then
+  the evaluation;
 * one evaluation with a warm cache: all cameras' covered sets, coverage and overlap, with the
   footprint-window culling of :func:`~ptz3d.coverage.covered_samples`, and
   the same without culling (every camera tests every sample) as the
@@ -84,13 +85,12 @@ def run_benchmark(repeat: int = 50, seed: int = 0, interval: float = 1.0) -> dic
         culled = median_ms(lambda: evaluate(True), repeat)
         full = median_ms(lambda: evaluate(False), repeat)
         out["configurations"][label] = {
-            "visibility_ms": median_ms(cold, max(5, repeat // 5)) - culled,
+            "cold_evaluation_ms": median_ms(cold, max(5, repeat // 5)),
             "evaluation_ms": culled,
             "unculled_ms": full,
             "speedup": full / culled,
             "coverage": evaluate(True)[0],
         }
-    out["visibility_ms"] = max(r["visibility_ms"] for r in out["configurations"].values())
     out["interval"] = interval
     out["plain_evaluation_ms"] = median_ms(lambda: plain_evaluation(site, list(scene.cameras)), max(3, repeat // 10))
     return out

@@ -114,8 +114,8 @@ def run_scale_benchmark(sizes=SIZES, seed: int = 0, iterations: int = 50, baseli
 
 def scale_table(res: dict[str, Any]) -> str:
     """The benchmark as a Markdown table (and the baseline line)."""
-    lines = ["| city | samples | cameras | site set-up (s) | evaluate (s) | pq-vpf, 50 it. (s) | peak RSS (GiB) "
-             "| growth: evaluate | growth: pq-vpf | growth: samples |",
+    lines = [f"| city | samples | cameras | site set-up (s) | evaluate (s) | pq-vpf, {res['iterations']} it. (s) "
+             "| peak RSS (GiB) | growth: evaluate | growth: pq-vpf | growth: samples |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in res["cities"]:
         g = r["growth"]
@@ -125,6 +125,7 @@ def scale_table(res: dict[str, Any]) -> str:
     if "baseline" in res:
         b = res["baseline"]
         lines.append("")
-        lines.append(f"`ptz3d evaluate` of the {b['size_m']:g} m city with {b['cameras']} cameras, whole command: "
-                     f"{b['ours_s']:.2f} s here, {b['baseline_s']:.2f} s with {b['baseline']}: {b['speedup']:.1f}x faster.")
+        lines.append(f"`ptz3d evaluate` of the {b['size_m']:g} m city with {b['cameras']} cameras, whole command, "
+                     f"measured in this run: {b['ours_s']:.2f} s with this ptz3d, {b['baseline_s']:.2f} s with the one at "
+                     f"{b['baseline']}: {b['speedup']:.1f}x faster.")
     return "\n".join(lines)

@@ -17,10 +17,10 @@ def test_benchmark_reports_every_number():
     ctl = run_controller_benchmark("pq-vpf", intervals=(4.0,), repeat=1, iterations=3)
     assert ctl[0]["solve_ms"] > 0 and ctl[0]["iterations"] == 3
     assert res["cameras"] == 20 and res["samples"] > 0
-    assert res["visibility_ms"] > 0
+    assert res["plain_evaluation_ms"] > 0
     for label in ("nadir", "aimed"):
         r = res["configurations"][label]
-        assert r["evaluation_ms"] > 0 and r["unculled_ms"] > 0
+        assert r["evaluation_ms"] > 0 and r["unculled_ms"] > 0 and r["cold_evaluation_ms"] > 0
         assert 0 < r["coverage"] <= 1
     assert res["configurations"]["aimed"]["coverage"] > res["configurations"]["nadir"]["coverage"]
 
@@ -65,3 +65,38 @@ def test_acquisition_benchmark_reports_every_number():
     res = run_acquisition_benchmark(steps=20, reference_steps=2)
     assert res["n_cameras"] == 5 and res["n_roi"] == 1708 and res["steps"] == 20
     assert res["run_ms"] > 0 and res["reference_ms_per_step"] > 0 and res["speedup"] > 0
+
+
+@pytest.mark.slow
+def test_scale_benchmark_runs_each_city_in_its_own_process_and_reports_growth():
+    from ptz3d.bench_scale import run_scale_benchmark, scale_table
+
+    res = run_scale_benchmark(sizes=(60.0, 120.0), iterations=2)
+    small, big = res["cities"]
+    assert (small["cameras"], big["cameras"]) == (4, 14)  # one per 1,000 m^2
+    assert big["growth"]["samples"] == pytest.approx(big["samples"] / small["samples"])
+    assert small["growth"]["evaluate_s"] == 1.0 and big["growth"]["evaluate_s"] > 0
+    for city in (small, big):
+        assert city["peak_rss_bytes"] > 0 and city["pq_vpf_iterations"] == 2
+        assert city["evaluate_rays"] > 0 and city["cache_bytes"] > 0
+    table = scale_table(res)
+    assert "| 60 m |" in table and "| 120 m |" in table and "pq-vpf, 2 it." in table
+
+
+@pytest.mark.slow
+def test_scale_baseline_times_both_versions_in_one_run():
+    # The checkout itself as the baseline: the same code twice, so the ratio is about 1.
+    from ptz3d.bench_scale import compare_with_baseline
+
+    res = compare_with_baseline(ROOT, size=80.0, n_cameras=12)
+    assert res["ours_s"] > 0 and res["baseline_s"] > 0
+    assert 0.3 < res["speedup"] < 3.0
+
+
+def test_scale_cli_refuses_bad_sizes_and_baselines(tmp_path, capsys):
+    from ptz3d.cli import main
+
+    assert main(["bench", "--scale", "--sizes", "250,x"]) == 2
+    assert "--sizes" in capsys.readouterr().err
+    assert main(["bench", "--scale", "--baseline", str(tmp_path)]) == 2
+    assert "--baseline" in capsys.readouterr().err

@@ -55,7 +55,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     con.print(f"{res['scene']}: {res['samples']} samples, {res['cameras']} cameras, medians of {res['repeat']} runs")
     for label, r in res["configurations"].items():
-        con.print(f"  line of sight for one evaluation, {label:5s} cameras, cold cache  {r['visibility_ms']:8.3f} ms")
+        con.print(f"  evaluation, {label:5s} cameras, cold cache (its line of sight cast first)  {r['cold_evaluation_ms']:8.3f} ms")
     for label, r in res["configurations"].items():
         con.print(f"  evaluation, {label:5s} cameras  {r['evaluation_ms']:8.3f} ms   (goal <= 5 ms); "
                   f"without culling {r['unculled_ms']:.3f} ms, ratio {r['speedup']:.1f}x")
