@@ -29,6 +29,8 @@ from ptz3d.visibility import Visibility
 
 # Cell classes of the coverage layer, and their colours.
 COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
+# Above this many cameras the overview marks them without their names, which would hide the map.
+MAX_LABELLED_CAMERAS = 40
 COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
 
 
@@ -119,9 +121,11 @@ def overview_figure(scene: Scene, image: np.ndarray, extent: tuple[float, float,
         aim = cam.aim_point()
         if aim is not None:
             ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], color=colour, lw=1.0, ls="--")
-        ax.plot(*cam.position[:2], "^", ms=8, mfc=colour, mec="white", mew=0.8)
-        ax.annotate(cam.name, cam.position[:2], xytext=(5, 5), textcoords="offset points", fontsize=9,
-                    color="white", bbox=dict(boxstyle="round,pad=0.15", fc=colour, ec="none", alpha=0.85))
+        ax.plot(*cam.position[:2], "^", ms=8 if len(cameras) <= MAX_LABELLED_CAMERAS else 4, mfc=colour,
+                mec="white", mew=0.8)
+        if len(cameras) <= MAX_LABELLED_CAMERAS:
+            ax.annotate(cam.name, cam.position[:2], xytext=(5, 5), textcoords="offset points", fontsize=9,
+                        color="white", bbox=dict(boxstyle="round,pad=0.15", fc=colour, ec="none", alpha=0.85))
     handles += [Line2D([], [], color="#444444", lw=1.1, label="footprint, before occlusion"),
                 Line2D([], [], color="#444444", lw=1.0, ls="--", label="to the aim point")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)

@@ -22,16 +22,6 @@ def load(path: str):
     return read_scene(path)
 
 
-def scene_mesh(scene):
-    """The scene's occluder mesh (:func:`ptz3d.site.scene_mesh`); a mesh file that cannot be used is a scene error."""
-    from ptz3d import site
-
-    try:
-        return site.scene_mesh(scene)
-    except MeshError as err:
-        raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
-
-
 def load_site(scene, rho_min: float, status: str = "loading the site..."):
     """The scene's :class:`~ptz3d.site.Site`, built once, with a spinner; an unusable mesh is a scene error.
 

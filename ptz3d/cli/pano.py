@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, result_cameras, save_png, scene_mesh
+from ptz3d.cli.common import console, load, load_site, result_cameras, save_png
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -137,9 +137,10 @@ def cmd_pano_render(args: argparse.Namespace) -> int:
     if args.width < 8 or args.width % 2:
         raise UsageError(f"--width: {args.width} is not an even number of pixels >= 8; give for example 4096")
     cam = next(c for c in scene.cameras if c.name == args.camera)
+    site = load_site(scene, defaults.RHO_MIN)
     try:
         with console().status(f"rendering a {args.width}x{args.width // 2} panorama from {cam.name}..."):
-            pano = render_panorama(scene, cam, scene_mesh(scene), width=args.width, backend=args.backend)
+            pano = render_panorama(scene, cam, site.mesh, width=args.width, backend=args.backend, grid=site.grid)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     save_png(pano.color, Path(args.output))

@@ -31,7 +31,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         from ptz3d.render.views import render_overview
 
         try:
-            top = render_overview(scene, site.mesh, backend=args.backend)
+            top = render_overview(scene, site.mesh, backend=args.backend, grid=grid)
         except RenderError as err:
             raise UsageError(f"--backend: {err}") from None
         fig = viz.overview_figure(scene, top.color, top.extent, grid=grid, cov=cov, rho_min=args.rho_min)

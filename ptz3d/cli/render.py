@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ptz3d.cli.common import console, load, result_cameras, save_png, scene_mesh
+from ptz3d import defaults
+from ptz3d.cli.common import console, load, load_site, result_cameras, save_png
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -19,10 +20,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     if not cams:
         raise UsageError(f"{args.file}: cameras: the scene has no camera to render; add one")
+    site = load_site(scene, defaults.RHO_MIN)
     try:
         with console().status(f"rendering {len(cams)} camera views..."):
-            views = render_views(scene, cams, scene_mesh(scene), backend=args.backend, depth=args.depth,
-                                 segmentation=args.segmentation)
+            views = render_views(scene, cams, site.mesh, backend=args.backend, depth=args.depth,
+                                 segmentation=args.segmentation, grid=site.grid)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)

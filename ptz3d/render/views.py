@@ -127,19 +127,19 @@ def pedestrian_bodies(pedestrians: Sequence[Pedestrian], ground_z: float | np.nd
             for c in body_corners(pedestrians, ground_z)]
 
 
-def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh.Trimesh]]:
+def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> dict[str, list[trimesh.Trimesh]]:
     """The pieces of :func:`labelled_parts` before joining: one mesh per pedestrian, in scene order."""
     from ptz3d import defaults
 
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
-    grid = None
     if mesh is not None:
         if not scene.has_terrain:
             parts["building"].append(_coloured(mesh, BUILDING_COLOUR))
         else:
-            from ptz3d.grid import make_grid
+            if grid is None:
+                from ptz3d.grid import make_grid
 
-            grid = make_grid(scene, mesh)
+                grid = make_grid(scene, mesh)
             centroids = mesh.triangles_center
             tall = centroids[:, 2] > grid.ground_height(centroids[:, :2]) + defaults.OBSTACLE_HEIGHT
             coloured = _coloured(mesh, BUILDING_COLOUR)
@@ -154,7 +154,7 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, list[trimesh
     return parts
 
 
-def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trimesh.Trimesh]:
+def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> dict[str, trimesh.Trimesh]:
     """What is drawn, split by segmentation label: ground, buildings, pedestrian proxies.
 
     A flat scene gets the ROI's ground at z = 0. A mesh's faces are split by
@@ -162,19 +162,20 @@ def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None) -> dict[str, trim
     stands more than the obstacle height above the terrain under it is a
     building. Pedestrians are the bodies of :func:`ptz3d.pedestrians.body_corners`
     (upright boxes width x width x height turned to their heading), standing
-    on the terrain under them (:func:`pedestrian_ground`).
+    on the terrain under them (:func:`pedestrian_ground`). ``grid`` is the
+    scene's grid (a Site's), made here when not given.
     """
-    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in _parts(scene, mesh).items() if v}
+    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in _parts(scene, mesh, grid).items() if v}
 
 
-def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None) -> trimesh.Trimesh:
+def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> trimesh.Trimesh:
     """Everything drawn, as one mesh (see :func:`labelled_parts`)."""
-    return trimesh.util.concatenate(list(labelled_parts(scene, mesh).values()))
+    return trimesh.util.concatenate(list(labelled_parts(scene, mesh, grid).values()))
 
 
 def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  backend: Backend = "egl", depth: bool = False, segmentation: bool = False,
-                 fallback: bool = True, instances: bool = False) -> list[View]:
+                 fallback: bool = True, instances: bool = False, grid: "GroundGrid | None" = None) -> list[View]:
     """Render every camera's view.
 
     Parameters
@@ -194,23 +195,27 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
         Try the other platform when ``backend`` does not work.
     instances : bool
         Also return the pedestrian instance images (one more flat pass per camera).
+    grid : GroundGrid, optional
+        The scene's grid (a Site's); on a scene with terrain it splits ground
+        from buildings and places the pedestrians, and is made here when not given.
 
     Raises
     ------
     RenderError
         When no platform can render.
     """
-    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation, instances), backend, fallback)
+    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation, instances, grid=grid),
+                          backend, fallback)
 
 
 def render_instances(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
-                     backend: Backend = "egl", fallback: bool = True) -> list[np.ndarray]:
+                     backend: Backend = "egl", fallback: bool = True, grid: "GroundGrid | None" = None) -> list[np.ndarray]:
     """Only the instance images of :func:`render_views`: ``(height, width)`` uint16 per camera.
 
     One flat pass per camera and no shaded colour pass, for box extraction
     (:mod:`ptz3d.render.boxes`) where the colour is not looked at.
     """
-    views = _with_fallback(lambda b: _render(scene, cameras, mesh, b, False, False, True, with_color=False),
+    views = _with_fallback(lambda b: _render(scene, cameras, mesh, b, False, False, True, with_color=False, grid=grid),
                            backend, fallback)
     return [v.instances for v in views]
 
@@ -246,7 +251,7 @@ def decode_instances(seg: np.ndarray) -> np.ndarray:
 MAX_INSTANCES = 0xFFFF - 1  # k + 1 must fit the uint16 instance image
 
 
-def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None):
+def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None):
     """The pyrender scene (parts, ambient light and a sun) and two SEG colour maps.
 
     Returns ``(world, labels, instances)``: each node's :data:`LABELS` colour,
@@ -256,7 +261,7 @@ def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None):
     """
     world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
     seg_colours, instance_colours = {}, {}
-    parts = _parts(scene, mesh)
+    parts = _parts(scene, mesh, grid)
     if len(parts["pedestrian"]) > MAX_INSTANCES:
         raise ValueError(f"{len(parts['pedestrian'])} pedestrians: instance images hold at most {MAX_INSTANCES}")
     for label in ("ground", "building"):
@@ -286,10 +291,10 @@ def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
 
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
             with_depth: bool, with_segmentation: bool, with_instances: bool = False,
-            with_color: bool = True) -> list[View]:
+            with_color: bool = True, grid: "GroundGrid | None" = None) -> list[View]:
     """The views; without ``with_color`` (internal, for :func:`render_instances`) color is None."""
     pyrender = _import_pyrender(backend)
-    world, seg_colours, instance_colours = _world(pyrender, scene, mesh)
+    world, seg_colours, instance_colours = _world(pyrender, scene, mesh, grid)
     views = []
     if not len(cameras):
         return views
@@ -342,7 +347,8 @@ class Overview(NamedTuple):
 
 
 def render_overview(scene: Scene, mesh: trimesh.Trimesh | None, pixels_per_metre: float = 10.0,
-                    max_pixels: int = 2000, backend: Backend = "egl", fallback: bool = True) -> Overview:
+                    max_pixels: int = 2000, backend: Backend = "egl", fallback: bool = True,
+                    grid: "GroundGrid | None" = None) -> Overview:
     """Render the scene from straight above with an orthographic camera over the ROI.
 
     The image covers the ROI exactly, at ``pixels_per_metre`` unless its longer
@@ -354,7 +360,7 @@ def render_overview(scene: Scene, mesh: trimesh.Trimesh | None, pixels_per_metre
 
     def draw(b: Backend) -> Overview:
         pyrender = _import_pyrender(b)
-        world, _, _ = _world(pyrender, scene, mesh)
+        world, _, _ = _world(pyrender, scene, mesh, grid)
         # pyrender's Scene.bounds uses np.infty, gone in NumPy 2: take the mesh's own.
         bottom, top = (float(mesh.bounds[0, 2]), float(mesh.bounds[1, 2])) if mesh is not None else (0.0, 0.0)
         top = max(top, max((p.height for p in scene.pedestrians), default=0.0))
@@ -414,7 +420,7 @@ def cube_faces(camera: PTZCamera, width: int) -> list[PTZCamera]:
 
 
 def render_panorama(scene: Scene, camera: PTZCamera, mesh: trimesh.Trimesh | None, width: int = 4096,
-                    backend: Backend = "egl", fallback: bool = True) -> Panorama:
+                    backend: Backend = "egl", fallback: bool = True, grid: "GroundGrid | None" = None) -> Panorama:
     """Render the equirectangular panorama seen from ``camera``'s centre.
 
     Six cube-map faces (:func:`cube_faces`) rendered with pyrender, remapped
@@ -426,7 +432,7 @@ def render_panorama(scene: Scene, camera: PTZCamera, mesh: trimesh.Trimesh | Non
     if width < 8 or width % 2:
         raise ValueError(f"panorama width {width} must be an even number of pixels >= 8")
     faces = cube_faces(camera, width)
-    views = render_views(scene, faces, mesh, backend=backend, fallback=fallback)
+    views = render_views(scene, faces, mesh, backend=backend, fallback=fallback, grid=grid)
     color, _ = stitch([v.color for v in views], [pinhole_of(c) for c in faces], (width, width // 2),
                       yaw_offset=camera.pano_yaw_offset)
     return Panorama(color, camera.pano_yaw_offset, views[0].backend)
