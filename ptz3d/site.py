@@ -9,12 +9,12 @@ controller, experiment, tracker and renderer:
 * the ground grid, the region of interest and the validated camera mounts;
 * the line-of-sight cache (:class:`~ptz3d.visibility.Visibility`), which
   depends only on camera positions;
-* the quality and target maps of the scene.
+* the targets' sample sets.
 
 A problem is a site plus cameras (:class:`ptz3d.control.base.Problem`); a
 controller gets both through it, and any number of problems share one site.
-Before anything is built, :func:`check_budget` estimates the site's memory and refuses, with a :class:`~ptz3d.errors.BudgetError`,
-one that cannot fit.
+Before anything is built, :func:`check_budget` estimates the site's memory
+and refuses one that cannot fit, with a :class:`~ptz3d.errors.BudgetError`.
 """
 
 from __future__ import annotations
