@@ -48,7 +48,7 @@ def run_render_benchmark(repeat: int = 5, pano_width: int = 4096, n_views: int =
     mesh, grid = prepare()
     first_prepare = 1000.0 * (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    views = render_views(scene, cams, mesh)
+    views = render_views(scene, cams, mesh, grid=grid)
     first_views = 1000.0 * (time.perf_counter() - t0)
     out: dict[str, Any] = {
         "scene": scene.name,
@@ -61,11 +61,12 @@ def run_render_benchmark(repeat: int = 5, pano_width: int = 4096, n_views: int =
         "prepare_first_ms": first_prepare,
         "prepare_ms": median_ms(prepare, repeat),
         "all_views_first_ms": first_views,
-        "one_view_ms": median_ms(lambda: render_views(scene, cams[:1], mesh), repeat),
-        "all_views_ms": median_ms(lambda: render_views(scene, cams, mesh), repeat),
+        "one_view_ms": median_ms(lambda: render_views(scene, cams[:1], mesh, grid=grid), repeat),
+        "all_views_ms": median_ms(lambda: render_views(scene, cams, mesh, grid=grid), repeat),
         "pano_width": pano_width,
     }
-    pano = render_panorama(scene, cams[0], mesh, width=pano_width)
-    out["pano_render_ms"] = median_ms(lambda: render_panorama(scene, cams[0], mesh, width=pano_width), max(1, repeat // 2))
+    pano = render_panorama(scene, cams[0], mesh, width=pano_width, grid=grid)
+    out["pano_render_ms"] = median_ms(lambda: render_panorama(scene, cams[0], mesh, width=pano_width, grid=grid),
+                                      max(1, repeat // 2))
     out["extraction"] = run_extraction_benchmark(pano.color, n_views=n_views, size=tuple(cams[0].resolution), repeat=repeat)
     return out
