@@ -217,3 +217,22 @@ def test_smooth_combines_also_ascend(combine):
     h = [result.extra["H_initial"]] + [row["H"] for row in result.history]
     assert np.all(np.diff(h) >= 0.0) and h[-1] > h[0]
     assert result.options["combine"] == combine
+
+
+@pytest.mark.parametrize("combine", ["max", "union", "softmax"])
+def test_sparse_reduction_equals_the_dense_one(combine):
+    # The sample-by-camera matrix reduced row by row against reduce_qualities on the dense
+    # (n_cameras, N) array, bit for bit.
+    from ptz3d.control.dccs import CameraSamples, reduce_qualities, reduce_rows, sample_major
+
+    rng = np.random.default_rng(2)
+    n_cam, n = 7, 500
+    samples = []
+    dense = np.zeros((n_cam, n))
+    for i in range(n_cam):
+        idx = np.sort(rng.choice(n, rng.integers(0, 200), replace=False))
+        q = rng.uniform(0, 1, len(idx))
+        samples.append(CameraSamples(idx, q))
+        dense[i, idx] = q
+    sparse = reduce_rows(sample_major(samples, n), combine, 0.05)
+    np.testing.assert_array_equal(sparse, reduce_qualities(dense, combine, 0.05))

@@ -130,3 +130,32 @@ def test_mean_camera_quality_equals_the_per_camera_means():
     pts = np.column_stack([rng.uniform(0, 50, (30, 2)), np.zeros(30)])
     np.testing.assert_allclose(camera_quality(pts, cams[0]).total,
                                camera_quality_in_frame(to_camera_frame(pts, cams[0].center, cams[0].rotation), cams[0]).total)
+
+
+def test_camera_potentials_equal_the_whole_grid_maps_to_the_last_bit():
+    # The engine's windowed potentials against potential_map on the whole grid: the pointwise
+    # 2026 map at any sample, and the low-passed ICME map within each camera's radius.
+    from ptz3d.quality import CameraPotentials, distance_to_zero_set
+    from ptz3d.site import Site
+
+    rng = np.random.default_rng(4)
+    b = Building((40.0, 30.0), (15.0, 10.0, 12.0))
+    cams = tuple(PTZCamera(f"c{i}", (rng.uniform(0, 100), rng.uniform(0, 20), 10.0)) for i in range(4))
+    site = Site.from_scene(Scene("s", (100.0, 80.0), 1.0, buildings=(b,), targets=(Target((70.0, 60.0), 3.0),),
+                                 cameras=cams))
+    grid = site.grid
+    qs = scene_quality(grid, site.scene.targets)
+    pq = CameraPotentials(grid, qs, cams)
+    radius = np.full(len(cams), 30.0)
+    spm = CameraPotentials(grid, distance_to_zero_set(grid), cams, sign=-1.0, smooth_sigma=2.0,
+                           visibility=site.visibility, radius=radius)
+    for i, cam in enumerate(cams):
+        domain = site.visibility.domain(cam).raster(grid)
+        # The engine asks pq at covered samples only: those are in the domain.
+        seen = np.flatnonzero(domain[grid.ground])
+        whole = np.abs(potential_map(grid, qs, cam.center, domain)[grid.ground])
+        np.testing.assert_array_equal(pq.at(np.full(len(seen), i), seen), whole[seen])
+        near = grid.samples_in_disk(tuple(cam.position[:2]), 30.0)
+        whole = np.abs(potential_map(grid, distance_to_zero_set(grid), cam.center, domain, sign=-1.0,
+                                     smooth_sigma=2.0)[grid.ground])
+        np.testing.assert_array_equal(spm.at(np.full(len(near), i), near), whole[near])

@@ -172,3 +172,26 @@ def test_visible_start_puts_every_particle_where_its_camera_sees(small_buildings
         d = float(np.hypot(*(aim - np.asarray(cam.position[:2]))))
         assert options.init_radius[0] <= d <= options.init_radius[1]
     np.testing.assert_array_equal(aims, initial_aims(problem, options))  # seeded
+
+
+@pytest.mark.parametrize("potential", ["pq", "spm"])
+def test_repulsion_over_neighbour_pairs_equals_the_dense_sum(potential):
+    # The k-d tree form against the (n, n) sum it replaces, bit for bit, coincident points included.
+    from ptz3d.control.vpf import repulsion_forces
+
+    rng = np.random.default_rng(9)
+    where = rng.uniform(0, 120, (300, 2))
+    where[7] = where[3]
+    charges = rng.uniform(0, 1, 300)
+    options = VPFOptions(potential=potential)
+    diff = where[:, None, :] - where[None, :, :]
+    d2 = np.einsum("ijk,ijk->ij", diff, diff)
+    near = (d2 <= options.r_c**2) & ~np.eye(len(where), dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(d2[..., None] > 1e-12, diff / np.sqrt(d2)[..., None], 0.0)
+        if potential == "pq":
+            mag = options.k_q * charges[None, :] / np.maximum(d2, 1e-6)
+        else:
+            mag = options.k_q * charges[:, None] * charges[None, :] / np.maximum(d2, 1e-6)
+    dense = np.where(near[..., None], mag[..., None] * unit, 0.0).sum(axis=1)
+    np.testing.assert_array_equal(repulsion_forces(where, charges, options), dense)

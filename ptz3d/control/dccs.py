@@ -255,25 +255,30 @@ def probe_camera(cam: PTZCamera, pan: float, tilt: float, log_zoom: float) -> PT
 def reduce_rows(by_sample: sp.csr_matrix, combine: Combine = "max", temperature: float = 0.05) -> np.ndarray:
     """:func:`reduce_qualities` of a sparse ``(k, n_cameras)`` quality matrix, one value per row, ``(k,)``.
 
-    Each row is reduced in camera order, one camera at a time, as the dense
-    reduction over axis 0 does (its extra terms for cameras that do not cover
-    a sample are exact no-ops), so the two agree to the last bit.
+    The dense reduction over axis 0 folds the cameras in one at a time, in
+    camera order, and its terms for cameras that do not cover a sample are
+    exact no-ops. This folds in the cameras present, in the same order, so
+    the two agree to the last bit (a segmented sum such as ``np.add.reduceat``
+    would not: it groups the terms its own way).
     """
     rows = by_sample.shape[0]
-    neutral = 1.0 if combine == "union" else 0.0
-    out = np.full(rows, neutral)
-    counts = np.diff(by_sample.indptr)
-    full = counts > 0
-    if not full.any():
+    out = np.full(rows, 1.0 if combine == "union" else 0.0)
+    if not by_sample.nnz:
         return out
-    data = by_sample.data
-    starts = by_sample.indptr[:-1][full]
+    row = np.repeat(np.arange(rows), np.diff(by_sample.indptr))
+    camera, q = by_sample.indices, by_sample.data
     if combine == "max":
-        out[full] = np.maximum(np.maximum.reduceat(data, starts), 0.0)
-    elif combine == "union":
-        out[full] = np.multiply.reduceat(1.0 - data, starts)
-    else:
-        out[full] = np.add.reduceat(np.expm1(data / temperature), starts)
+        np.maximum.at(out, row, q)  # order-free and exact
+        return out
+    order = np.argsort(camera, kind="stable")
+    row, camera, q = row[order], camera[order], q[order]
+    bounds = np.flatnonzero(np.diff(camera)) + 1
+    for r, v in zip(np.split(row, bounds), np.split(q, bounds)):
+        # One camera covers a sample once: r holds no repeats.
+        if combine == "union":
+            out[r] *= 1.0 - v
+        else:
+            out[r] += np.expm1(v / temperature)
     return out
 
 
