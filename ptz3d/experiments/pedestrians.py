@@ -112,7 +112,7 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
         best, qp = _best(problem, cams)
         boxes = problem.pedestrian_views(cams).boxes
         used = sorted({int(b) for b in best if b >= 0})
-        views = dict(zip(used, render_views(scene, [cams[i] for i in used], mesh))) if used else {}
+        views = dict(zip(used, render_views(scene, [cams[i] for i in used], mesh, grid=problem.grid))) if used else {}
         for j, p in enumerate(peds):
             ax = axes[r, j]
             ax.set_xticks([])
@@ -135,7 +135,7 @@ def figure8(scene, problem: Problem, cameras: dict[str, tuple], tile: tuple[int,
     return fig
 
 
-def hog_table(scene, cameras: dict[str, tuple], mesh) -> str | None:
+def hog_table(scene, cameras: dict[str, tuple], mesh, grid=None) -> str | None:
     """How OpenCV's HOG people detector does on each method's views (None without OpenCV).
 
     Default detector settings and a permissive one (SVM threshold -1, no
@@ -152,7 +152,7 @@ def hog_table(scene, cameras: dict[str, tuple], mesh) -> str | None:
              "|---|---|---|---|---|---|---|"]
     for label, cams in cameras.items():
         for name, params in (("default", {}), ("permissive", {"hitThreshold": -1.0, "groupThreshold": 0})):
-            r = detection_report(scene, list(cams), mesh, **params)
+            r = detection_report(scene, list(cams), mesh, grid=grid, **params)
             lines.append(f"| {label} | {name} | {r.n_in_image} | {r.n_found} | {r.recall:.3f} | {r.n_detections} | {r.n_unmatched} |")
     return "\n".join(lines)
 
@@ -271,7 +271,7 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
         atomic_write_text(out / "static" / "cameras.json", json.dumps(cams_doc, indent=2) + "\n")
         # Reduced: the detector on one method's views only (rendering 1960 x 1080 views is the cost).
         hog = hog_table(st["scene"], dict(list(st["cameras"].items())[:1]) if reduced else st["cameras"],
-                        st["problem"].site.mesh)
+                        st["problem"].site.mesh, st["problem"].grid)
         if hog:
             atomic_write_text(out / "static" / "hog.md", "# OpenCV HOG on the rendered proxies\n\n" + hog + "\n")
         report["static"] = st["rows"]

@@ -19,7 +19,7 @@ rasteriser's own rounding).
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import trimesh
@@ -27,6 +27,9 @@ import trimesh
 from ptz3d.camera import PTZCamera
 from ptz3d.render.views import Backend, render_instances
 from ptz3d.scene import Pedestrian, Scene
+
+if TYPE_CHECKING:
+    from ptz3d.grid import GroundGrid
 
 
 def instance_boxes(instances: np.ndarray, n: int, min_pixels: int = 1) -> np.ndarray:
@@ -75,7 +78,7 @@ def instance_boxes(instances: np.ndarray, n: int, min_pixels: int = 1) -> np.nda
 
 def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  pedestrians: Sequence[Pedestrian] | None = None, backend: Backend = "egl",
-                 min_pixels: int = 1, fallback: bool = True) -> np.ndarray:
+                 min_pixels: int = 1, fallback: bool = True, grid: "GroundGrid | None" = None) -> np.ndarray:
     """Every pedestrian's visible box in every camera, occlusion included: ``(n_cam, n_ped, 4)``.
 
     Parameters
@@ -94,6 +97,8 @@ def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
         OpenGL platform, see :func:`ptz3d.render.render_views`.
     min_pixels : int
         A pedestrian seen on fewer pixels gets no box.
+    grid : GroundGrid, optional
+        The scene's grid (a Site's); made when the scene has terrain and none is given.
 
     Returns
     -------
@@ -107,7 +112,7 @@ def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     out = np.full((len(cameras), n, 4), np.nan)
     if not n or not len(cameras):
         return out
-    for i, inst in enumerate(render_instances(scene, cameras, mesh, backend=backend, fallback=fallback)):
+    for i, inst in enumerate(render_instances(scene, cameras, mesh, backend=backend, fallback=fallback, grid=grid)):
         out[i] = instance_boxes(inst, n, min_pixels)
     return out
 

@@ -21,7 +21,7 @@ when a detector is made.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
 
 import numpy as np
 import trimesh
@@ -31,6 +31,9 @@ from ptz3d.pedestrians import analytic_boxes
 from ptz3d.render.boxes import instance_boxes
 from ptz3d.render.views import Backend, pedestrian_ground, render_views
 from ptz3d.scene import Pedestrian, Scene
+
+if TYPE_CHECKING:
+    from ptz3d.grid import GroundGrid
 
 # detectMultiScale settings (OpenCV names). An 8 px stride is the HOG cell
 # size (finer strides cost time for little gain); 16 px of padding lets a
@@ -143,6 +146,8 @@ class HOGBoxSource:
     backend : "egl" or "osmesa"
     min_iou : float
         A detection counts for a pedestrian from this IoU with its analytic box.
+    grid : GroundGrid, optional
+        The scene's grid (a Site's), where the proxies stand; made once here when not given.
     **hog_params
         ``detectMultiScale`` arguments overriding :data:`HOG_PARAMS`.
 
@@ -153,7 +158,7 @@ class HOGBoxSource:
     """
 
     def __init__(self, scene: Scene, mesh: trimesh.Trimesh | None, backend: Backend = "egl",
-                 min_iou: float = MIN_IOU, **hog_params: Any):
+                 min_iou: float = MIN_IOU, grid: "GroundGrid | None" = None, **hog_params: Any):
         cv2 = _cv2()
         self.scene = scene
         self.mesh = mesh
@@ -162,8 +167,8 @@ class HOGBoxSource:
         self.hog_params = {**HOG_PARAMS, **hog_params}
         self._hog = cv2.HOGDescriptor()
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
-        self._grid = None
-        if scene.has_terrain:
+        self._grid = grid
+        if grid is None and scene.has_terrain:
             from ptz3d.grid import make_grid
 
             self._grid = make_grid(scene, mesh)  # once: the terrain the proxies stand on
@@ -179,7 +184,7 @@ class HOGBoxSource:
         scene = self.scene if pedestrians is None else dataclasses.replace(self.scene, pedestrians=tuple(pedestrians))
         peds = scene.pedestrians
         analytic = analytic_boxes(cameras, peds, pedestrian_ground(scene, self.mesh, grid=self._grid))
-        views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True)
+        views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True, grid=self._grid)
         boxes = np.full(analytic.shape, np.nan)
         iou = np.zeros(analytic.shape[:2])
         found, weights, owners = [], [], []
@@ -247,7 +252,8 @@ class DetectionReport(NamedTuple):
 
 
 def detection_report(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
-                     backend: Backend = "egl", min_iou: float = MIN_IOU, **hog_params: Any) -> DetectionReport:
+                     backend: Backend = "egl", min_iou: float = MIN_IOU, grid: "GroundGrid | None" = None,
+                     **hog_params: Any) -> DetectionReport:
     """Run :class:`HOGBoxSource` on the scene's pedestrians and count what it found.
 
     Parameters
@@ -256,10 +262,10 @@ def detection_report(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.T
     cameras : sequence of PTZCamera
     mesh : trimesh.Trimesh or None
         The scene's occluders (:func:`ptz3d.site.scene_mesh`).
-    backend, min_iou, **hog_params
+    backend, min_iou, grid, **hog_params
         See :class:`HOGBoxSource`.
     """
-    source = HOGBoxSource(scene, mesh, backend=backend, min_iou=min_iou, **hog_params)
+    source = HOGBoxSource(scene, mesh, backend=backend, min_iou=min_iou, grid=grid, **hog_params)
     det = source.detect(cameras)
     n = len(scene.pedestrians)
     in_image = ~np.isnan(det.analytic[..., 0])
