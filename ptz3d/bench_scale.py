@@ -44,8 +44,7 @@ def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | 
     cache (every ray it needs cast again), so that the small city's few
     milliseconds are not one noisy sample.
     """
-    import statistics
-
+    from ptz3d.bench import median_ms
     from ptz3d.control import Problem, solve
     from ptz3d.procedural import box_city
     from ptz3d.site import Site
@@ -55,21 +54,20 @@ def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | 
     site = Site.from_scene(scene)
     t1 = time.perf_counter()
     problem = Problem(site)
-    times = []
-    for _ in range(max(1, repeat)):
+    def cold_evaluation():
         site.visibility.clear_cache()
-        rays_before = site.visibility.rays_cast
-        t = time.perf_counter()
-        ev = problem.evaluate(problem.cameras)
-        times.append(time.perf_counter() - t)
-    rays_evaluate = site.visibility.rays_cast - rays_before
+        return problem.evaluate(problem.cameras)
+
+    ev = cold_evaluation()
+    rays_evaluate = site.visibility.rays_cast
+    evaluate_s = median_ms(cold_evaluation, repeat) / 1000.0
     t2 = time.perf_counter()
     result = solve(problem, "pq-vpf", iterations=iterations, seed=seed)
     t3 = time.perf_counter()
     return {
         "size_m": size, "samples": site.grid.n_samples, "cameras": len(scene.cameras),
-        "buildings": len(scene.buildings), "site_s": t1 - t0, "evaluate_s": statistics.median(times),
-        "evaluate_repeat": len(times), "evaluate_rays": rays_evaluate, "evaluate_coverage": ev.coverage,
+        "buildings": len(scene.buildings), "site_s": t1 - t0, "evaluate_s": evaluate_s,
+        "evaluate_repeat": repeat, "evaluate_rays": rays_evaluate, "evaluate_coverage": ev.coverage,
         "pq_vpf_s": t3 - t2, "pq_vpf_iterations": result.iterations, "pq_vpf_coverage": result.evaluation.coverage,
         "rays_total": site.visibility.rays_cast, "cache_bytes": site.visibility.cached_bytes,
         "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
@@ -118,10 +116,9 @@ def same_cameras_on_sites(sizes=(250.0, 1000.0), n_cameras: int = 62, seed: int 
     What the cameras see is the same on every site, so a cost that grows with
     what they see stays flat while the site grows.
     """
-    import statistics
-
     import numpy as np
 
+    from ptz3d.bench import median_ms
     from ptz3d.camera import PTZCamera
     from ptz3d.coverage import covered_in_frames
     from ptz3d.scene import Scene
@@ -135,13 +132,8 @@ def same_cameras_on_sites(sizes=(250.0, 1000.0), n_cameras: int = 62, seed: int 
                           pan=rng.uniform(0.0, 2.0 * np.pi), tilt=np.radians(rng.uniform(15.0, 60.0)))
                 for i in range(n_cameras)]
         site = Site.from_scene(Scene("flat", (size, size), 1.0, cameras=tuple(cams)))
-        covered_in_frames(cams, site.grid, site.visibility)  # warm: the line of sight is cast once
-        times = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            covered_in_frames(cams, site.grid, site.visibility)
-            times.append(time.perf_counter() - t0)
-        out[f"{size:g}"] = 1e6 * statistics.median(times) / n_cameras
+        # median_ms runs it once first: the line of sight is cast then, and every timed run is warm.
+        out[f"{size:g}"] = 1e3 * median_ms(lambda: covered_in_frames(cams, site.grid, site.visibility), repeat) / n_cameras
     return {"cameras": n_cameras, "us_per_camera": out}
 
 

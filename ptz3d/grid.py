@@ -116,19 +116,24 @@ class GroundGrid:
         out[ok] = self.index[r[ok], c[ok]]
         return out
 
-    def ground_height(self, xy: np.ndarray) -> np.ndarray:
-        """(m,) the terrain height under each point, metres: the one rule for what stands on the ground.
-
-        The height of the grid cell that contains the point, the nearest edge
-        cell for a point off the grid. On an obstacle cell it is the terrain
-        under the obstacle (``height`` never holds a roof), and 0 on a flat scene.
+    def cell_under(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column of the cell containing each point, the nearest edge cell for a point off the grid.
 
         xy : (m, 2) float, metres.
         """
         r, c = self.cell_of(xy)
-        r = np.clip(r, 0, len(self.ys) - 1)
-        c = np.clip(c, 0, len(self.xs) - 1)
-        return self.height[r, c].astype(float)
+        return np.clip(r, 0, len(self.ys) - 1), np.clip(c, 0, len(self.xs) - 1)
+
+    def ground_height(self, xy: np.ndarray) -> np.ndarray:
+        """(m,) the terrain height under each point, metres: the one rule for what stands on the ground.
+
+        The height of the cell under the point (:meth:`cell_under`). On an
+        obstacle cell it is the terrain under the obstacle (``height`` never
+        holds a roof), and 0 on a flat scene.
+
+        xy : (m, 2) float, metres.
+        """
+        return self.height[self.cell_under(xy)].astype(float)
 
     def aim_point(self, cam: PTZCamera, rounds: int = 8) -> np.ndarray | None:
         """Where the camera's optical axis meets the terrain (:meth:`ground_height`), or None above the horizon.

@@ -236,12 +236,18 @@ def potential_map(
     """
     rows, cols = window if window is not None else (slice(None), slice(None))
     x, y = np.meshgrid(grid.xs[cols], grid.ys[rows])
-    c = np.asarray(camera_position, dtype=float)
-    dist = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (grid.height[rows, cols] - c[2]) ** 2)
-    m = np.where(domain, sign * importance[rows, cols] / np.maximum(dist, 1e-9), 0.0)
+    m = np.where(domain, point_potential(x, y, grid.height[rows, cols], importance[rows, cols], camera_position, sign), 0.0)
     if smooth_sigma:
         m = ndimage.gaussian_filter(m, sigma=smooth_sigma / grid.interval, mode="constant")
     return m
+
+
+def point_potential(x: np.ndarray, y: np.ndarray, z: np.ndarray, importance: np.ndarray,
+                    camera_position: np.ndarray, sign: float = 1.0) -> np.ndarray:
+    """``sign * importance / ||X - C||`` at points (x, y, z), elementwise; the unfiltered map's formula."""
+    c = np.asarray(camera_position, dtype=float).reshape(-1, 3).T
+    dist = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2)
+    return sign * importance / np.maximum(dist, 1e-9)
 
 
 def smoothing_radius(grid: GroundGrid, smooth_sigma: float) -> int:
@@ -300,9 +306,8 @@ class CameraPotentials:
         """
         if not self.smooth_sigma:
             p = self.grid.points[samples]
-            c = self.centres[owner]
-            dist = np.sqrt((p[:, 0] - c[:, 0]) ** 2 + (p[:, 1] - c[:, 1]) ** 2 + (p[:, 2] - c[:, 2]) ** 2)
-            return np.abs(self.sign * self._importance[samples] / np.maximum(dist, 1e-9))
+            return np.abs(point_potential(p[:, 0], p[:, 1], p[:, 2], self._importance[samples], self.centres[owner],
+                                          self.sign))
         out = np.zeros(len(samples))
         r, c = self._row[samples], self._col[samples]
         for i in np.unique(owner):

@@ -8,8 +8,7 @@ controller, experiment, tracker and renderer:
 * one Open3D raycasting scene of it, used by the heightmap and the line of sight;
 * the ground grid, the region of interest and the validated camera mounts;
 * the line-of-sight cache (:class:`~ptz3d.visibility.Visibility`), which
-  depends only on camera positions;
-* the targets' sample sets.
+  depends only on camera positions.
 
 A problem is a site plus cameras (:class:`ptz3d.control.base.Problem`); a
 controller gets both through it, and any number of problems share one site.
@@ -105,9 +104,7 @@ def check_mounts(cameras: Sequence[PTZCamera], grid: GroundGrid, source=None) ->
     """
     if not len(cameras):
         return
-    xy = np.array([c.position[:2] for c in cameras])
-    c = np.clip(np.floor(xy[:, 0] / grid.interval).astype(int), 0, len(grid.xs) - 1)
-    r = np.clip(np.floor(xy[:, 1] / grid.interval).astype(int), 0, len(grid.ys) - 1)
+    r, c = grid.cell_under(np.array([cam.position[:2] for cam in cameras]))
     for i, cam in enumerate(cameras):
         top = grid.surface[r[i], c[i]]
         if cam.position[2] <= top:
@@ -176,23 +173,6 @@ class Site:
     def cameras(self) -> tuple[PTZCamera, ...]:
         """The cameras as the scene file installs them."""
         return self.scene.cameras
-
-    # ----------------------------------------------------------------------
-    # maps of the place, computed once
-    # ----------------------------------------------------------------------
-
-    @functools.cached_property
-    def target_sets(self) -> list[np.ndarray]:
-        """X_ti of every target: sorted sample numbers within its radius."""
-        return [self.grid.samples_in_disk(t.position, t.radius) for t in self.scene.targets]
-
-    @functools.cached_property
-    def target_mask(self) -> np.ndarray:
-        """(N,) bool, samples inside any target disk."""
-        mask = np.zeros(self.grid.n_samples, dtype=bool)
-        for s in self.target_sets:
-            mask[s] = True
-        return mask
 
     @functools.cached_property
     def roi_samples(self) -> np.ndarray:

@@ -169,16 +169,13 @@ class Visibility:
         self._windows[key] = new
         self._windows.move_to_end(key)
         self._bytes += state.nbytes
-        self._evict(keep=key)
+        self._evict()
         return new
 
-    def _evict(self, keep: tuple) -> None:
+    def _evict(self) -> None:
+        """Drop the least recently used windows until the cache fits (never the newest, used now)."""
         while self._bytes > self.cache_bytes and len(self._windows) > 1:
-            key, win = next(iter(self._windows.items()))
-            if key == keep:
-                self._windows.move_to_end(key)
-                key, win = next(iter(self._windows.items()))
-            del self._windows[key]
+            _, win = self._windows.popitem(last=False)
             self._bytes -= win.state.nbytes
 
     def clear_cache(self) -> None:

@@ -88,13 +88,10 @@ class Problem:
     def __init__(self, site: Site, cameras=None, pedestrians=None,
                  weights: tuple[float, float, float] = defaults.RHO_WEIGHTS):
         self.site = site
-        if cameras is None:
-            self.cameras = site.scene.cameras
-        else:
-            self.cameras = tuple(cameras)
-            if any(a.position != b.position for a, b in zip(self.cameras, site.scene.cameras)) \
-                    or len(self.cameras) != len(site.scene.cameras):
-                check_mounts(self.cameras, site.grid, site.scene.source)
+        self.cameras = site.scene.cameras if cameras is None else tuple(cameras)
+        # The site checked its own mounts; cameras standing elsewhere are checked here.
+        if [c.position for c in self.cameras] != [c.position for c in site.scene.cameras]:
+            check_mounts(self.cameras, site.grid, site.scene.source)
         self.pedestrians = site.scene.pedestrians if pedestrians is None else tuple(pedestrians)
         self.weights = weights
 
@@ -108,16 +105,10 @@ class Problem:
         """The same site and pedestrians with other cameras (for example a controller's result)."""
         return Problem(self.site, cameras, self.pedestrians, self.weights)
 
-    def with_pedestrians(self, pedestrians) -> "Problem":
-        """The same site and cameras with the pedestrians elsewhere (a tracker's next step)."""
-        return Problem(self.site, self.cameras, pedestrians, self.weights)
-
     # What the site owns, under the names every controller uses.
     grid = property(lambda self: self.site.grid, doc="The site's ground grid.")
     visibility = property(lambda self: self.site.visibility, doc="The site's line-of-sight cache.")
     rho_min = property(lambda self: self.site.rho_min, doc="Minimum pixel density, px/m.")
-    target_sets = property(lambda self: self.site.target_sets, doc="X_ti of every target (the site's).")
-    target_mask = property(lambda self: self.site.target_mask, doc="(N,) bool, samples inside any target disk.")
 
     @functools.cached_property
     def scene(self) -> Scene:
@@ -130,6 +121,19 @@ class Problem:
     def evaluate(self, cameras: list[PTZCamera] | tuple[PTZCamera, ...], cov: Coverage | None = None) -> Evaluation:
         cov = self.coverage(cameras) if cov is None else cov
         return evaluate_coverage(self.scene.with_cameras(cameras), self.grid, cov, self.weights)
+
+    @functools.cached_property
+    def target_sets(self) -> list[np.ndarray]:
+        """X_ti of every target: sorted sample numbers within its radius."""
+        return target_sets(self.grid, self.scene)
+
+    @functools.cached_property
+    def target_mask(self) -> np.ndarray:
+        """(N,) bool, samples inside any target disk."""
+        mask = np.zeros(self.grid.n_samples, dtype=bool)
+        for s in self.target_sets:
+            mask[s] = True
+        return mask
 
     @functools.cached_property
     def pedestrian_samples(self) -> np.ndarray:
