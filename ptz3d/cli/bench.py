@@ -87,7 +87,8 @@ def _bench_scale(args: argparse.Namespace) -> int:
     if args.baseline is not None and not (Path(args.baseline) / "ptz3d" / "__init__.py").is_file():
         raise UsageError(f"--baseline: {args.baseline} holds no ptz3d package; give a checkout of an earlier ptz3d (git worktree add DIR COMMIT)")
     with Progress(transient=True, disable=args.json) as bar:
-        task = bar.add_task("scale benchmark", total=len(sizes) + (args.baseline is not None))
+        # One part per city, the cities' evaluations in turn, and the baseline comparison.
+        task = bar.add_task("scale benchmark", total=len(sizes) + 1 + (args.baseline is not None))
         started = []
 
         def progress(what: str) -> None:
