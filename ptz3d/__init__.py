@@ -12,16 +12,33 @@ The public API, in data-flow order:
 :func:`covered_samples` is the coverage model itself (DESIGN.md section 3).
 """
 
-from ptz3d.camera import PTZCamera
-from ptz3d.control import CONTROLLERS, Problem, Result, solve
-from ptz3d.coverage import Coverage, covered_samples
-from ptz3d.errors import BudgetError, SceneError
-from ptz3d.files.scene_file import read_scene, write_scene
-from ptz3d.grid import GroundGrid
-from ptz3d.metrics import Evaluation, evaluate
-from ptz3d.scene import Building, Pedestrian, Scene, Target
-from ptz3d.site import Site
-from ptz3d.visibility import Visibility
+import importlib
+
+# The public names and their modules, imported on first use (PEP 562): ``import
+# ptz3d.cli`` must not pull in numpy, trimesh and open3d before the command line
+# has set its signal handlers (ptz3d.cli.interrupt).
+_EXPORTS = {
+    "PTZCamera": "ptz3d.camera", "CONTROLLERS": "ptz3d.control", "Problem": "ptz3d.control",
+    "Result": "ptz3d.control", "solve": "ptz3d.control", "Coverage": "ptz3d.coverage",
+    "covered_samples": "ptz3d.coverage", "BudgetError": "ptz3d.errors", "SceneError": "ptz3d.errors",
+    "read_scene": "ptz3d.files.scene_file", "write_scene": "ptz3d.files.scene_file", "GroundGrid": "ptz3d.grid",
+    "Evaluation": "ptz3d.metrics", "evaluate": "ptz3d.metrics", "Building": "ptz3d.scene",
+    "Pedestrian": "ptz3d.scene", "Scene": "ptz3d.scene", "Target": "ptz3d.scene", "Site": "ptz3d.site",
+    "Visibility": "ptz3d.visibility",
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value  # imported once
+        return value
+    raise AttributeError(f"module 'ptz3d' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
+
 
 __version__ = "0.1.0"
 

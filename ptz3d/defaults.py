@@ -51,12 +51,76 @@ ALPHA_PV = 0.5                     # weight of Q_pv in Q_p (eq. 23)
 TARGET_SUCCESS = 0.9               # a target succeeds when >= 90 % of its disk is covered
 RHO_WEIGHTS = (1.0, 1.0, 1.0)      # alpha_1..3 of the objective rho (2026 eq. 5)
 
-# --- resource budgets (checked before a job starts, DESIGN.md section 7) -------
+# --- resource budgets (ptz3d.budget, checked before a job starts, DESIGN.md section 7) ---
+# Measured with /usr/bin/time -v as docs/budget.md shows; each estimate is an upper bound of the peak RSS.
+# The budget: this project's reference machine has 24 GB (23.5 GiB). 16 GiB leaves 7.5 GiB for the
+# OS, the desktop, the page cache and another program, and a margin for what the estimates miss.
+# `ptz3d --max-memory 32G` or PTZ3D_MAX_MEMORY=32G sets it for another machine.
+MEMORY_BUDGET_BYTES = 16 << 30     # bytes a job may take
+BASE_BYTES = 384 << 20             # bytes, the interpreter with numpy, scipy, trimesh, Open3D and matplotlib loaded
 RAY_CHUNK = 1 << 20                # most rays cast in one Open3D call (24 MiB of float32 rays)
 VISIBILITY_CACHE_BYTES = 512 << 20  # line-of-sight cache of a site, all camera positions together
-MEMORY_BUDGET_BYTES = 8 << 30      # a site (grid, quality maps, cache) must fit in this
-BYTES_PER_CELL = 200               # what a site holds per grid cell (grid arrays, quality maps, heightmap rays)
-BYTES_PER_FACE = 200               # what a site holds per mesh triangle (trimesh + Embree)
+BYTES_PER_CELL = 160               # bytes a job holds per grid cell (grid arrays, quality maps, heightmap rays, potentials)
+BYTES_PER_WINDOW_CELL = 200        # bytes per cell of the largest camera footprint window (its points, projections, masks)
+BYTES_PER_FACE = 200               # bytes a site holds per mesh triangle (trimesh + Embree)
+# Cameras: each is a scene-file table, a PTZCamera and its footprint arrays; an evaluation costs each one
+# SECONDS_PER_CAMERA. 20,000 cameras are 20 times the 1 km^2 scale benchmark and about a minute per evaluation.
+BYTES_PER_CAMERA = 16 << 10        # bytes per camera
+SECONDS_PER_CAMERA = 3e-3          # seconds per camera per evaluation (measured on a 1 km^2 city, 2 cores)
+MAX_CAMERAS = 20_000               # cameras in one scene
+# Rays: the first evaluation casts each camera's cells within its range R(L) at the current zoom.
+RAYS_PER_SECOND = 5e6              # Open3D line-of-sight rays per second on 2 cores
+MAX_RAYS = 1_000_000_000           # rays of one evaluation (over 3 minutes of casting)
+# Pixels: rendered views hold colour (and depth, labels) until written; the GL framebuffer one view at a time.
+RENDER_MAX_SIDE = 16384            # pixels, GL_MAX_RENDERBUFFER_SIZE of Mesa's llvmpipe and OSMesa (most GPUs too)
+COLOR_BYTES_PER_PIXEL = 8          # bytes: RGB uint8, and its PNG encoding
+DEPTH_BYTES_PER_PIXEL = 8          # bytes: float32 depth, and its copy as written
+SEGMENTATION_BYTES_PER_PIXEL = 8   # bytes: label image and its colours
+FRAMEBUFFER_BYTES_PER_PIXEL = 32   # bytes: RGBA8 + depth renderbuffers, pyrender's read-back colour and float depth
+CUBE_FACE_OVERSIZE = 1.1           # a panorama's cube faces are about width / pi * this pixels a side
+PANORAMA_BYTES_PER_PIXEL = 48      # bytes per rendered panorama pixel: six faces, their float blend, the PNG
+PANORAMA_INPUT_BYTES_PER_PIXEL = 8  # bytes per pixel of a read panorama: decoded RGB and its gathering layout
+EXTRACT_BYTES_PER_PIXEL = 16       # bytes per extracted pixel: float32 map_x, map_y, the view, its PNG
+# Tracking: steps are held as records until written to steps.jsonl, frames until animation.gif is written.
+MAX_TRACK_STEPS = 1_000_000        # steps of one run (about a day at dt = 0.1 s)
+TRACK_STEP_BYTES = 2 << 10         # bytes per step: its record and the history of every camera's pose
+TRACK_RECORD_BYTES = 1 << 10       # bytes per camera and pedestrian of a step record
+ANIMATION_FRAME_BYTES = 2 << 20    # bytes per animation frame: a 960 x 416 RGB image and its GIF palette copy
+
+# --- draft scenes (``ptz3d scene init``) ---------------------------------------
+DRAFT_EXTENT = (5.0, 10_000.0)     # metres, the span of a plausible scene mesh; outside it the units are guessed
+DRAFT_MAX_HEIGHT = 1000.0          # metres, the tallest plausible scene mesh (the tallest tower is 828 m)
+DRAFT_INTERVALS = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)  # metres, sampling steps a draft picks from
+DRAFT_MAX_SAMPLES = 200_000        # ground samples a draft aims below: a solve in minutes, not hours
+POLE_HEIGHT = 6.0                  # metres above the ground of a suggested camera mount (a street-light pole)
+POLE_CLEARANCE = 2.0               # metres, least distance from a suggested mount to a building or the ROI border
+POLE_REACH = 30.0                  # metres, farthest a suggested mount stands from a building (a street, a square)
+POLE_AREA = 900.0                  # square metres of open ground per suggested camera (about 30 m x 30 m)
+DRAFT_MAX_CAMERAS = 12             # most cameras a draft suggests (--cameras asks for more)
+DRAFT_TILT_DEG = 30.0              # tilt of a suggested camera, degrees below the horizon
+
+# --- untrusted input (scene files, poses files, results: DESIGN.md section 6) ---
+# Names that become file names (cameras, pedestrians, poses) are at most this
+# many characters: far below every file system's 255, leaving room for suffixes
+# such as ".seg.color.png", and short enough to read in a table.
+MAX_NAME_LENGTH = 64
+# `ptz3d scene check` lists at most this many errors of one file; past it, the
+# rest are likely consequences of one mistake repeated (a units slip, a copy-paste).
+MAX_SCENE_ERRORS = 20
+# Highest camera mount, metres above the scene's z = 0 (the ground): above the
+# tallest building (828 m); higher is an aircraft's view, not a PTZ mount, and
+# usually a unit slip (millimetres).
+MAX_CAMERA_HEIGHT = 1000.0
+# Largest optical zoom factor of a zoom_range: PTZ lenses reach about 40x. The
+# footprint range R(L) = f_px(L) / RHO_MIN grows with L (about 44 km at 1000x
+# for 1280 px at 60 degrees), so a 1e9 zoom makes every range test meaningless.
+MAX_ZOOM = 1000.0
+# A mesh "looks like the wrong units" when, after `units`, an obstacle stands
+# taller than MESH_MAX_HEIGHT metres above the ground (a building in centimetres
+# read as metres), or its horizontal extent exceeds MESH_ROI_RATIO times the
+# ROI's larger side. Such messages then carry a units hint.
+MESH_MAX_HEIGHT = 1000.0           # metres
+MESH_ROI_RATIO = 100.0             # mesh extent / ROI side, horizontal
 
 # --- tolerances --------------------------------------------------------------
 # A ray to a sample counts as unblocked when the first hit lies no nearer than

@@ -4,16 +4,18 @@ Each error's text is the one line a user sees (``ptz3d: error: <text>``, exit
 code 2): what is wrong and how to fix it. This module imports nothing from
 ptz3d, so any module may raise these.
 
-========================  ===============  =============================================
-error                     base             raised for
-========================  ===============  =============================================
-:class:`SceneError`       ``ValueError``   a bad scene file: ``file: field: problem; fix``
-:class:`BudgetError`      ``ValueError``   a job too large for the resource budget
-:class:`MeshError`        ``ValueError``   a mesh file trimesh cannot use
-:class:`RasterError`      ``ValueError``   a heightmap or ROI-mask file that cannot be used
-:class:`RenderError`      ``RuntimeError`` no offscreen OpenGL platform works
-:class:`UsageError`       ``Exception``    a bad command-line value
-========================  ===============  =============================================
+========================  =====================  =============================================
+error                     base                   raised for
+========================  =====================  =============================================
+:class:`SceneError`       ``ValueError``         a bad scene file: ``file: field: problem; fix``
+:class:`SceneErrors`      ``SceneError``         every problem of one scene file, for ``scene check``
+:class:`BudgetError`      ``ValueError``         a job too large for the resource budget
+:class:`MeshError`        ``ValueError``         a mesh file trimesh cannot use
+:class:`RasterError`      ``ValueError``         a heightmap or ROI-mask file that cannot be used
+:class:`RenderError`      ``RuntimeError``       no offscreen OpenGL platform works
+:class:`UsageError`       ``Exception``          a bad command-line value
+:class:`Interrupted`      ``KeyboardInterrupt``  a run stopped by SIGINT or SIGTERM
+========================  =====================  =============================================
 """
 
 from __future__ import annotations
@@ -35,6 +37,29 @@ class SceneError(ValueError):
         self.problem = problem
         text = f"{self.path}: {field}: {problem}" if field else f"{self.path}: {problem}"
         super().__init__(_one_line(text))
+
+
+class SceneErrors(SceneError):
+    """Every problem found in one scene file (up to a limit), in file order.
+
+    ``errors`` holds one :class:`SceneError` per problem; ``str(err)`` stays one
+    line for commands that print one: the first error, plus how many more and
+    where to see them all (``ptz3d scene check FILE``). ``truncated`` is True
+    when the reader stopped at its limit and more problems may follow.
+    """
+
+    def __init__(self, errors: list[SceneError], truncated: bool = False):
+        if not errors:
+            raise ValueError("SceneErrors needs at least one error")
+        self.errors = list(errors)
+        self.truncated = truncated
+        first = errors[0]
+        more = len(errors) - 1
+        problem = first.problem
+        if more or truncated:
+            problem += f" (and {more}{'+' if truncated else ''} more; run ptz3d scene check {first.path})"
+        super().__init__(first.path, first.field, problem)
+        self.problem = first.problem
 
 
 class BudgetError(ValueError):
@@ -64,3 +89,15 @@ class RenderError(RuntimeError):
 
 class UsageError(Exception):
     """A bad command-line value; its text is the one line shown to the user."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by the signal ``signum`` (SIGINT or SIGTERM); the CLI exits with 128 + ``signum``.
+
+    A ``KeyboardInterrupt``, so SIGTERM unwinds the same ``finally`` blocks
+    (temporary files, staging folders) that Ctrl-C does.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(f"signal {signum}")
+        self.signum = signum

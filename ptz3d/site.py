@@ -25,12 +25,12 @@ from typing import Sequence
 import numpy as np
 import trimesh
 
-from ptz3d import defaults
-from ptz3d.camera import PTZCamera
-from ptz3d.errors import BudgetError, MeshError, RasterError, SceneError
+from ptz3d import budget, defaults
+from ptz3d.camera import PTZCamera, focal_px
+from ptz3d.errors import MeshError, RasterError, SceneError
 from ptz3d.files.rasters import load_heightmap, roi_mask
 from ptz3d.grid import GroundGrid, make_grid
-from ptz3d.mesh import box_mesh, load_mesh
+from ptz3d.mesh import box_mesh, load_mesh, units_hint
 from ptz3d.raycast import raycasting_scene
 from ptz3d.scene import Scene
 from ptz3d.terrain import heightmap_mesh
@@ -63,37 +63,53 @@ def scene_mesh(scene: Scene) -> trimesh.Trimesh | None:
     return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
 
 
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.2f} GiB" if n >= 2**28 else f"{n / 2**20:.0f} MiB"
+def estimate_bytes(scene: Scene, faces: int = 0, rho_min: float = defaults.RHO_MIN) -> int:
+    """Peak memory of a job on a site of this scene and its cameras, bytes (:func:`ptz3d.budget.site_bytes`)."""
+    window = budget.footprint_windows(camera_ranges(scene.cameras, rho_min), scene.interval, scene.size)
+    return budget.site_bytes(scene.size, scene.interval, faces, len(scene.cameras), int(window.max(initial=0)))
 
 
-def estimate_bytes(scene: Scene, faces: int = 0) -> int:
-    """Memory a site of this scene holds, bytes: grid and maps per cell, the mesh per face, the cache."""
-    nx = int(np.floor(scene.size[0] / scene.interval + 1e-9))
-    ny = int(np.floor(scene.size[1] / scene.interval + 1e-9))
-    return nx * ny * defaults.BYTES_PER_CELL + faces * defaults.BYTES_PER_FACE + defaults.VISIBILITY_CACHE_BYTES
+def camera_ranges(cameras: Sequence[PTZCamera], rho_min: float = defaults.RHO_MIN) -> np.ndarray:
+    """(n,) float, each camera's range ``R(L)`` at its current zoom, metres."""
+    if not len(cameras):
+        return np.zeros(0)
+    hfov = np.array([c.hfov for c in cameras])
+    width = np.array([c.resolution[0] for c in cameras], dtype=float)
+    zoom = np.array([c.zoom for c in cameras])
+    return focal_px(hfov, width, zoom) / rho_min
 
 
-def check_budget(scene: Scene, faces: int = 0, budget: int = defaults.MEMORY_BUDGET_BYTES) -> None:
-    """Refuse a scene whose site would not fit in ``budget`` bytes; one line says what to change.
+def check_budget(scene: Scene, faces: int = 0, budget_bytes: int | None = None,
+                 cameras: Sequence[PTZCamera] | None = None, rho_min: float = defaults.RHO_MIN) -> None:
+    """Refuse a job on this scene that cannot fit: its samples (and mesh), its cameras, the rays they cast.
+
+    ``cameras`` default to the scene's; ``budget_bytes`` to :func:`ptz3d.budget.memory_budget`.
+    Each refusal is one line saying what to change.
 
     Raises
     ------
     BudgetError
     """
-    need = estimate_bytes(scene, faces)
-    if need <= budget:
-        return
-    cells = need - faces * defaults.BYTES_PER_FACE - defaults.VISIBILITY_CACHE_BYTES
-    spare = budget - faces * defaults.BYTES_PER_FACE - defaults.VISIBILITY_CACHE_BYTES
-    where = f"{scene.source}: " if scene.source else ""
-    if spare > 0 and cells > spare:
-        factor = float(np.sqrt(cells / spare))
-        raise BudgetError(f"{where}scene.interval: {scene.interval:g} m over {scene.size[0]:g} m x {scene.size[1]:g} m "
-                          f"needs about {_gib(need)}, over the {_gib(budget)} budget; raise interval to at least "
-                          f"{scene.interval * factor:.3g} m or shrink the ROI (size) by {factor:.3g}x per side")
-    raise BudgetError(f"{where}scene.mesh: its {faces} triangles need about {_gib(faces * defaults.BYTES_PER_FACE)}, "
-                      f"over the {_gib(budget)} budget; simplify the mesh or cut it to the ROI")
+    cams = scene.cameras if cameras is None else cameras
+    # The count first: the ranges below are one pass over the cameras.
+    budget.check_cameras(len(cams), scene.source)
+    ranges = camera_ranges(cams, rho_min)
+    window = int(budget.footprint_windows(ranges, scene.interval, scene.size).max(initial=0))
+    budget.check_samples(scene.size, scene.interval, faces, scene.source, budget=budget_bytes, cameras=len(cams),
+                         window=window)
+    budget.check_rays(ranges, scene.interval, scene.size, scene.source)
+
+
+def check_render(scene: Scene, cameras: Sequence[PTZCamera], depth: bool = False, segmentation: bool = False,
+                 budget_bytes: int | None = None) -> None:
+    """Refuse views of ``cameras`` that cannot be rendered beside the scene's site; the line names ``cameras[i].resolution``.
+
+    Raises
+    ------
+    BudgetError
+    """
+    budget.check_views([c.resolution for c in cameras], [f"cameras[{i}].resolution" for i in range(len(cameras))],
+                       depth, segmentation, scene.source, budget_bytes, base=estimate_bytes(scene))
 
 
 def check_mounts(cameras: Sequence[PTZCamera], grid: GroundGrid, source=None) -> None:
@@ -109,9 +125,11 @@ def check_mounts(cameras: Sequence[PTZCamera], grid: GroundGrid, source=None) ->
         top = grid.surface[r[i], c[i]]
         if cam.position[2] <= top:
             what = "inside a building of the mesh" if grid.building[r[i], c[i]] else "below the ground of the mesh"
+            tall = float(top - grid.height[r[i], c[i]])  # an obstacle taller than any building: wrong units?
             raise SceneError(source, f"cameras[{i}].position",
                              f"({cam.position[0]:g}, {cam.position[1]:g}, {cam.position[2]:g}) is {what} "
-                             f"(surface at {top:.2f} m there); raise it above {top:.2f} m or move it")
+                             f"(surface at {top:.2f} m there); raise it above {top:.2f} m or move it"
+                             + units_hint(tall / defaults.MESH_MAX_HEIGHT))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -148,22 +166,24 @@ class Site:
 
     @classmethod
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
-                   budget: int = defaults.MEMORY_BUDGET_BYTES) -> "Site":
+                   budget: int | None = None) -> "Site":
         """Load the mesh (unless given), build the raycaster, the grid and the ROI, check the mounts.
 
         Raises
         ------
         BudgetError
-            Before anything large is built, when the site would not fit in ``budget`` bytes.
+            Before anything large is built, when the site would not fit in ``budget`` bytes
+            (default :func:`ptz3d.budget.memory_budget`), or its cameras or rays pass their limits.
         SceneError
             A camera inside a building or under the ground of the mesh.
         MeshError
             A mesh file that cannot be used.
         """
-        check_budget(scene, 0, budget)
+        check_budget(scene, 0, budget, rho_min=rho_min)
         mesh = scene_mesh(scene) if mesh is None else mesh
         faces = len(mesh.faces) if mesh is not None else 0
-        check_budget(scene, faces, budget)
+        if faces:  # the triangles are known only now
+            check_budget(scene, faces, budget, rho_min=rho_min)
         raycaster = raycasting_scene(mesh) if faces else None
         grid = make_grid(scene, mesh, raycaster)
         check_mounts(scene.cameras, grid, scene.source)

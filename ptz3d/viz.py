@@ -22,6 +22,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon
 from ptz3d.coverage import Coverage
 from ptz3d.grid import GroundGrid
+from ptz3d.metrics import Evaluation, coverage_rate, overlap_rate
 from ptz3d.files.atomic import atomic_path
 from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality
 from ptz3d.scene import Scene
@@ -39,8 +40,12 @@ def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
     return (grid.xs[0] - h / 2, grid.xs[-1] + h / 2, grid.ys[0] - h / 2, grid.ys[-1] + h / 2)
 
 
-def draw_scene_outline(ax: Axes, scene: Scene, cameras: bool = True) -> None:
-    """ROI border, building outlines, target circles, pedestrians and camera positions."""
+def draw_scene_outline(ax: Axes, scene: Scene, cameras: bool = True, names: bool = False) -> None:
+    """ROI border, building outlines, target circles, pedestrians and camera positions.
+
+    With ``names``, each camera's name stands next to its marker (up to
+    :data:`MAX_LABELLED_CAMERAS` cameras, beyond which names would hide the map).
+    """
     ax.add_patch(Rectangle((0, 0), scene.size[0], scene.size[1], fill=False, lw=1.2, ec="black"))
     for b in scene.buildings:
         ax.add_patch(Rectangle(b.corner, b.size[0], b.size[1], fill=False, lw=0.8, ec="black"))
@@ -52,6 +57,10 @@ def draw_scene_outline(ax: Axes, scene: Scene, cameras: bool = True) -> None:
     if cameras and scene.cameras:
         c = np.array([cam.position for cam in scene.cameras])
         ax.plot(c[:, 0], c[:, 1], "^", ms=6, mfc="#6a1b9a", mec="white", mew=0.6, ls="none")
+        if names and len(scene.cameras) <= MAX_LABELLED_CAMERAS:
+            for cam in scene.cameras:
+                ax.annotate(cam.name, cam.position[:2], xytext=(4, 4), textcoords="offset points", fontsize=7,
+                            color="#4a148c", bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.7))
     ax.set_xlim(-0.02 * scene.size[0], 1.02 * scene.size[0])
     ax.set_ylim(-0.02 * scene.size[1], 1.02 * scene.size[1])
     ax.set_aspect("equal")
@@ -59,8 +68,27 @@ def draw_scene_outline(ax: Axes, scene: Scene, cameras: bool = True) -> None:
     ax.set_ylabel("y (m, north)")
 
 
-def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_min: float = defaults.RHO_MIN) -> None:
-    """Top-down coverage map: each cell uncovered, covered once, overlapped, or building; footprints outlined."""
+def coverage_numbers(cov: Coverage, evaluation: Evaluation | None = None) -> str:
+    """The coverage and overlap line of a map, as ``ptz3d solve`` and ``evaluate`` print them.
+
+    ``evaluation`` is the one the command computed (its rho is added); without
+    it, coverage and overlap come from ``cov`` by the same formulas
+    (:func:`ptz3d.metrics.coverage_rate`, :func:`~ptz3d.metrics.overlap_rate`).
+    """
+    if evaluation is not None:
+        return f"coverage {100 * evaluation.coverage:.2f} %, overlap {100 * evaluation.overlap:.2f} %, rho {evaluation.rho:.4f}"
+    return f"coverage {100 * coverage_rate(cov):.2f} %, overlap {100 * overlap_rate(cov):.2f} %"
+
+
+def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_min: float = defaults.RHO_MIN,
+                  evaluation: Evaluation | None = None, numbers: bool = True) -> None:
+    """Top-down coverage map: each cell uncovered, covered once, overlapped, or building; footprints outlined.
+
+    Cameras carry their names. With ``numbers``, the legend's title is
+    :func:`coverage_numbers` (coverage counts every sample seen at least once,
+    overlap those seen twice or more); a figure with several maps leaves them
+    to each map's title.
+    """
     classes = np.full(grid.shape, 3, dtype=int)
     classes[grid.ground] = np.where(cov.counts > 1, 2, np.where(cov.counts > 0, 1, 0))
     ax.imshow(classes, origin="lower", extent=_extent(grid), cmap=ListedColormap(COVERAGE_COLOURS),
@@ -73,10 +101,9 @@ def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_m
         aim = cam.aim_point()
         if aim is not None:
             ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], lw=0.6, color="#6a1b9a", alpha=0.7)
-    draw_scene_outline(ax, scene)
-    n = max(len(cov.counts), 1)
-    shares = [np.count_nonzero(cov.counts == 0) / n, np.count_nonzero(cov.counts == 1) / n, np.count_nonzero(cov.counts > 1) / n]
-    handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=f"{COVERAGE_CLASSES[i]} ({100 * shares[i]:.1f} %)") for i in range(3)]
+    draw_scene_outline(ax, scene, names=True)
+    labels = ("uncovered", "covered by one camera", "covered by two or more (overlap)")
+    handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=labels[i]) for i in range(3)]
     handles.append(Patch(fc=COVERAGE_COLOURS[3], ec="none", label="building"))
     handles.append(Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"))
     handles.append(Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
@@ -84,7 +111,9 @@ def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_m
         handles.append(Patch(fc="none", ec="#d32f2f", ls="--", label="target"))
     if scene.pedestrians:
         handles.append(Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
+              title=coverage_numbers(cov, evaluation).replace(", ", "\n") if numbers else None, title_fontsize=8,
+              alignment="left")
 
 
 def overview_figure(scene: Scene, image: np.ndarray, extent: tuple[float, float, float, float],
@@ -138,27 +167,31 @@ def overview_figure(scene: Scene, image: np.ndarray, extent: tuple[float, float,
     return fig
 
 
-def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None) -> Figure:
+def coverage_figure(scene: Scene, grid: GroundGrid, cov: Coverage, title: str | None = None,
+                    evaluation: Evaluation | None = None) -> Figure:
+    """One coverage map (``map.png``); ``evaluation``, the command's own, gives the legend's numbers."""
     fig = Figure(figsize=(8.6, 6.4), layout="constrained")
     ax = fig.subplots()
-    plot_coverage(ax, scene, grid, cov)
+    plot_coverage(ax, scene, grid, cov, evaluation=evaluation)
     ax.set_title(title or scene.name)
     return fig
 
 
-def comparison_figure(scene: Scene, grid: GroundGrid, panels: list[tuple[str, Coverage, list[PTZCamera]]]) -> Figure:
+def comparison_figure(scene: Scene, grid: GroundGrid, panels: list[tuple]) -> Figure:
     """Coverage maps of several methods on one scene, side by side (one panel per method).
 
-    panels : list of (title, coverage, cameras)
+    panels : list of (title, coverage, cameras) or (title, coverage, cameras, evaluation)
+        Each panel's title carries its own numbers (:func:`coverage_numbers`,
+        from its evaluation when given); the one legend carries none.
     """
     cols = min(len(panels), 3)
     rows = -(-len(panels) // cols)
     fig = Figure(figsize=(5.2 * cols + 2.2, 5.0 * rows), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
-    for ax, (title, cov, cams) in zip(axes, panels):
-        plot_coverage(ax, scene.with_cameras(cams), grid, cov)
-        covered, overlap = cov.covered.mean(), cov.overlapped.mean()
-        ax.set_title(f"{title}: coverage {100 * covered:.1f} %, overlap {100 * overlap:.1f} %", fontsize=10)
+    for ax, (title, cov, cams, *ev) in zip(axes, panels):
+        evaluation = ev[0] if ev else None
+        plot_coverage(ax, scene.with_cameras(cams), grid, cov, evaluation=evaluation, numbers=False)
+        ax.set_title(f"{title}\n{coverage_numbers(cov, evaluation)}", fontsize=10)
         if ax is not axes[min(cols, len(panels)) - 1]:
             ax.get_legend().remove()
     for ax in axes[len(panels):]:

@@ -27,7 +27,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ptz3d"
 # DESIGN.md section 2, from the bottom up; a module belongs to the first entry whose name
 # is the module or a package above it. ``ptz3d`` itself (the package facade) has no layer.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("base", ("ptz3d.errors", "ptz3d.defaults")),
+    ("base", ("ptz3d.errors", "ptz3d.defaults", "ptz3d.budget")),
     # visibility is the line of sight from camera positions to grid cells: geometry, and the Site holds its cache.
     ("geometry", ("ptz3d.camera", "ptz3d.scene", "ptz3d.mesh", "ptz3d.raycast", "ptz3d.grid", "ptz3d.terrain",
                   "ptz3d.visibility")),
@@ -38,8 +38,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
     ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),
-    # procedural writes sample scenes (and renders their panoramas); bench* time everything.
-    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.bench", "ptz3d.bench_render",
+    # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench* time everything.
+    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench", "ptz3d.bench_render",
               "ptz3d.bench_scale")),
 )
 

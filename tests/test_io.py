@@ -295,6 +295,14 @@ BAD_DOCS = [
     pytest.param("toml", setv("cameras", 0, "zoom", 25.0), "cameras[0].zoom", "outside zoom_range", id="zoom-above-range"),
     pytest.param("json", setv("cameras", 0, "zoom", 0.5), "cameras[0].zoom", "outside zoom_range", id="zoom-below-range"),
     pytest.param("toml", setv("cameras", 1, "name", "C1"), "cameras[1].name", "used twice", id="duplicate-camera-names"),
+    pytest.param("json", setv("cameras", 1, "name", "c1"), "cameras[1].name", "only in case", id="camera-names-equal-but-for-case"),
+    pytest.param("toml", setv("cameras", 0, "name", "../C1"), "cameras[0].name", "not a safe file name", id="camera-name-is-a-path"),
+    pytest.param("json", setv("pedestrians", 0, "name", ""), "pedestrians[0].name", "not a safe file name", id="pedestrian-name-empty"),
+    pytest.param("json", setv("scene", "name", "a\u0007b"), "scene.name", "control character", id="scene-name-control-character"),
+    pytest.param("toml", setv("cameras", 0, "position", [2.0, 2.0, 1e7]), "cameras[0].position", "highest mount", id="camera-too-high"),
+    pytest.param("json", setv("cameras", 0, "zoom_range", [1.0, 1e9]), "cameras[0].zoom_range", "maximum zoom", id="zoom-range-too-large"),
+    pytest.param("toml", setv("cameras", 0, "panorama", "../../../../etc/passwd"), "cameras[0].panorama", "leaves the scene file's folder", id="panorama-leaves-folder"),
+    pytest.param("toml", setv("cameras", 0, "panorama", "gone.jpg"), "cameras[0].panorama", "does not exist", id="panorama-missing"),
     # files the scene points to
     pytest.param("toml", setv("scene", "mesh", "no_such_mesh.glb"), "scene.mesh", "does not exist", id="mesh-missing"),
     # versions
@@ -382,12 +390,16 @@ def test_unknown_key_with_newline_is_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
-def test_toml_round_trip_of_non_bmp_and_control_characters(tmp_path):
+def test_toml_round_trip_of_non_bmp_characters_and_quotes(tmp_path):
+    """Names with control characters are refused (tests/test_untrusted_names.py); quotes and
+    characters beyond the BMP are fine in a scene name, and a camera name takes the latter."""
     doc = base_doc()
-    doc["cameras"][0]["name"] = "C\U0001F4F7\x7f\t\"q\""
+    doc["scene"]["name"] = "plaza \U0001F4F7 \"q\" \\ 'a'"
+    doc["cameras"][0]["name"] = "C\U0001F4F7"
     original = read_scene(write_doc(tmp_path, doc, "json"))
     back = read_scene(write_scene(original, tmp_path / "out.toml"))
-    assert back.cameras[0].name == "C\U0001F4F7\x7f\t\"q\""
+    assert back.name == "plaza \U0001F4F7 \"q\" \\ 'a'"
+    assert back.cameras[0].name == "C\U0001F4F7"
 
 
 @pytest.mark.parametrize("suffix", [".json", ".toml"])

@@ -18,45 +18,138 @@ module                          commands
 :mod:`ptz3d.cli.bench`          ``bench``
 ==============================  ===========================================
 
-Exit codes: 0 success, 2 bad input (one line on stderr naming the file, the
-field and the fix; nothing written) or a job over the resource budget.
-Angles on the command line and in every output are degrees.
+Exit codes: 0 success; 2 bad input (one line on stderr naming the file, the
+field and the fix; nothing written), a job over the resource budget, or out
+of memory; 1 anything unexpected (one line; ``ptz3d --debug COMMAND`` shows
+the traceback); 130 and 143 a run stopped by SIGINT or SIGTERM (one line;
+the output folder keeps its earlier complete set). Angles on the command
+line and in every output are degrees.
+
+The command modules are imported inside :func:`build_parser`, after the
+signal handlers are in place: they pull in numpy, trimesh and open3d, and a
+Ctrl-C during those imports must be the same one line.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import signal
 import sys
+import traceback
 from typing import Sequence
 
-from ptz3d import __version__
-from ptz3d.cli import alul, bench, evaluate, experiment, pano, plot, render, scene, solve, track
-from ptz3d.errors import BudgetError, SceneError, UsageError
+from ptz3d.cli import interrupt
 
-# In the order ``ptz3d --help`` lists them.
-COMMAND_GROUPS = (scene, evaluate, plot, solve, render, pano, experiment, alul, track, bench)
+# In the order ``ptz3d --help`` lists them: modules of ptz3d.cli, each with add_parser(sub).
+COMMAND_GROUPS = ("scene", "evaluate", "plot", "solve", "render", "pano", "experiment", "alul", "track", "bench")
+
+
+class Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line: ``ptz3d: error: <command>: <problem>; see --help``."""
+
+    def error(self, message: str):
+        command = self.prog.removeprefix("ptz3d").strip()
+        where = f"{command}: " if command else ""
+        self.exit(2, f"ptz3d: error: {where}{_one_line(message)}; see {self.prog} --help\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``ptz3d`` parser: every command group's subcommands, each with its handler as ``func``."""
-    p = argparse.ArgumentParser(prog="ptz3d", description="Point a network of PTZ cameras so it sees what matters.")
+    """The ``ptz3d`` parser: every command group's subcommands, each with its handler as ``func``.
+
+    Global options (given before the command) are added here, one line each.
+    """
+    from ptz3d import __version__
+
+    p = Parser(prog="ptz3d", description="Point a network of PTZ cameras so it sees what matters.")
     p.add_argument("--version", action="version", version=f"ptz3d {__version__}")
+    p.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error (give it before the command)")
+    p.add_argument("--max-memory", metavar="SIZE", help="memory budget of the job, for example 32G or 512M (default "
+                   "$PTZ3D_MAX_MEMORY, else 16G); a job estimated over it is refused before it starts")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for group in COMMAND_GROUPS:
-        group.add_parser(sub)
+    for name in COMMAND_GROUPS:
+        importlib.import_module(f"ptz3d.cli.{name}").add_parser(sub)
     return p
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split("\n")).replace("\r", " ")
+
+
+def _wants_debug(argv: Sequence[str]) -> bool:
+    """Whether ``--debug`` comes before the command (known before the parser is even built)."""
+    for arg in argv:
+        if arg == "--debug":
+            return True
+        if not arg.startswith("-"):
+            return False
+    return False
+
+
+def _report(debug: bool, line: str, code: int) -> int:
+    if debug:
+        traceback.print_exc()
+    print(f"ptz3d: {_one_line(line)}", file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one ``ptz3d`` command; a user's error is one line on stderr and exit code 2."""
-    args = build_parser().parse_args(argv)
+    """Run one ``ptz3d`` command; see the module header for what a failure prints and its exit code."""
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    debug = _wants_debug(argv)
+    with interrupt.handlers() as stops:
+        before = 0
+        try:
+            before = len(_committed())
+            code = _run(argv, stops)
+            if stops.signum is None:
+                return code
+            # A signal whose exception some library swallowed: the run went on, but committed nothing after it.
+            return _interrupted(debug, stops.signum, _committed()[before:])
+        except KeyboardInterrupt as err:  # SIGINT, or SIGTERM (ptz3d.cli.interrupt)
+            signum = stops.signum or getattr(err, "signum", None) or signal.SIGINT  # the first signal
+            return _interrupted(debug, signum, _committed()[before:])
+        except MemoryError as err:
+            detail = f" ({err})" if str(err) else ""
+            return _report(debug, f"error: out of memory{detail}; make the job smaller (a coarser interval, a smaller "
+                                  "ROI or image) or lower --max-memory to what this machine can hold", 2)
+        except Exception as err:
+            if stops.signum is not None:  # e.g. ImportError("initialization failed"): an import the signal cut
+                return _interrupted(debug, stops.signum, _committed()[before:])
+            return _report(debug, f"error: {type(err).__name__}: {err}; run with --debug for the traceback", 1)
+
+
+def _interrupted(debug: bool, signum: int, done: tuple) -> int:
+    what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
+    return _report(debug, f"interrupted; {what}", interrupt.exit_code(signum))
+
+
+def _committed() -> tuple:
+    """The output folders committed so far (none when the output module is not even imported yet)."""
+    module = sys.modules.get("ptz3d.files.output_set")
+    return module.committed() if module is not None else ()
+
+
+def _run(argv: list[str], stops: interrupt.Stops) -> int:
+    """Parse and run; a user's error is one line on stderr and exit code 2."""
+    from ptz3d.errors import BudgetError, MeshError, RasterError, RenderError, SceneError, UsageError
+    from ptz3d.files.atomic import umask
+
+    umask()  # read once, before any thread starts (see its docstring)
     try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, --version, or a bad option (its one line is printed)
+        return done.code if isinstance(done.code, int) else 2
+    stops.arm()  # start-up is over: from here a signal raises at once
+    try:
+        from ptz3d import budget
+
+        budget.configure(args.max_memory)  # --max-memory, else PTZ3D_MAX_MEMORY: a bad value is one line
         return args.func(args)
-    except (SceneError, BudgetError, UsageError) as err:
-        print(f"ptz3d: error: {err}", file=sys.stderr)
+    except (SceneError, BudgetError, UsageError, MeshError, RasterError, RenderError) as err:
+        print(f"ptz3d: error: {_one_line(err)}", file=sys.stderr)
         return 2
     except OSError as err:
         where = err.filename or "output"
         print(f"ptz3d: error: {where}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
         return 2
-

@@ -20,13 +20,15 @@ def cmd_alul(args: argparse.Namespace) -> int:
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     if 360.0 / args.pan_step != round(360.0 / args.pan_step):
         raise UsageError(f"--pan-step: {args.pan_step:g} does not divide 360; give for example 5 or 10")
-    with console().status("line of sight and the pan sweep..."):
-        problem = Problem(load_site(scene, args.rho_min), cams)
+    problem = Problem(load_site(scene, args.rho_min), cams)
+    with console().status("step 1/3: coverage and line of sight...") as status:
         grid = problem.grid
         roi = problem.site.roi
         seen = np.zeros(grid.shape, dtype=bool)
         seen[grid.ground] = problem.coverage(cams).counts > 0
+        status.update("step 2/3: the uncovered regions...")
         regions = uncovered_regions(roi & ~seen, grid.interval)
+        status.update(f"step 3/3: the pan sweep ({round(360.0 / args.pan_step)} pans x {len(cams)} cameras)...")
         pm = pan_masks(problem, cams, roi, pan_step_deg=args.pan_step) if cams else None
         visible = float(visible_cells(pm).mean()) if pm is not None and pm.masks.shape[2] else 0.0
     n_roi = int(roi.sum())

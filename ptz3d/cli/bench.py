@@ -7,7 +7,7 @@ import contextlib
 import json
 from pathlib import Path
 
-from ptz3d.cli.common import console, positive_float, print_json
+from ptz3d.cli.common import console, non_negative_int, output_folder, positive_float, positive_int, print_json
 from ptz3d.files.results import to_jsonable
 from ptz3d.errors import RenderError, UsageError
 
@@ -47,8 +47,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
                              f"ratio {res['speedup']:.1f}x")
         return 0
     con = console()
-    with con.status("benchmarking (visibility, evaluations)...") if not args.json else contextlib.nullcontext():
+    with con.status("step 1/2: visibility and evaluations...") if not args.json else contextlib.nullcontext() as status:
+        from ptz3d import budget
+        from ptz3d.experiments.protocol import SIZE
+
+        budget.check_samples((SIZE, SIZE), args.interval, field="--interval")  # before the scene is generated
         res = run_benchmark(repeat=args.repeat, seed=args.seed, interval=args.interval)
+        if status is not None:
+            status.update(f"step 2/2: solving with {args.method}...")
         res["controller"] = run_controller_benchmark(args.method, repeat=max(1, args.repeat // 10), seed=args.seed)
     if args.json:
         print_json(res)
@@ -77,6 +83,7 @@ def _bench_scale(args: argparse.Namespace) -> int:
 
     from ptz3d.bench_scale import run_scale_benchmark, scale_table
     from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.files.output_set import output_set
 
     try:
         sizes = tuple(float(v) for v in args.sizes.split(","))
@@ -100,12 +107,12 @@ def _bench_scale(args: argparse.Namespace) -> int:
                                   progress=progress)
     table = scale_table(res)
     if args.output:
-        out = Path(args.output)
         command = "ptz3d bench --scale " + " ".join(
             f"--{k} {v}" for k, v in (("sizes", args.sizes), ("seed", args.seed), ("iterations", args.iterations),
                                       ("baseline", args.baseline)) if v is not None) + f" -o {args.output}"
-        atomic_write_text(out / "scale.json", json.dumps(to_jsonable(res | {"command": command}), indent=2) + "\n")
-        atomic_write_text(out / "scale.md", f"# Scale benchmark\n\n```bash\n{command}\n```\n\n{table}\n")
+        with output_set(args.output) as out:  # both files, or neither
+            atomic_write_text(out / "scale.json", json.dumps(to_jsonable(res | {"command": command}), indent=2) + "\n")
+            atomic_write_text(out / "scale.md", f"# Scale benchmark\n\n```bash\n{command}\n```\n\n{table}\n")
     if args.json:
         print_json(res)
         return 0
@@ -149,8 +156,8 @@ def add_parser(sub) -> None:
     from ptz3d.control import CONTROLLERS
 
     be = sub.add_parser("bench", help="time visibility and one evaluation on a protocol scene")
-    be.add_argument("--repeat", type=int, default=50, help="runs per median (default 50)")
-    be.add_argument("--seed", type=int, default=0)
+    be.add_argument("--repeat", type=positive_int, default=50, help="runs per median (default 50)")
+    be.add_argument("--seed", type=non_negative_int, default=0)
     be.add_argument("--interval", type=positive_float, default=1.0)
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
@@ -159,8 +166,8 @@ def add_parser(sub) -> None:
     be.add_argument("--scale", action="store_true",
                     help="instead: box cities of 250 m, 500 m and 1 km (site set-up, one evaluation, pq-vpf, peak memory)")
     be.add_argument("--sizes", default="250,500,1000", help="--scale: city sides in metres (default 250,500,1000)")
-    be.add_argument("--iterations", type=int, default=50, help="--scale: pq-vpf iterations (default 50)")
+    be.add_argument("--iterations", type=non_negative_int, default=50, help="--scale: pq-vpf iterations (default 50)")
     be.add_argument("--baseline", help="--scale: a checkout of an earlier ptz3d; times its `ptz3d evaluate` of the 300 m city beside this one")
-    be.add_argument("-o", "--output", help="--scale: folder for scale.md and scale.json")
+    be.add_argument("-o", "--output", type=output_folder, help="--scale: folder for scale.md and scale.json")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)

@@ -8,8 +8,12 @@ Every helper turns a failure a user can fix into a one-line error
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
+import os
 from pathlib import Path
+from typing import Sequence
 
 from ptz3d import __version__
 from ptz3d.errors import MeshError, SceneError, UsageError
@@ -56,8 +60,88 @@ def print_json(obj) -> None:
     print(json.dumps(to_jsonable(obj), indent=2))
 
 
+# Image formats by suffix (Pillow's names); ALPHA_SUFFIXES keep an alpha channel.
+IMAGE_FORMATS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".tif": "TIFF", ".tiff": "TIFF", ".webp": "WEBP",
+                 ".bmp": "BMP"}
+ALPHA_SUFFIXES = (".png", ".tif", ".tiff", ".webp")
+# Figure formats by suffix: matplotlib's savefig formats (raster ones through Pillow).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
+
+
+def suffix_problem(path: str, suffixes: Sequence[str]) -> str | None:
+    """What is wrong with ``path`` as a file of one of ``suffixes`` (any case); None if nothing."""
+    suffix = Path(path).suffix.lower()
+    if suffix in suffixes:
+        return None
+    named = f"suffix {suffix!r}" if suffix else "no suffix"
+    return f"{path!r} has {named}; give a file ending in {', '.join(suffixes)}"
+
+
+def place_problem(path: str, folder: bool) -> str | None:
+    """Why ``path`` cannot be written as an output file (or, ``folder``, a folder of outputs); None if it can.
+
+    Checked before any work: the path must not be the other kind, and its
+    nearest existing folder must be a folder this process may write in.
+    """
+    target = Path(path)
+    if folder and target.exists() and not target.is_dir():
+        return f"{path}: is a file, not a folder; give a folder for the outputs"
+    if not folder and target.is_dir():
+        return f"{path}: is a folder; give a file name"
+    here = target if folder and target.is_dir() else target.parent
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        return f"{path}: {here} is a file, not a folder; give a path whose folders are folders"
+    if not os.access(here, os.W_OK | os.X_OK):
+        return f"{path}: cannot write in {here} (permission denied); give a folder you may write in"
+    return None
+
+
+def output_folder(text: str) -> str:
+    """An argparse type for ``-o FOLDER``: a folder that can be created or written in (:func:`place_problem`)."""
+    problem = place_problem(text, folder=True)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return text
+
+
+def output_file(suffixes: Sequence[str]):
+    """An argparse type for ``-o FILE``: a writable path whose suffix (any case) is one of ``suffixes``.
+
+    Checked when the command line is read, before any work, so an unknown
+    format or an unwritable place never costs a solve.
+    """
+    def check(text: str) -> str:
+        problem = suffix_problem(text, suffixes) or place_problem(text, folder=False)
+        if problem:
+            raise argparse.ArgumentTypeError(problem)
+        return text
+
+    check.suffixes = tuple(suffixes)  # what the format accepts, for --help and tests
+    return check
+
+
+def save_image(image, path: Path) -> None:
+    """Write an image array atomically, in the format its suffix names (:data:`IMAGE_FORMATS`).
+
+    ``image`` is (H, W, 3) or (H, W, 4) uint8, or (H, W) for a label image.
+    JPEG, which has no alpha, gets the RGB channels.
+    """
+    from PIL import Image
+
+    from ptz3d.files.atomic import atomic_path
+
+    fmt = IMAGE_FORMATS.get(Path(path).suffix.lower(), "PNG")
+    im = Image.fromarray(image)
+    if fmt in ("JPEG", "BMP") and im.mode == "RGBA":
+        im = im.convert("RGB")
+    with atomic_path(path) as tmp:
+        im.save(tmp, format=fmt, **({"quality": 95} if fmt == "JPEG" else {}))
+
+
 def save_png(image, path: Path) -> None:
-    """Write an image array as PNG, atomically."""
+    """Write an image array as PNG, atomically (the per-view files of a folder of outputs)."""
     from PIL import Image
 
     from ptz3d.files.atomic import atomic_path
@@ -103,12 +187,63 @@ def versions() -> dict:
     return out
 
 
-def positive_float(text: str) -> float:
-    """An argparse type: a positive finite number."""
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number (no NaN, no infinity)."""
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v > 0 or v == float("inf"):
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a positive finite number."""
+    v = finite_float(text)
+    if not v > 0:
         raise argparse.ArgumentTypeError(f"{text!r} is not a positive finite number")
     return v
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: a whole number, 0 or more (seeds, counts)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; give 0 or more")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number, 1 or more (repeats, workers, frame intervals)."""
+    v = non_negative_int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is below 1; give 1 or more")
+    return v
+
+
+@contextlib.contextmanager
+def progress_bar(description: str, total: int | None = None, unit: str = "iteration"):
+    """A transient progress bar on stderr: ``description  ━━━━  iteration k/N  0:00:03``.
+
+    Yields ``update(k, n=None)``: ``k`` steps of ``n`` (``total`` unless
+    given) done. Without a total it counts up with no bar. Nothing is left on
+    the terminal when the work ends.
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    columns = [SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+               TextColumn(f"{unit} {{task.completed:.0f}}/{{task.total:.0f}}" if total is not None else f"{unit} {{task.completed:.0f}}"),
+               TimeElapsedColumn()]
+    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+
+        def update(k: int, n: int | None = None) -> None:
+            n = bar.tasks[0].total if n is None else n
+            bar.update(task, completed=min(k, n) if n is not None else k, total=n)
+
+        yield update

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ptz3d.cli.common import parse_options, print_json
+from ptz3d.cli.common import non_negative_int, output_folder, parse_options, positive_float, print_json
 from ptz3d.control import options_for
 from ptz3d.errors import UsageError
 from ptz3d.experiments import acquisition, pedestrians
@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
     sc.add_argument("--cameras", type=int, default=N_CAMERAS, help=f"cameras per scene (default {N_CAMERAS})")
     sc.add_argument("--workers", type=int, default=1, help="worker processes, one scene each at a time (default 1)")
     sc.add_argument("--dask", metavar="ADDRESS", help="run the scenes on the Dask scheduler at ADDRESS instead")
-    sc.add_argument("-o", "--output", required=True, metavar="OUT", help="folder for runs.csv, tables.md and figures")
+    sc.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for runs.csv, tables.md and figures")
     sc.add_argument("--runtime", action="store_true", help="also write Table D1 (runtime.md, runtime.csv) at intervals 1-4")
     sc.add_argument("--alpha-sweep", action="store_true", help="also write Figure C1 (alpha_sweep.csv, alpha_sweep.png)")
     sc.add_argument("--set", action="append", default=[], metavar="METHOD.KEY=VALUE",
@@ -55,7 +55,7 @@ def _add_pedestrians(esub) -> None:
                          description="Run the pedestrian experiments and write their tables, figures and tracking logs.")
     pe.add_argument("--parts", default=",".join(pedestrians.PARTS), help=f"comma-separated parts (default {','.join(pedestrians.PARTS)})")
     pe.add_argument("--reduced", action="store_true", help="small sizes and few iterations (what the tests run)")
-    pe.add_argument("-o", "--output", required=True, metavar="OUT", help="folder for static/, crowds/ and tracking/")
+    pe.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for static/, crowds/ and tracking/")
     pe.set_defaults(func=cmd_experiment_pedestrians)
 
 
@@ -66,10 +66,11 @@ def _add_acquisition(esub) -> None:
     ac.add_argument("--sets", default=",".join(acquisition.TABLE_I_SETS), help=f"camera sets (default {','.join(acquisition.TABLE_I_SETS)})")
     ac.add_argument("--steps", type=int, default=1000, help="time steps per run (default 1000)")
     ac.add_argument("--targets", type=int, default=100, help="targets per run (default 100)")
-    ac.add_argument("--pan-step", type=float, default=10.0, help="pan increment in degrees (default 10)")
-    ac.add_argument("--seed", type=int, default=0)
+    ac.add_argument("--pan-step", type=positive_float, default=10.0, help="pan increment in degrees (default 10)")
+    ac.add_argument("--seed", type=non_negative_int, default=0, help="seed of the targets' trajectories, 0 or more (default 0)")
     ac.add_argument("--workers", type=int, default=1, help="processes, one camera set each (default 1)")
-    ac.add_argument("-o", "--output", required=True, metavar="OUT")
+    ac.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT",
+                    help="folder for tables.md, runs.csv, results.json and alul_per_step.png")
     ac.set_defaults(func=cmd_experiment_acquisition)
 
 
@@ -126,17 +127,26 @@ def cmd_experiment_scene_coverage(args: argparse.Namespace) -> int:
         raise UsageError(f"--methods: method {bad!r} cannot be loaded ({err}); leave it out of --methods") from None
     if args.alpha_sweep and not _importable("pq-vpf"):
         raise UsageError("--alpha-sweep: method 'pq-vpf' cannot be loaded; leave --alpha-sweep out")
+    from ptz3d import budget
+
+    # Every worker holds one scene's site: each gets its share of the budget.
+    share = budget.memory_budget() // (args.workers if args.dask is None else 1)
+    budget.check_cameras(args.cameras, field="--cameras")
+    budget.check_samples((args.size, args.size), args.interval, field="--interval", budget=share, cameras=args.cameras)
+
+    from ptz3d.files.output_set import output_set
 
     seeds = range(args.seeds)
     common = dict(workers=args.workers, dask_address=args.dask, size=args.size, n_cameras=args.cameras)
     with_options = dict(common, method_options=method_options)
     try:
-        rows = run_scene_coverage(kinds, seeds, methods, args.output, iterations=args.iterations,
-                                  interval=args.interval, **with_options)
-        runtime = run_runtime_table(seeds, methods, args.output, kind=kinds, iterations=args.iterations,
-                                    **with_options) if args.runtime else None
-        sweep = run_alpha_sweep(kinds, seeds, args.output, iterations=args.iterations, interval=args.interval,
-                                **common) if args.alpha_sweep else None
+        with output_set(args.output) as stage:  # every table and figure, or none
+            rows = run_scene_coverage(kinds, seeds, methods, stage, iterations=args.iterations,
+                                      interval=args.interval, **with_options)
+            runtime = run_runtime_table(seeds, methods, stage, kind=kinds, iterations=args.iterations,
+                                        **with_options) if args.runtime else None
+            sweep = run_alpha_sweep(kinds, seeds, stage, iterations=args.iterations, interval=args.interval,
+                                    **common) if args.alpha_sweep else None
     except ConnectionError as err:
         if args.dask is None:
             raise
@@ -175,8 +185,11 @@ def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
     bad = [p for p in parts if p not in pedestrians.PARTS]
     if bad or not parts:
         raise UsageError(f"--parts: unknown part {bad[0] if bad else '(none)'!r}; use some of: {', '.join(pedestrians.PARTS)}")
+    from ptz3d.files.output_set import output_set
+
     out = Path(args.output)
-    report = pedestrians.run(out, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
+    with output_set(out) as stage:  # every part's files, or none
+        report = pedestrians.run(stage, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
     if "static" in report:
         names = [k[:-3] for k in report["static"][0] if k.endswith("_qp") and k != "mean_qp"]
         print(pedestrians.static_table(report["static"], names))
@@ -202,10 +215,12 @@ def cmd_experiment_acquisition(args: argparse.Namespace) -> int:
     for name, v, low in (("--steps", args.steps, 2), ("--targets", args.targets, 1), ("--workers", args.workers, 1)):
         if v < low:
             raise UsageError(f"{name}: {v} is below {low}; give {low} or more")
+    from ptz3d.files.output_set import output_set
+
     out = Path(args.output)
-    with Progress(transient=True) as bar:
+    with Progress(transient=True) as bar, output_set(out) as stage:  # tables, runs and figure, or none
         task = bar.add_task(f"{len(sets)} camera sets", total=len(sets))
-        rows = acquisition.run(out, args.scene, steps=args.steps, n_targets=args.targets, pan_step=args.pan_step,
+        rows = acquisition.run(stage, args.scene, steps=args.steps, n_targets=args.targets, pan_step=args.pan_step,
                                seed=args.seed, workers=args.workers, sets=sets,
                                progress=lambda k, n: bar.update(task, completed=k))
     print(acquisition.table_i(rows))

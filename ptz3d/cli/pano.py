@@ -22,9 +22,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, result_cameras, save_png
+from ptz3d import budget, defaults
+from ptz3d.cli.common import (ALPHA_SUFFIXES, IMAGE_FORMATS, console, finite_float, load, load_site, output_file,
+                              output_folder, place_problem, result_cameras, save_image, save_png, suffix_problem)
 from ptz3d.errors import RenderError, UsageError
+from ptz3d.files.names import name_problem
 
 
 class Pose(NamedTuple):
@@ -83,34 +85,42 @@ def read_poses(path: str) -> list[Pose]:
         if unknown:
             raise UsageError(f"{where}: {unknown[0]}: unknown key; use only {', '.join(sorted(known))}")
         name = item["name"]
-        if not isinstance(name, str) or not name or "/" in name or name in names:
-            raise UsageError(f"{where}: name: {name!r} is not a new file-name-safe string; give each view its own name")
-        names.add(name)
+        problem = name_problem(name)  # the name becomes <name>.png: the one rule of ptz3d.files.names
+        if problem is not None:
+            raise UsageError(f"{where}: name: {problem}")
+        if name.casefold() in names:
+            raise UsageError(f"{where}: name: {name!r} is used twice (names are compared ignoring case, as some disks do); "
+                             "give each view its own name")
+        names.add(name.casefold())
         size = item.get("size", list(defaults.RESOLUTION))
         poses.append(make_pose(where, name, item["pan"], item["tilt"], item.get("zoom", 1.0),
                                item.get("hfov", defaults.HFOV_DEG), tuple(size) if isinstance(size, list) else size))
     return poses
 
 
-def read_image(path: str, what: str = "image") -> np.ndarray:
-    """An image file as (H, W, 3) uint8 RGB; unreadable is one :class:`UsageError` line."""
+def header_pixels(path: str) -> int:
+    """Pixels of an image, from its header alone (nothing decoded); 0 when unreadable (:func:`read_image` says why)."""
     from PIL import Image, UnidentifiedImageError
 
     try:
         with Image.open(path) as im:
-            return np.asarray(im.convert("RGB"))
-    except (OSError, UnidentifiedImageError) as err:
-        raise UsageError(f"{path}: cannot read the {what} ({type(err).__name__}); give a PNG or JPEG file") from None
+            return im.width * im.height
+    except (OSError, ValueError, UnidentifiedImageError, Image.DecompressionBombError):
+        return 0
+
+
+def read_image(path: str, what: str = "image") -> np.ndarray:
+    """An image file as (H, W, 3) uint8 RGB, 16-bit and float images scaled (:func:`ptz3d.files.images.read_rgb8`)."""
+    from ptz3d.files.images import read_rgb8
+
+    return read_rgb8(path, what)
 
 
 def read_panorama(path: str) -> np.ndarray:
-    """An equirectangular panorama, checked to be 360 x 180 degrees (width = 2 x height)."""
-    pano = read_image(path, "panorama")
-    h, w = pano.shape[:2]
-    if abs(w - 2 * h) > 1:
-        raise UsageError(f"{path}: {w}x{h} is not an equirectangular panorama (its width must be twice its height); "
-                         "give a full 360 x 180 degree panorama")
-    return pano
+    """An equirectangular panorama, checked (:func:`ptz3d.files.images.read_panorama`): 2:1, at least 64 x 32."""
+    from ptz3d.files.images import read_panorama as read
+
+    return read(path)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -137,13 +147,16 @@ def cmd_pano_render(args: argparse.Namespace) -> int:
     if args.width < 8 or args.width % 2:
         raise UsageError(f"--width: {args.width} is not an even number of pixels >= 8; give for example 4096")
     cam = next(c for c in scene.cameras if c.name == args.camera)
+    from ptz3d.site import estimate_bytes
+
+    budget.check_panorama_render(args.width, base=estimate_bytes(scene))  # before the site and the GL context
     site = load_site(scene, defaults.RHO_MIN)
     try:
         with console().status(f"rendering a {args.width}x{args.width // 2} panorama from {cam.name}..."):
             pano = render_panorama(scene, cam, site.mesh, width=args.width, backend=args.backend, grid=site.grid)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
-    save_png(pano.color, Path(args.output))
+    save_image(pano.color, Path(args.output))
     print(f"rendered {args.output} ({args.width}x{args.width // 2}, equirectangular, centre column at pan "
           f"{math.degrees(pano.yaw_offset):g} deg) with {pano.backend}")
     return 0
@@ -156,6 +169,14 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
         raise UsageError("--pan/--tilt: missing; give --pan and --tilt (degrees) for one view, or --poses FILE for many")
     if args.poses is not None and (args.pan is not None or args.tilt is not None):
         raise UsageError("--poses: given with --pan/--tilt; use one form: a single view or a poses file")
+    # -o is a file, or a folder with --poses: checked here, before any work, as the argparse types would.
+    problem = (place_problem(args.output, folder=True) if args.poses is not None else
+               suffix_problem(args.output, tuple(IMAGE_FORMATS)) or place_problem(args.output, folder=False))
+    if problem:
+        raise UsageError(f"-o: {problem}")
+    # The views are held until written: refused before the panorama is even decoded.
+    sizes = [p.size for p in read_poses(args.poses)] if args.poses is not None else [args.size]
+    budget.check_extract(sizes, "--poses" if args.poses is not None else "--size", header_pixels(args.pano))
     pano = read_panorama(args.pano)
     if args.poses is not None:
         poses = read_poses(args.poses)
@@ -166,11 +187,14 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
         images = extract_views(pano, [p.pinhole() for p in poses], yaw_offset=yaw)
     out = Path(args.output)
     if args.poses is None:
-        save_png(images[0], out)
+        save_image(images[0], out)
         print(f"wrote {out} ({poses[0].size[0]}x{poses[0].size[1]})")
         return 0
-    for pose, image in zip(poses, images):
-        save_png(image, out / f"{pose.name}.png")
+    from ptz3d.files.output_set import output_set
+
+    with output_set(out) as stage:  # every view, or none
+        for pose, image in zip(poses, images):
+            save_png(image, stage / f"{pose.name}.png")
     print(f"wrote {len(poses)} views into {out}/ ({', '.join(p.name + '.png' for p in poses)})")
     return 0
 
@@ -192,11 +216,13 @@ def cmd_pano_stitch(args: argparse.Namespace) -> int:
         views.append(pose.pinhole())
     if args.width < 8 or args.width % 2:
         raise UsageError(f"--width: {args.width} is not an even number of pixels >= 8; give for example 4096")
+    budget.check_panorama_render(args.width, rendered=False,
+                                 base=budget.extract_bytes([(im.shape[1], im.shape[0]) for im in images]))
     with console().status(f"stitching {len(images)} images..."):
         pano, covered = stitch(images, views, (args.width, args.width // 2), yaw_offset=math.radians(args.yaw_offset))
     # Uncovered pixels are transparent: marked, not invented.
     rgba = np.dstack([pano, np.where(covered, 255, 0).astype(np.uint8)])
-    save_png(rgba, Path(args.output))
+    save_image(rgba, Path(args.output))
     print(f"wrote {args.output} ({args.width}x{args.width // 2} RGBA): {100 * covered.mean():.1f} % of the sphere "
           "covered, the rest transparent")
     return 0
@@ -210,10 +236,17 @@ def cmd_views(args: argparse.Namespace) -> int:
     with_pano = [c for c in cams if c.panorama is not None]
     if not with_pano:
         raise UsageError(f"{args.file}: cameras: no camera has a panorama; add panorama = \"FILE\" to a camera")
+    from ptz3d.files.output_set import output_set
+
     out = Path(args.output)
-    for cam in with_pano:
-        pano = read_panorama(cam.panorama)
-        save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), out / f"{cam.name}.png")
+    index = {id(c): i for i, c in enumerate(cams)}
+    for cam in with_pano:  # one view at a time, each beside its panorama
+        budget.check_extract([cam.resolution], f"cameras[{index[id(cam)]}].resolution", header_pixels(cam.panorama),
+                             source=args.file)
+    with output_set(out) as stage:  # every view, or none
+        for cam in with_pano:
+            pano = read_panorama(cam.panorama)
+            save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), stage / f"{cam.name}.png")
     skipped = [c.name for c in cams if c.panorama is None]
     print(f"wrote {len(with_pano)} views cut from panoramas into {out}/ ({', '.join(c.name for c in with_pano)})"
           + (f"; no panorama for {', '.join(skipped)}" if skipped else ""))
@@ -232,33 +265,37 @@ def add_parser(sub) -> None:
     pr = psub.add_parser("render", help="render the 360 x 180 panorama seen from a camera's position")
     pr.add_argument("file", help="scene file")
     pr.add_argument("--camera", required=True, help="name of the camera whose position to render from")
-    pr.add_argument("-o", "--output", required=True, help="PNG to write")
+    pr.add_argument("-o", "--output", required=True, type=output_file(tuple(IMAGE_FORMATS)),
+                    help=f"image to write, its format from the suffix: {', '.join(IMAGE_FORMATS)}")
     pr.add_argument("--width", type=int, default=4096, help="panorama width in pixels, even (default 4096; height = width / 2)")
     pr.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform to try first (default egl)")
     pr.set_defaults(func=cmd_pano_render)
 
     pe = psub.add_parser("extract", help="the perspective view of an equirectangular image at a pan, tilt and zoom")
-    pe.add_argument("pano", help="equirectangular image (PNG or JPEG, width = 2 x height)")
-    pe.add_argument("--pan", type=float, help="degrees, counter-clockwise from east (the world convention)")
-    pe.add_argument("--tilt", type=float, help="degrees below the horizon (90 = straight down, negative = up)")
-    pe.add_argument("--zoom", type=float, default=1.0, help="optical zoom factor (default 1)")
-    pe.add_argument("--hfov", type=float, default=defaults.HFOV_DEG, help=f"horizontal field of view at zoom 1, degrees (default {defaults.HFOV_DEG:g})")
+    pe.add_argument("pano", help="equirectangular image (PNG, JPEG or TIFF, 8 or 16 bits or float; width = 2 x height, at least 64 x 32)")
+    pe.add_argument("--pan", type=finite_float, help="degrees, counter-clockwise from east (the world convention)")
+    pe.add_argument("--tilt", type=finite_float, help="degrees below the horizon (90 = straight down, negative = up)")
+    pe.add_argument("--zoom", type=finite_float, default=1.0, help="optical zoom factor (default 1)")
+    pe.add_argument("--hfov", type=finite_float, default=defaults.HFOV_DEG, help=f"horizontal field of view at zoom 1, degrees (default {defaults.HFOV_DEG:g})")
     pe.add_argument("--size", type=_size, default=tuple(defaults.RESOLUTION), help="output WIDTHxHEIGHT (default 1280x960)")
-    pe.add_argument("--yaw-offset", type=float, default=0.0, help="world pan of the panorama's centre column, degrees (default 0)")
+    pe.add_argument("--yaw-offset", type=finite_float, default=0.0, help="world pan of the panorama's centre column, degrees (default 0)")
     pe.add_argument("--poses", help="a poses file (JSON list of name, pan, tilt, zoom[, hfov, size]): extract them all into the folder -o")
-    pe.add_argument("-o", "--output", required=True, help="PNG to write (a folder with --poses)")
+    pe.add_argument("-o", "--output", required=True,
+                    help=f"image to write, its format from the suffix ({', '.join(IMAGE_FORMATS)}); "
+                         "with --poses a folder for <name>.png")
     pe.set_defaults(func=cmd_pano_extract)
 
     ps = psub.add_parser("stitch", help="blend perspective images at known pan, tilt, zoom into an equirectangular panorama")
     ps.add_argument("images", nargs="+", help="images, each named after its view in the poses file (file stem = name)")
     ps.add_argument("--poses", required=True, help="poses file: the pan, tilt, zoom (and hfov, size) of each image")
-    ps.add_argument("-o", "--output", required=True, help="PNG to write (RGBA: transparent where no image covers)")
+    ps.add_argument("-o", "--output", required=True, type=output_file(ALPHA_SUFFIXES),
+                    help=f"RGBA image to write, transparent where no image covers: {', '.join(ALPHA_SUFFIXES)}")
     ps.add_argument("--width", type=int, default=4096, help="panorama width in pixels, even (default 4096)")
-    ps.add_argument("--yaw-offset", type=float, default=0.0, help="world pan of the panorama's centre column, degrees (default 0)")
+    ps.add_argument("--yaw-offset", type=finite_float, default=0.0, help="world pan of the panorama's centre column, degrees (default 0)")
     ps.set_defaults(func=cmd_pano_stitch)
 
     vw = sub.add_parser("views", help="each camera's view cut from its panorama (scene file key panorama) at its pan, tilt and zoom")
     vw.add_argument("file", help="scene file whose cameras name panoramas")
     vw.add_argument("--result", help="a result.json of ptz3d solve: cut the views at its pan, tilt and zoom")
-    vw.add_argument("-o", "--output", required=True, help="folder for <camera>.png")
+    vw.add_argument("-o", "--output", required=True, type=output_folder, help="folder for <camera>.png")
     vw.set_defaults(func=cmd_views)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, positive_float
+from ptz3d.cli.common import FIGURE_SUFFIXES, load, load_site, output_file, positive_float
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -52,7 +52,8 @@ def add_parser(sub) -> None:
     """Add ``plot`` to the ``ptz3d`` subcommands."""
     pl = sub.add_parser("plot", help="top-down figure of a scene and its coverage")
     pl.add_argument("file")
-    pl.add_argument("-o", "--output", required=True, help="image to write (.png, .pdf, .svg)")
+    pl.add_argument("-o", "--output", required=True, type=output_file(FIGURE_SUFFIXES),
+                    help=f"figure to write, its format from the suffix: {', '.join(FIGURE_SUFFIXES)}")
     pl.add_argument("--layer", choices=LAYERS, default="coverage")
     pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
     pl.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform of the overview layer's top-down render (default egl, osmesa the fallback)")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, result_cameras, save_png
+from ptz3d.cli.common import console, load, load_site, output_folder, result_cameras, save_png
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -14,12 +14,17 @@ def cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ptz3d.files.atomic import atomic_path
+    from ptz3d.files.output_set import output_set
     from ptz3d.render import render_views
+    from ptz3d.render.views import label_colours
 
     scene = load(args.file)
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     if not cams:
         raise UsageError(f"{args.file}: cameras: the scene has no camera to render; add one")
+    from ptz3d.site import check_render
+
+    check_render(scene, cams, args.depth, args.segmentation)  # before the site and the GL context
     site = load_site(scene, defaults.RHO_MIN)
     try:
         with console().status(f"rendering {len(cams)} camera views..."):
@@ -28,14 +33,16 @@ def cmd_render(args: argparse.Namespace) -> int:
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)
-    for view in views:
-        save_png(view.color, out / f"{view.camera}.png")
-        if view.depth is not None:
-            with atomic_path(out / f"{view.camera}.depth.npy") as tmp:
-                with open(tmp, "wb") as fh:
-                    np.save(fh, view.depth)
-        if view.segmentation is not None:
-            save_png(view.segmentation, out / f"{view.camera}.seg.png")
+    with output_set(out) as stage:  # every view, or none
+        for view in views:
+            save_png(view.color, stage / f"{view.camera}.png")
+            if view.depth is not None:
+                with atomic_path(stage / f"{view.camera}.depth.npy") as tmp:
+                    with open(tmp, "wb") as fh:
+                        np.save(fh, view.depth)
+            if view.segmentation is not None:
+                save_png(view.segmentation, stage / f"{view.camera}.seg.png")
+                save_png(label_colours(view.segmentation), stage / f"{view.camera}.seg.color.png")
     print(f"rendered {len(views)} views with {views[0].backend} into {out}/ ({', '.join(v.camera for v in views)})")
     if args.segmentation:
         from ptz3d.render.views import LABELS
@@ -49,8 +56,9 @@ def add_parser(sub) -> None:
     re_ = sub.add_parser("render", help="render what every camera sees (offscreen, pyrender)")
     re_.add_argument("file")
     re_.add_argument("--result", help="a result.json of ptz3d solve: render its pan, tilt and zoom")
-    re_.add_argument("-o", "--output", required=True, help="folder for <camera>.png (and <camera>.depth.npy)")
+    re_.add_argument("-o", "--output", required=True, type=output_folder, help="folder for <camera>.png (and <camera>.depth.npy)")
     re_.add_argument("--depth", action="store_true", help="also write depth (float32 metres along the optical axis, NaN where nothing was hit)")
-    re_.add_argument("--segmentation", action="store_true", help="also write <camera>.seg.png: 0 nothing, 1 ground, 2 building, 3 pedestrian")
+    re_.add_argument("--segmentation", action="store_true", help="also write <camera>.seg.png (0 nothing, 1 ground, 2 building, 3 pedestrian) and "
+                     "<camera>.seg.color.png (the labels in the class colours: sky, grey, beige, blue)")
     re_.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform to try first (default egl; the other is the fallback)")
     re_.set_defaults(func=cmd_render)

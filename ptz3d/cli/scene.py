@@ -1,11 +1,15 @@
-"""``ptz3d scene generate|check``: write a protocol scene, validate and summarise a scene file."""
+"""``ptz3d scene generate|init|check``: write a protocol scene, draft one for a mesh, validate and summarise a scene file."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, print_json
+from ptz3d.cli.common import load, load_site, non_negative_int, output_file, positive_float, print_json
+
+# A scene file is TOML or JSON (ptz3d.files.scene_file reads both).
+SCENE_SUFFIXES = (".toml", ".json")
 from ptz3d.errors import UsageError
 
 
@@ -17,9 +21,36 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
     if not args.interval > 0:
         raise UsageError(f"--interval: {args.interval} is not positive; give a sampling step in metres > 0")
+    from ptz3d import budget
+    from ptz3d.experiments.protocol import SIZE
+
+    # Generating builds the grid already: refused before it starts.
+    budget.check_cameras(args.cameras, field="--cameras")
+    budget.check_samples((SIZE, SIZE), args.interval, field="--interval")
     scene = protocol_scene(args.kind, args.seed, n_cameras=args.cameras, interval=args.interval)
     write_scene(scene, args.output)
     print(f"wrote {args.output} ({scene.name}: {len(scene.cameras)} cameras, {len(scene.buildings)} buildings, {len(scene.targets)} targets)")
+    return 0
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from ptz3d.draft import draft_scene
+    from ptz3d.files.atomic import atomic_write_text
+
+    mesh = Path(args.mesh)
+    out = Path(args.output) if args.output else mesh.with_suffix(".toml")
+    if out.exists() and not args.force:
+        raise UsageError(f"{out}: exists; give --force to overwrite it, or another -o")
+    if args.cameras is not None and args.cameras < 0:
+        raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
+    with Console(stderr=True).status(f"reading {mesh.name} and its heightmap..."):
+        draft = draft_scene(mesh, out, cameras=args.cameras)
+    atomic_write_text(out, draft.text)
+    print(f"wrote {out}: a draft scene for {mesh.name} (up {draft.up}, units {draft.units:g}, "
+          f"ROI {draft.size[0]:g} m x {draft.size[1]:g} m at interval {draft.interval:g} m, {len(draft.mounts)} cameras)")
+    print(f"  check the guesses in its comments, then: ptz3d scene check {out}")
     return 0
 
 
@@ -48,7 +79,19 @@ def scene_summary(scene) -> dict:
 
 
 def cmd_scene_check(args: argparse.Namespace) -> int:
-    scene = load(args.file)
+    import sys
+
+    from ptz3d.errors import SceneErrors
+
+    try:
+        scene = load(args.file)
+    except SceneErrors as err:
+        # Every problem of the file at once, one line each (the reader stops at its limit).
+        for e in err.errors:
+            print(f"ptz3d: error: {e}", file=sys.stderr)
+        if err.truncated:
+            print(f"ptz3d: error: {args.file}: stopped after {len(err.errors)} errors; fix these and check again", file=sys.stderr)
+        return 2
     summary = scene_summary(scene)
     if args.json:
         print_json(summary | {"valid": True})
@@ -74,11 +117,19 @@ def add_parser(sub) -> None:
     ssub = scene.add_subparsers(dest="scene_command", required=True, metavar="SUBCOMMAND")
     gen = ssub.add_parser("generate", help="a protocol scene of the papers' simulations (2026 Table 1)")
     gen.add_argument("--kind", choices=KINDS, required=True)
-    gen.add_argument("--seed", type=int, required=True)
-    gen.add_argument("--cameras", type=int, default=20, help="number of cameras (default 20)")
-    gen.add_argument("--interval", type=float, default=1.0, help="sampling step in metres (default 1)")
-    gen.add_argument("-o", "--output", required=True, help="scene file to write (.toml or .json)")
+    gen.add_argument("--seed", type=non_negative_int, required=True, help="seed of the scene's layout, 0 or more")
+    gen.add_argument("--cameras", type=non_negative_int, default=20, help="number of cameras (default 20)")
+    gen.add_argument("--interval", type=positive_float, default=1.0, help="sampling step in metres (default 1)")
+    gen.add_argument("-o", "--output", required=True, type=output_file(SCENE_SUFFIXES), help="scene file to write (.toml or .json)")
     gen.set_defaults(func=cmd_scene_generate)
+    ini = ssub.add_parser("init", help="write a commented draft scene file for a mesh (bounds, units, up axis, cameras)")
+    ini.add_argument("mesh", help="mesh file (glb, gltf, obj, ply, stl, off)")
+    ini.add_argument("-o", "--output", help="scene file to write, in the mesh's folder or a folder above it "
+                     "(default: the mesh's name with .toml, beside it)")
+    ini.add_argument("--cameras", type=int, help=f"number of suggested cameras (default one per {defaults.POLE_AREA:g} m^2 "
+                     f"of open ground, at most {defaults.DRAFT_MAX_CAMERAS})")
+    ini.add_argument("--force", action="store_true", help="overwrite an existing file")
+    ini.set_defaults(func=cmd_init)
     chk = ssub.add_parser("check", help="validate a scene file and summarise it")
     chk.add_argument("file")
     chk.add_argument("--json", action="store_true", help="print one JSON object")

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, parse_options, positive_float, versions
+from ptz3d.cli.common import console, load, load_site, non_negative_int, output_folder, parse_options, positive_float, versions
 from ptz3d.errors import UsageError
 
 
@@ -24,35 +24,34 @@ def check_method(method: str, options: dict) -> None:
 
 
 def _solve(site, method: str, options: dict, status: str | None = None):
-    """Run one controller on the site's installed cameras."""
-    from rich.console import Console
-
+    """Run one controller on the site's installed cameras, with a bar of its iterations."""
+    from ptz3d.cli.common import progress_bar
     from ptz3d.control import Problem, solve
 
-    with Console(stderr=True).status(status or f"solving with {method}..."):
+    with progress_bar(status or f"solving with {method}", options.get("iterations")) as update:
         problem = Problem(site)
-        return problem, solve(problem, method, **options)
+        return problem, solve(problem, method, progress=update, **options)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
+    from ptz3d.files.output_set import output_set
     from ptz3d.files.results import to_jsonable, write_result
     from ptz3d.files.scene_file import write_scene
 
     scene = load(args.file)
     options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
-    if args.iterations < 0:
-        raise UsageError(f"--iterations: {args.iterations} is negative; give 0 or more")
     check_method(args.method, options)
     problem, result = _solve(load_site(scene, args.rho_min), args.method, options)
     doc = to_jsonable(result.to_dict() | {"scene_file": str(Path(args.file).resolve()), "versions": versions()})
     if args.output:
-        out = Path(args.output)
         solved = scene.with_cameras(result.cameras)
-        write_result(out / "result.json", doc)
-        write_scene(solved, out / "scene.toml")
-        fig = viz.coverage_figure(solved, problem.grid, result.coverage, f"{scene.name}: {args.method}")
-        viz.save_figure(fig, out / "map.png")
+        with output_set(args.output) as out:  # all three files, or none
+            write_result(out / "result.json", doc)
+            write_scene(solved, out / "scene.toml", folder=args.output)
+            fig = viz.coverage_figure(solved, problem.grid, result.coverage, f"{scene.name}: {args.method}",
+                                      evaluation=result.evaluation)
+            viz.save_figure(fig, out / "map.png")
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
@@ -72,6 +71,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from ptz3d import viz
     from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.files.output_set import output_set
 
     scene = load(args.file)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -84,21 +84,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
     rows, panels = [], []
     problem = None
     for m in methods:
-        problem, result = _solve(site, m, options, f"solving with {m} ({len(rows) + 1}/{len(methods)})...")
+        problem, result = _solve(site, m, options, f"solving with {m} (method {len(rows) + 1}/{len(methods)})")
         ev = result.evaluation
         rows.append({"method": m, "coverage": ev.coverage, "overlap": ev.overlap, "rho": ev.rho,
                      "target_successes": ev.target_successes, "targets": ev.targets, "time_s": result.time_s,
                      "iterations": result.iterations})
-        panels.append((m, result.coverage, result.cameras))
+        panels.append((m, result.coverage, result.cameras, ev))
     table = compare_table(rows)
     print(table)
     if args.output:
-        out = Path(args.output)
-        atomic_write_text(out / "compare.md", f"# {scene.name}\n\n{table}\n")
-        atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
-        viz.save_figure(viz.comparison_figure(scene, problem.grid, panels),
-                        out / "compare.png")
-        print(f"wrote {out}/compare.md, compare.json, compare.png")
+        with output_set(args.output) as out:
+            atomic_write_text(out / "compare.md", f"# {scene.name}\n\n{table}\n")
+            atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
+            viz.save_figure(viz.comparison_figure(scene, problem.grid, panels),
+                            out / "compare.png")
+        print(f"wrote {args.output}/compare.md, compare.json, compare.png")
     return 0
 
 
@@ -118,10 +118,10 @@ def add_parser(sub) -> None:
     so = sub.add_parser("solve", help="choose every camera's pan, tilt and zoom with one method")
     so.add_argument("file")
     so.add_argument("--method", required=True, help=f"one of: {', '.join(CONTROLLERS)}")
-    so.add_argument("--iterations", type=int, default=50, help="iteration limit (default 50)")
-    so.add_argument("--seed", type=int, default=0, help="seed of the method's randomness (default 0)")
+    so.add_argument("--iterations", type=non_negative_int, default=50, help="iteration limit (default 50)")
+    so.add_argument("--seed", type=non_negative_int, default=0, help="seed of the method's randomness, 0 or more (default 0)")
     so.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a method option, for example --set alpha_g=2 (repeatable)")
-    so.add_argument("-o", "--output", help="folder for result.json, scene.toml and map.png")
+    so.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and map.png")
     so.add_argument("--json", action="store_true", help="print the result as one JSON object")
     so.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
     so.set_defaults(func=cmd_solve)
@@ -129,8 +129,8 @@ def add_parser(sub) -> None:
     co = sub.add_parser("compare", help="solve one scene with several methods, side by side")
     co.add_argument("file")
     co.add_argument("--methods", required=True, help="comma-separated, for example initial,vpf,pq-vpf")
-    co.add_argument("--iterations", type=int, default=50)
-    co.add_argument("--seed", type=int, default=0)
-    co.add_argument("-o", "--output", help="folder for compare.md, compare.json and compare.png")
+    co.add_argument("--iterations", type=non_negative_int, default=50)
+    co.add_argument("--seed", type=non_negative_int, default=0)
+    co.add_argument("-o", "--output", type=output_folder, help="folder for compare.md, compare.json and compare.png")
     co.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN)
     co.set_defaults(func=cmd_compare)

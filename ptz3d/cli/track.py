@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, positive_float
+from ptz3d.cli.common import console, load, load_site, output_folder, positive_float, positive_int
 from ptz3d.errors import UsageError
 
 
 def cmd_track(args: argparse.Namespace) -> int:
     from ptz3d.experiments.pedestrians import write_track
+    from ptz3d.files.output_set import output_set
     from ptz3d.sim.tracking import TrackOptions
 
     scene = load(args.file)
@@ -23,18 +25,24 @@ def cmd_track(args: argparse.Namespace) -> int:
         alpha = tuple(float(v) for v in args.alpha.split(","))
     except ValueError:
         alpha = ()
-    if len(alpha) != 3 or not all(a >= 0 for a in alpha):
-        raise UsageError(f"--alpha: {args.alpha!r} is not three non-negative numbers; write for example --alpha 1,1,5")
+    if len(alpha) != 3 or not all(0 <= a < math.inf for a in alpha):
+        raise UsageError(f"--alpha: {args.alpha!r} is not three finite non-negative numbers; write for example --alpha 1,1,5")
     if args.every < 1:
         raise UsageError(f"--every: {args.every} is below 1; give a frame interval of 1 or more steps")
     options = TrackOptions(duration=args.duration, dt=args.dt, alpha=alpha, init=args.init)
+    from ptz3d.budget import check_track
+    from ptz3d.site import estimate_bytes
+
+    check_track(args.duration, args.dt, len(scene.cameras), len(scene.pedestrians),
+                every=None if args.no_animation else args.every, base=estimate_bytes(scene))
     from rich.progress import Progress
 
     with Progress(transient=True) as bar:
         task = bar.add_task(f"tracking {len(scene.pedestrians)} pedestrians", total=None)
-        summary = write_track(load_site(scene, defaults.RHO_MIN), options, Path(args.output),
-                              animation=not args.no_animation, every=args.every,
-                              progress=lambda k, n: bar.update(task, completed=k, total=n))
+        site = load_site(scene, defaults.RHO_MIN)
+        with output_set(Path(args.output)) as stage:  # steps, summary and animation, or none
+            summary = write_track(site, options, stage, animation=not args.no_animation, every=args.every,
+                                  progress=lambda k, n: bar.update(task, completed=k, total=n))
     con = console()
     con.print(f"[bold]{scene.name}[/bold]: {summary['steps']} steps of {args.dt:g} s, mean scene coverage "
               f"{100 * summary['mean_scene_coverage']:.1f} % (scene only {100 * summary['scene_only_coverage']:.1f} %), "
@@ -56,7 +64,7 @@ def add_parser(sub) -> None:
     tr.add_argument("--alpha", default="1,1,5", help="alpha_g,alpha_q,alpha_p (default 1,1,5 as in the paper's Appendix E)")
     tr.add_argument("--init", choices=["camera", "current"], default="camera",
                     help="first step's scene coverage: the papers' random start (default) or the cameras as the file sets them")
-    tr.add_argument("--every", type=int, default=1, help="animation frame every N steps (default 1)")
+    tr.add_argument("--every", type=positive_int, default=1, help="animation frame every N steps (default 1)")
     tr.add_argument("--no-animation", action="store_true", help="skip animation.gif")
-    tr.add_argument("-o", "--output", required=True, help="folder for steps.jsonl, summary.json and animation.gif")
+    tr.add_argument("-o", "--output", required=True, type=output_folder, help="folder for steps.jsonl, summary.json and animation.gif")
     tr.set_defaults(func=cmd_track)

@@ -14,10 +14,11 @@ by its own rule.
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import functools
 import time
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, Callable, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -195,13 +196,23 @@ class Problem:
         return w
 
 
+# The progress callback of the run in progress (:meth:`Controller.solve`); every
+# controller records each iteration with history_entry, which reports it here,
+# so no controller carries the callback itself.
+_PROGRESS: contextvars.ContextVar[Callable[[int], None] | None] = contextvars.ContextVar("progress", default=None)
+
+
 def history_entry(problem: Problem, iteration: int, cameras, max_force: float = float("nan"),
                   cov: Coverage | None = None, **extra: Any) -> dict[str, Any]:
     """One row of a controller's history: iteration, objective (rho), coverage, overlap, max force.
 
     Only the metrics of rho are computed (not the per-camera effectiveness), so
     that recording every iteration stays cheap; pass ``cov`` when it is known.
+    The run's progress callback, if any, hears the iteration.
     """
+    report = _PROGRESS.get()
+    if report is not None:
+        report(int(iteration))
     cov = problem.coverage(cameras) if cov is None else cov
     c, o = coverage_rate(cov), overlap_rate(cov)
     t = target_coverage(cov, problem.target_sets)
@@ -298,9 +309,19 @@ class Controller:
     name: ClassVar[str]
     Options: ClassVar[type]
 
-    def solve(self, problem: Problem, options: Any) -> Result:
+    def solve(self, problem: Problem, options: Any, progress: Callable[[int], None] | None = None) -> Result:
+        """Run the controller and build its :class:`Result`.
+
+        ``progress(iteration)`` is called as each iteration is recorded (at
+        most ``options.iterations`` for most controllers; a last stage may
+        repeat the final number).
+        """
         started = time.perf_counter()
-        run = self.run(problem, options)
+        token = _PROGRESS.set(progress)
+        try:
+            run = self.run(problem, options)
+        finally:
+            _PROGRESS.reset(token)
         result = finish(self.name, problem, run.cameras, run.history, started, options, run.iterations, run.coverage,
                         **run.extra)
         result.following = run.following

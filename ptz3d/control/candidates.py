@@ -35,10 +35,10 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import CommonOptions, Problem
 from ptz3d.coverage import covered_by_camera
+from ptz3d.budget import human, memory_budget
 from ptz3d.errors import BudgetError
 
 # Defaults of the candidate grid (DESIGN.md section 5: 24 pans x 9 tilts = 216 per camera).
@@ -170,10 +170,10 @@ def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
         poses.append(cam_poses[keep])
         rows.extend(cam_rows[k] for k in keep)
         nonzeros += sum(len(cam_rows[k]) for k in keep)
-        if nonzeros * CANDIDATE_BYTES_PER_NONZERO > defaults.MEMORY_BUDGET_BYTES:
+        if nonzeros * CANDIDATE_BYTES_PER_NONZERO > memory_budget():
             raise BudgetError(f"candidates: the first {i + 1} of {len(cams)} cameras already cover {nonzeros:,} "
-                              f"(pose, sample) pairs, over the {defaults.MEMORY_BUDGET_BYTES / 2**30:.0f} GiB budget; "
-                              f"use fewer cameras, a coarser interval or candidate grid (pan_step_deg, tilt_values_deg)")
+                              f"(pose, sample) pairs, over the {human(memory_budget())} budget; "
+                              f"use fewer cameras, a coarser interval or candidate grid (pan_step_deg, tilt_values_deg), or raise --max-memory")
     camera, poses = np.concatenate(camera), np.concatenate(poses)
     incidence = _rows_to_csr(rows, problem.grid.n_samples)
     # Two poses of one camera that cover the same samples are interchangeable: keep the first.

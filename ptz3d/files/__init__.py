@@ -6,6 +6,7 @@ module                    what
 :mod:`.scene_file`        scene files (TOML / JSON, schema v1): read, validate, write
 :mod:`.results`           ``result.json`` documents: write them, read their PTZ back
 :mod:`.rasters`           heightmap and ROI-mask rasters (``.npy``, greyscale PNG)
+:mod:`.names`             safe file names: the one rule for every name that becomes a file name
 :mod:`.atomic`            atomic writes (temporary name, then rename)
 ========================  ==========================================================
 

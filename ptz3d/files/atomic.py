@@ -1,33 +1,98 @@
 """Atomic output: a reader never sees a half-written file, and a failure leaves nothing behind.
 
 :func:`atomic_path` writes one file through a temporary name beside it and
-renames it into place only when the write succeeded.
+renames it into place only when the write succeeded. Files get the mode the
+umask gives a plain ``open`` (:func:`file_mode`), not ``mkstemp``'s 0600, and
+an error names the path the caller gave, never the temporary name.
+:mod:`ptz3d.files.output_set` does the same for a folder of outputs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import tempfile
 from pathlib import Path
 from typing import Iterator
 
 
+@functools.cache
+def umask() -> int:
+    """The process umask, read once.
+
+    Linux reports it in ``/proc/self/status``, which changes nothing. Elsewhere
+    the only way is to set it and set it back (``os.umask``), which is racy
+    with threads that create files meanwhile; it runs once, and the CLI calls
+    it at start-up, before any thread starts.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def file_mode() -> int:
+    """The mode ``open(path, "w")`` would give a new file: ``0o666 & ~umask``."""
+    return 0o666 & ~umask()
+
+
+def dir_mode() -> int:
+    """The mode ``os.mkdir`` would give a new folder: ``0o777 & ~umask``."""
+    return 0o777 & ~umask()
+
+
+def as_user_path(err: OSError, prefix: str | Path, path: str | Path) -> OSError:
+    """``err`` with every file name that starts with ``prefix`` (a temporary name) replaced by ``path``.
+
+    ``mkstemp`` and ``os.replace`` name the temporary file in their errors; a
+    user gave ``path`` and can act on that name only. ``err`` itself when it
+    names no temporary file.
+    """
+    prefix, path = str(prefix), str(path)
+
+    def user(name):
+        if name is None:
+            return None
+        name = os.fsdecode(name)
+        return path if name.startswith(prefix) else name
+
+    if not any(isinstance(n, (str, bytes)) and os.fsdecode(n).startswith(prefix) for n in (err.filename, err.filename2)):
+        return err
+    return OSError(err.errno, err.strerror or str(err), user(err.filename), None, user(err.filename2))
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    A reader never sees a half-written file, and a failure leaves nothing behind.
+    A reader never sees a half-written file, and a failure (or an interrupt)
+    leaves nothing behind. The file gets :func:`file_mode`. An ``OSError``
+    names ``path``, not the temporary name.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
         yield Path(tmp)
+        # mkstemp makes the file 0600; a writer that reopens it keeps that mode.
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
+    except OSError as err:
+        mapped = as_user_path(err, path.parent / f".{path.name}.", path)
+        if mapped is err:
+            raise
+        raise mapped from None
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
 
 

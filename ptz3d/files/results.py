@@ -52,35 +52,141 @@ def read_result(path: str | Path) -> dict[str, dict[str, Any]]:
     Raises
     ------
     SceneError
-        When the file cannot be read, is not JSON, or has no ``cameras`` list of named objects.
+        When the file cannot be read, is not JSON, or has no ``cameras`` list of
+        objects with distinct string names.
     """
+    return {name: row for name, (_, row) in _rows(path).items()}
+
+
+def _document(path: str | Path) -> dict[str, Any]:
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
-        return {c["name"]: c for c in doc["cameras"]}
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    except (OSError, ValueError) as err:  # ValueError: not JSON, not UTF-8, or an integer of 4,300+ digits
         raise SceneError(path, "", _NOT_A_RESULT.format(type(err).__name__)) from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("cameras"), list):
+        raise SceneError(path, "", _NOT_A_RESULT.format("KeyError" if isinstance(doc, dict) else "not an object"))
+    return doc
+
+
+def _rows(path: str | Path, doc: dict[str, Any] | None = None) -> dict[str, tuple[int, dict[str, Any]]]:
+    """``name -> (index in the file, row)`` of a result's cameras."""
+    doc = _document(path) if doc is None else doc
+    rows: dict[str, tuple[int, dict[str, Any]]] = {}
+    for j, row in enumerate(doc["cameras"]):
+        if not isinstance(row, dict) or not isinstance(row.get("name"), str):
+            raise SceneError(path, f"cameras[{j}].name", _NOT_A_RESULT.format("a camera without a name"))
+        if row["name"] in rows:
+            raise SceneError(path, f"cameras[{j}].name", f"{ascii(row['name'])} is listed twice; give the file `ptz3d solve -o` wrote")
+        rows[row["name"]] = (j, row)
+    return rows
+
+
+def _angle(path: str | Path, field: str, value: Any, what: str) -> float:
+    """A finite number of a camera row; anything else is a SceneError naming the field."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        shown = json.dumps(value)[:40] if isinstance(value, (str, bool)) or value is None else repr(value)[:40]
+        raise SceneError(path, field, f"{shown} is not a finite number; give {what} (the file `ptz3d solve -o` wrote has it)")
+    return float(value)
 
 
 def cameras_from_result(scene: Scene, path: str | Path) -> list[PTZCamera]:
     """The scene's cameras with the pan, tilt and zoom a result file gives them (by name).
 
+    The result must have been made for this scene: its cameras are the scene's
+    (same names), and when the scene it names (``scene_file``, or the
+    ``scene.toml`` that ``solve -o`` writes beside it) can be read, that scene's
+    cameras stand where this scene's do. So ``render OUT/scene.toml --result
+    OUT/result.json`` works, and a result of another scene is refused rather
+    than silently applied.
+
     Raises
     ------
     SceneError
-        A file :func:`read_result` refuses, one without a camera of the scene,
-        or a camera row without finite numbers for ``pan``, ``tilt``, ``zoom``.
+        A file :func:`read_result` refuses; one made for another scene; or a
+        camera row whose ``pan``, ``tilt`` (degrees) or ``zoom`` is missing, not
+        a finite number, or outside the camera's tilt or zoom range.
     """
-    rows = read_result(path)
+    doc = _document(path)
+    rows = _rows(path, doc)
+    _check_same_scene(scene, path, doc, rows)
     cams = []
     for cam in scene.cameras:
-        if cam.name not in rows:
-            raise SceneError(path, "", f"no camera {cam.name!r}; give the result of a solve of this scene")
-        r = rows[cam.name]
-        try:
-            pan, tilt, zoom = (float(r[k]) for k in ("pan", "tilt", "zoom"))
-        except (KeyError, TypeError, ValueError) as err:
-            raise SceneError(path, "", _NOT_A_RESULT.format(type(err).__name__)) from None
-        if not all(math.isfinite(v) for v in (pan, tilt, zoom)):
-            raise SceneError(path, "", _NOT_A_RESULT.format("a value is not finite"))
-        cams.append(cam.with_ptz(pan=math.radians(pan), tilt=math.radians(tilt), zoom=zoom))
+        j, r = rows[cam.name]
+        where = f"cameras[{j}]"
+        for key in ("pan", "tilt", "zoom"):
+            if key not in r:
+                raise SceneError(path, f"{where}.{key}", "missing; give the file `ptz3d solve -o` wrote (every camera has pan, tilt and zoom)")
+        pan = _angle(path, f"{where}.pan", r["pan"], "degrees")
+        tilt = _angle(path, f"{where}.tilt", r["tilt"], "degrees below the horizon")
+        zoom = _angle(path, f"{where}.zoom", r["zoom"], "the zoom factor")
+        lo, hi = (math.degrees(t) for t in cam.tilt_range)
+        if not lo - 1e-6 <= tilt <= hi + 1e-6:
+            raise SceneError(path, f"{where}.tilt", f"{tilt:g} is outside camera {cam.name}'s tilt_range [{lo:g}, {hi:g}]; "
+                             "solve this scene again, or pass the scene the result was made for")
+        zlo, zhi = cam.zoom_range
+        if not zlo * (1 - 1e-9) <= zoom <= zhi * (1 + 1e-9):
+            raise SceneError(path, f"{where}.zoom", f"{zoom:g} is outside camera {cam.name}'s zoom_range [{zlo:g}, {zhi:g}]; "
+                             "solve this scene again, or pass the scene the result was made for")
+        cams.append(cam.with_ptz(pan=math.radians(pan % 360.0), tilt=math.radians(min(max(tilt, lo), hi)),
+                                 zoom=min(max(zoom, zlo), zhi)))
     return cams
+
+
+_MISMATCH_FIX = "solve this scene again, or pass the scene the result was made for"
+
+
+def _check_same_scene(scene: Scene, path: str | Path, doc: dict[str, Any], rows: dict[str, Any]) -> None:
+    """Refuse a result made for another scene: other camera names, or cameras that stand elsewhere."""
+    missing = [c.name for c in scene.cameras if c.name not in rows]
+    if missing:
+        raise SceneError(path, "", f"no camera {missing[0]!r}; {_MISMATCH_FIX}")
+    extra = sorted(set(rows) - {c.name for c in scene.cameras})
+    if extra:
+        raise SceneError(path, "", f"camera {ascii(extra[0])} is not in {scene.source or 'the scene'}; {_MISMATCH_FIX}")
+    made_for = doc.get("scene_file")
+    if scene.source is not None and isinstance(made_for, str) and _same_file(made_for, scene.source):
+        return
+    # The scene named in the result, and the one solve -o writes beside it (the solved copy).
+    candidates = [Path(made_for)] if isinstance(made_for, str) else []
+    candidates.append(Path(path).parent / SCENE_COPY)
+    read = []
+    for candidate in candidates:
+        if scene.source is not None and _same_file(candidate, scene.source):
+            return
+        other = _readable_scene(candidate)
+        if other is None:
+            continue
+        if _same_mounts(scene, other):
+            return
+        read.append(candidate)
+    if read:
+        raise SceneError(path, "scene_file", f"made for {read[0]}, whose cameras stand elsewhere than {scene.source or 'the scene'}'s; "
+                         f"{_MISMATCH_FIX}")
+
+
+# What `ptz3d solve -o OUT` writes beside OUT/result.json: the scene with the solved cameras.
+SCENE_COPY = "scene.toml"
+
+
+def _same_file(a: str | Path, b: str | Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except (OSError, ValueError):
+        return False
+
+
+def _readable_scene(path: Path) -> Scene | None:
+    """The scene of ``path``, or None when it is missing or no longer valid (then it proves nothing)."""
+    from ptz3d.files.scene_file import read_scene
+
+    try:
+        return read_scene(path) if path.is_file() else None
+    except (SceneError, OSError, ValueError):
+        return None
+
+
+def _same_mounts(a: Scene, b: Scene, tol: float = 1e-6) -> bool:
+    """Whether two scenes have the same cameras (names) at the same positions, within ``tol`` metres."""
+    pos_b = {c.name: c.position for c in b.cameras}
+    return set(pos_b) == {c.name for c in a.cameras} and all(
+        math.dist(c.position, pos_b[c.name]) <= tol for c in a.cameras)

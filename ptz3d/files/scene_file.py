@@ -5,8 +5,23 @@ The schema is DESIGN.md section 6, plus the heightmap keys of
 with a heightmap, ``interval`` is its cell side and ``size`` may be left out).
 Every problem with a file is a
 :class:`SceneError` whose text is one line: the file, the field, what is wrong
-and how to fix it. Angles in files are degrees; :class:`~ptz3d.scene.Scene`
-holds radians.
+and how to fix it; a file is checked whole, and all its problems (up to
+:data:`ptz3d.defaults.MAX_SCENE_ERRORS`) come together as one
+:class:`~ptz3d.errors.SceneErrors`. Angles in files are degrees;
+:class:`~ptz3d.scene.Scene` holds radians.
+
+Scene files travel, so what they name is untrusted:
+
+* **Names** that become file names (``cameras[i].name``, ``pedestrians[i].name``)
+  are safe file names, distinct after case folding (:mod:`ptz3d.files.names`);
+  ``scene.name`` holds no control characters (it is printed).
+* **Paths** (``scene.mesh``, ``scene.heightmap``, ``scene.roi_mask``,
+  ``cameras[i].panorama``, and any later one) follow one rule: a relative path
+  is read from the scene file's folder and, once symlinks are resolved, must
+  stay inside it; an absolute path is taken as written (it is the scene's
+  author's explicit choice, and :func:`write_scene` writes one for a file that
+  lies outside the folder it writes into, so that ``solve -o OUT`` output still
+  finds the input's mesh). Either way the file must exist.
 """
 
 from __future__ import annotations
@@ -17,14 +32,16 @@ import math
 import os
 import tomllib
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, NoReturn
 
 import numpy as np
 
 from ptz3d import defaults
+from ptz3d.budget import check_cameras
 from ptz3d.camera import PTZCamera
-from ptz3d.errors import RasterError, SceneError
+from ptz3d.errors import RasterError, SceneError, SceneErrors
 from ptz3d.files.atomic import atomic_write_text
+from ptz3d.files.names import control_characters, name_problem
 from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask
 from ptz3d.scene import Building, Pedestrian, Scene, Target
 
@@ -117,68 +134,130 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _convert(value: Any, kind: str, fail: Callable[[str], SceneError]) -> Any:
-    """Check one value against its kind; return it converted (tuples, floats)."""
+class _Bad(Exception):
+    """One refused value; its text is the ``problem; fix`` of the error line."""
+
+
+# The value of a field that was refused: every check that needs it is skipped,
+# so one mistake is reported once, not again by each check that reads it.
+INVALID: Any = type("Invalid", (), {"__repr__": lambda self: "INVALID"})()
+
+
+def _valid(*values: Any) -> bool:
+    return all(v is not INVALID for v in values)
+
+
+class ErrorList:
+    """The problems of one scene file, in file order, up to ``limit``.
+
+    :meth:`add` records one problem and reading goes on; at the limit it
+    raises :class:`~ptz3d.errors.SceneErrors` at once. :meth:`raise_any` raises
+    what was found, when anything was.
+    """
+
+    def __init__(self, path: Path | None, limit: int = defaults.MAX_SCENE_ERRORS):
+        self.path = path
+        self.limit = limit
+        self.found: list[SceneError] = []
+
+    def add(self, field: str, problem: str) -> None:
+        self.found.append(SceneError(self.path, field, problem))
+        if len(self.found) >= self.limit:
+            raise SceneErrors(self.found, truncated=True)
+
+    def fatal(self, field: str, problem: str) -> NoReturn:
+        """Record a problem after which nothing else can be checked, and stop."""
+        self.found.append(SceneError(self.path, field, problem))
+        raise SceneErrors(self.found)
+
+    def raise_any(self) -> None:
+        if self.found:
+            raise SceneErrors(self.found)
+
+
+def _show_key(key: Any) -> str:
+    """A key as an error line shows it: escaped when it holds control characters."""
+    key = str(key)
+    return ascii(key) if control_characters(key) else key
+
+
+def _convert(value: Any, kind: str) -> Any:
+    """Check one value against its kind; return it converted (tuples, floats). Raises :class:`_Bad`."""
     def finite(x: float) -> float:
         try:
             x = float(x)
         except OverflowError:
-            raise fail("the number is too large; use a finite value") from None
+            raise _Bad("the number is too large; use a finite value") from None
         if not math.isfinite(x):
-            raise fail(f"{x} is not a finite number; use a finite value")
+            raise _Bad(f"{x} is not a finite number; use a finite value")
         return x
 
-    wrong = fail(f"expected {_KIND_TEXT[kind]}, got {json.dumps(value, default=str)}")
+    def wrong() -> _Bad:
+        try:
+            shown = json.dumps(value, default=str)
+        except ValueError:  # an integer past Python's digit limit
+            shown = "a number too long to show"
+        if len(shown) > 80:
+            shown = shown[:77] + "..."
+        return _Bad(f"expected {_KIND_TEXT[kind]}, got {shown}")
+
     if kind == "str":
         if not isinstance(value, str):
-            raise wrong
+            raise wrong()
         return value
     if kind == "bool":
         if not isinstance(value, bool):
-            raise wrong
+            raise wrong()
         return value
     if kind == "float":
         if not _is_number(value):
-            raise wrong
+            raise wrong()
         return finite(value)
     if kind in ("vec2", "vec3"):
         n = 2 if kind == "vec2" else 3
         if not isinstance(value, list) or len(value) != n or not all(_is_number(v) for v in value):
-            raise wrong
+            raise wrong()
         return tuple(finite(v) for v in value)
     if kind == "size2":
         if not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value):
-            raise wrong
+            raise wrong()
         return tuple(value)
     if kind == "path":
         if not isinstance(value, list):
-            raise wrong
+            raise wrong()
         pts = []
         for p in value:
             if not isinstance(p, list) or len(p) != 2 or not all(_is_number(v) for v in p):
-                raise wrong
+                raise wrong()
             pts.append(tuple(finite(v) for v in p))
         return tuple(pts)
     raise AssertionError(kind)
 
 
-def _table(raw: Any, fields: dict[str, Field], where: str, path: Path | None) -> dict[str, Any]:
-    """Validate one table: no unknown keys, required keys present, kinds right."""
+def _table(raw: Any, fields: dict[str, Field], where: str, errors: ErrorList) -> dict[str, Any] | None:
+    """Validate one table: no unknown keys, required keys present, kinds right.
+
+    Each refused field is recorded in ``errors`` and reads as :data:`INVALID`;
+    a value that is not a table at all gives None.
+    """
     if not isinstance(raw, dict):
-        raise SceneError(path, where, f"expected a table, got {type(raw).__name__}")
+        errors.add(where, f"expected a table, got {type(raw).__name__}")
+        return None
     for key in raw:
         if key not in fields:
-            known = ", ".join(fields)
-            raise SceneError(path, f"{where}.{key}", f"unknown key; remove it or use one of: {known}")
+            errors.add(f"{where}.{_show_key(key)}", f"unknown key; remove it or use one of: {', '.join(fields)}")
     out = {}
     for key, spec in fields.items():
-        name = f"{where}.{key}"
         if key not in raw:
             if spec.required:
-                raise SceneError(path, name, "missing required field; add it")
-            out[key] = spec.default
+                errors.add(f"{where}.{key}", "missing required field; add it")
+            out[key] = INVALID if spec.required else spec.default
             continue
-        out[key] = _convert(raw[key], spec.kind, lambda msg, name=name: SceneError(path, name, msg))
+        try:
+            out[key] = _convert(raw[key], spec.kind)
+        except _Bad as bad:
+            errors.add(f"{where}.{key}", str(bad))
+            out[key] = INVALID
     return out
 
 
@@ -206,6 +285,10 @@ def parse_text(text: str, path: Path) -> dict[str, Any]:
         except RecursionError:
             errors.append(f"not valid {label} (nested too deeply)")
             continue
+        except ValueError:
+            # Python refuses to convert integers of over 4,300 digits (int_max_str_digits).
+            errors.append(f"not valid {label} (an integer has too many digits)")
+            continue
         if not isinstance(data, dict):
             raise SceneError(path, "", f"the top level must be a table/object, got {type(data).__name__}")
         return data
@@ -218,7 +301,9 @@ def read_scene(path: str | Path) -> Scene:
     Raises
     ------
     SceneError
-        For anything wrong with the file, one line naming the field and the fix.
+        For anything wrong with the file, one line naming the field and the fix;
+        a :class:`~ptz3d.errors.SceneErrors` (a subclass) listing every problem
+        of a file that parses.
     """
     path = Path(path)
     if not path.is_file():
@@ -230,199 +315,306 @@ def read_scene(path: str | Path) -> Scene:
     return scene_from_dict(parse_text(text, path), path)
 
 
-def scene_from_dict(data: dict[str, Any], path: Path | None = None) -> Scene:
-    """Validate a parsed scene document (degrees) and build the :class:`Scene` (radians)."""
+def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: int = defaults.MAX_SCENE_ERRORS) -> Scene:
+    """Validate a parsed scene document (degrees) and build the :class:`Scene` (radians).
+
+    Every problem is collected (up to ``max_errors``) and raised together as one
+    :class:`~ptz3d.errors.SceneErrors`; a check whose input was refused is skipped.
+    """
+    errors = ErrorList(path, max_errors)
     allowed = {"version", "scene", *SECTIONS}
     for key in data:
         if key not in allowed:
-            raise SceneError(path, key, f"unknown key; remove it or use one of: {', '.join(sorted(allowed))}")
+            errors.add(_show_key(key), f"unknown key; remove it or use one of: {', '.join(sorted(allowed))}")
     if "version" not in data:
-        raise SceneError(path, "version", f"missing required field; add version = {SCHEMA_VERSION}")
-    if type(data["version"]) is not int or data["version"] != SCHEMA_VERSION:
-        raise SceneError(path, "version", f"unsupported version {data['version']!r}; this ptz3d reads version {SCHEMA_VERSION}")
+        errors.add("version", f"missing required field; add version = {SCHEMA_VERSION}")
+    elif type(data["version"]) is not int or data["version"] != SCHEMA_VERSION:
+        shown = repr(data["version"]) if not isinstance(data["version"], (dict, list)) else type(data["version"]).__name__
+        # Another version's fields mean other things: checking them against v1 would only mislead.
+        errors.fatal("version", f"unsupported version {shown[:40]}; this ptz3d reads version {SCHEMA_VERSION}")
     if "scene" not in data:
-        raise SceneError(path, "scene", "missing required table; add [scene] with size and interval")
-    head = _table(data["scene"], SCENE_FIELDS, "scene", path)
+        errors.fatal("scene", "missing required table; add [scene] with size and interval")
+    head = _table(data["scene"], SCENE_FIELDS, "scene", errors)
+    if head is None:
+        errors.fatal("scene", "nothing else can be checked without the [scene] table; write [scene] with size and interval")
     raw_head = data["scene"]
-    sections = {}
+    if isinstance(data.get("cameras"), list):
+        # Refused before its tables are checked: half a million cameras take a minute to read.
+        check_cameras(len(data["cameras"]), path)
+    sections: dict[str, list[dict[str, Any] | None]] = {}
     for key, fields in SECTIONS.items():
         raw = data.get(key, [])
         if not isinstance(raw, list):
-            raise SceneError(path, key, "expected an array of tables; write [[%s]] entries" % key)
-        sections[key] = [_table(item, fields, f"{key}[{i}]", path) for i, item in enumerate(raw)]
+            errors.add(key, "expected an array of tables; write [[%s]] entries" % key)
+            raw = []
+        sections[key] = [_table(item, fields, f"{key}[{i}]", errors) for i, item in enumerate(raw)]
 
-    if head["interval"] <= 0:
-        raise SceneError(path, "scene.interval", f"{head['interval']} is not positive; use a sampling step in metres > 0")
-    heightmap, heights = _heightmap(head, raw_head, path)
-    size = head["size"]
-    if heights is not None:
-        ny, nx = heights.shape
-        cells = (nx * head["interval"], ny * head["interval"])
-        if size is None:
-            size = cells
-        elif not all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9) for a, b in zip(size, cells)):
-            raise SceneError(path, "scene.size", f"{list(size)} disagrees with the heightmap's {nx} x {ny} cells (columns x rows) "
-                             f"of {head['interval']:g} m; remove size or set it to [{cells[0]!r}, {cells[1]!r}]")
-    elif size is None:
-        raise SceneError(path, "scene.size", "missing required field; add it (or give a heightmap, whose cells set it)")
-    for axis, v in zip("xy", size):
-        if v < 0:
-            raise SceneError(path, "scene.size", f"negative size {v} along {axis}; sizes must be positive metres")
-        if v == 0:
-            raise SceneError(path, "scene.size", f"the ROI is empty (size 0 along {axis}); give a positive size")
-    if min(size) < head["interval"]:
-        raise SceneError(path, "scene.size", f"the ROI {list(size)} holds no sample at interval {head['interval']}; enlarge it or lower the interval")
-    if head["up"] not in ("z", "y"):
-        raise SceneError(path, "scene.up", f"{head['up']!r} is not an up axis; use \"z\" or \"y\"")
-    if head["units"] <= 0:
-        raise SceneError(path, "scene.units", f"{head['units']} is not positive; give metres per mesh unit")
-    mesh = _referenced_file(head, "mesh", "mesh", path)
-    roi = _referenced_file(head, "roi_mask", "ROI mask", path)
-    if roi is not None:
+    if _valid(head["name"]) and control_characters(head["name"]):
+        errors.add("scene.name", f"{ascii(head['name'])} holds the control character {ascii(control_characters(head['name'])[0])}; "
+                   "remove it (the name is shown in titles and on the terminal)")
+    interval = head["interval"]
+    if _valid(interval) and interval <= 0:
+        errors.add("scene.interval", f"{interval} is not positive; use a sampling step in metres > 0")
+        interval = INVALID
+    heightmap, heights = _heightmap(head, raw_head, path, errors)
+    size = _size(head, heights, interval, errors)
+    if head["up"] not in ("z", "y", INVALID):
+        errors.add("scene.up", f"{head['up']!r} is not an up axis; use \"z\" or \"y\"")
+    if _valid(head["units"]) and head["units"] <= 0:
+        errors.add("scene.units", f"{head['units']} is not positive; give metres per mesh unit")
+    mesh = _referenced_file(head["mesh"], "scene.mesh", "mesh", path, errors)
+    roi = _referenced_file(head["roi_mask"], "scene.roi_mask", "ROI mask", path, errors)
+    if roi is not None and _valid(roi, size, interval):
         try:
-            in_roi = load_roi_mask(roi, grid_shape(size, head["interval"]))
+            in_roi = load_roi_mask(roi, grid_shape(size, interval))
         except RasterError as err:
-            raise SceneError(path, "scene.roi_mask", str(err)) from None
-        if not in_roi.any():
-            raise SceneError(path, "scene.roi_mask", f"{head['roi_mask']!r} marks no cell; mark the cells of the region of interest nonzero")
+            errors.add("scene.roi_mask", str(err))
+        else:
+            if not in_roi.any():
+                errors.add("scene.roi_mask", f"{head['roi_mask']!r} marks no cell; mark the cells of the region of interest nonzero")
 
     buildings = []
     for i, b in enumerate(sections["buildings"]):
+        if b is None or not _valid(b["corner"], b["size"]):
+            continue
         if min(b["size"]) <= 0:
-            raise SceneError(path, f"buildings[{i}].size", f"{list(b['size'])} has a size <= 0; give positive length, width and height")
-        buildings.append(Building(corner=b["corner"], size=b["size"]))
+            errors.add(f"buildings[{i}].size", f"{list(b['size'])} has a size <= 0; give positive length, width and height")
+            continue
+        buildings.append((i, Building(corner=b["corner"], size=b["size"])))
 
-    def inside_roi(xy: tuple[float, ...]) -> bool:
-        return 0.0 <= xy[0] <= size[0] and 0.0 <= xy[1] <= size[1]
+    def outside_roi(xy: tuple[float, ...]) -> bool:
+        # Unknown when the ROI itself was refused: then nothing is reported outside it.
+        return _valid(size) and not (0.0 <= xy[0] <= size[0] and 0.0 <= xy[1] <= size[1])
 
     targets = []
     for i, t in enumerate(sections["targets"]):
-        if t["radius"] <= 0:
-            raise SceneError(path, f"targets[{i}].radius", f"{t['radius']} is not positive; give the radius in metres")
-        if not inside_roi(t["position"]):
-            raise SceneError(path, f"targets[{i}].position", f"{list(t['position'])} lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move it inside")
-        targets.append(Target(position=t["position"], radius=t["radius"]))
+        if t is None:
+            continue
+        if _valid(t["radius"]) and t["radius"] <= 0:
+            errors.add(f"targets[{i}].radius", f"{t['radius']} is not positive; give the radius in metres")
+        elif _valid(t["position"]) and outside_roi(t["position"]):
+            errors.add(f"targets[{i}].position", f"{list(t['position'])} lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move it inside")
+        elif _valid(t["position"], t["radius"]):
+            targets.append(Target(position=t["position"], radius=t["radius"]))
 
-    pedestrians = []
-    for i, p in enumerate(sections["pedestrians"]):
-        where = f"pedestrians[{i}]"
-        for key in ("height", "width"):
-            if p[key] <= 0:
-                raise SceneError(path, f"{where}.{key}", f"{p[key]} is not positive; give metres")
-        if p["speed"] < 0:
-            raise SceneError(path, f"{where}.speed", f"{p['speed']} is negative; give a speed in m/s >= 0")
-        for key, pts in (("position", [p["position"]]), ("path", p["path"])):
-            for xy in pts:
-                if not inside_roi(xy):
-                    raise SceneError(path, f"{where}.{key}", f"{list(xy)} lies outside the ROI; move it inside")
-        for j, b in enumerate(buildings):
-            if b.contains_xy(*p["position"]):
-                raise SceneError(path, f"{where}.position", f"{list(p['position'])} is inside buildings[{j}]; move the pedestrian onto open ground")
-        pedestrians.append(Pedestrian(
-            name=p["name"] or f"P{i + 1}", position=p["position"], heading=p["heading"],
-            height=p["height"], width=p["width"], path=p["path"], speed=p["speed"], loop=p["loop"],
-        ))
-
+    pedestrians = _pedestrians(sections["pedestrians"], buildings, outside_roi, errors)
     cameras = []
-    names = set()
     for i, c in enumerate(sections["cameras"]):
-        cameras.append(_camera(c, i, size, buildings, path))
-        if heights is not None:
-            _camera_above_heightmap(c, i, heights, head["interval"], path)
-        if c["name"] in names:
-            raise SceneError(path, f"cameras[{i}].name", f"{c['name']!r} is used twice; give every camera its own name")
-        names.add(c["name"])
+        if c is None:
+            continue
+        if _valid(c["name"]):
+            problem = name_problem(c["name"])
+            if problem is not None:
+                errors.add(f"cameras[{i}].name", problem)
+                c["name"] = INVALID
+        cam = _camera(c, i, size, buildings, path, errors)
+        if cam is not None and heights is not None and _valid(interval):
+            _camera_above_heightmap(c, i, heights, interval, errors)
+        cameras.append((i, cam, c["name"]))
+    _unique_names([(i, n) for i, _, n in cameras if _valid(n)], "cameras", "camera", errors)
 
+    errors.raise_any()
     return Scene(
-        name=head["name"], size=size, interval=head["interval"], buildings=tuple(buildings),
-        targets=tuple(targets), pedestrians=tuple(pedestrians), cameras=tuple(cameras),
+        name=head["name"], size=size, interval=interval, buildings=tuple(b for _, b in buildings),
+        targets=tuple(targets), pedestrians=tuple(pedestrians), cameras=tuple(cam for _, cam, _ in cameras),
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
         heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
     )
 
 
-def _referenced_file(head: dict[str, Any], key: str, what: str, path: Path | None) -> Path | None:
-    """The absolute path of a file that ``[scene] key`` names, relative to the scene file.
+def _size(head: dict[str, Any], heights: np.ndarray | None, interval: Any, errors: ErrorList) -> Any:
+    """The checked ROI size, metres: the file's, or the heightmap's cells times interval; INVALID if refused."""
+    size = head["size"]
+    if not _valid(size):
+        return INVALID
+    if heights is not None and _valid(interval):
+        ny, nx = heights.shape
+        cells = (nx * interval, ny * interval)
+        if size is None:
+            size = cells
+        elif not all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9) for a, b in zip(size, cells)):
+            errors.add("scene.size", f"{list(size)} disagrees with the heightmap's {nx} x {ny} cells (columns x rows) "
+                       f"of {interval:g} m; remove size or set it to [{cells[0]!r}, {cells[1]!r}]")
+            return INVALID
+    elif size is None:
+        if head["heightmap"] is None:
+            errors.add("scene.size", "missing required field; add it (or give a heightmap, whose cells set it)")
+        return INVALID
+    for axis, v in zip("xy", size):
+        if v < 0:
+            errors.add("scene.size", f"negative size {v} along {axis}; sizes must be positive metres")
+            return INVALID
+        if v == 0:
+            errors.add("scene.size", f"the ROI is empty (size 0 along {axis}); give a positive size")
+            return INVALID
+    if _valid(interval) and min(size) < interval:
+        errors.add("scene.size", f"the ROI {list(size)} holds no sample at interval {interval}; enlarge it or lower the interval")
+        return INVALID
+    return size
 
-    A relative path must stay inside the scene file's folder (a copied or
-    unpacked scene keeps working, and a scene cannot reach out of its folder).
+
+def _unique_names(names: list[tuple[int, str]], section: str, what: str, errors: ErrorList) -> None:
+    """Refuse two names of a section that are equal after case folding (their files would collide)."""
+    seen: dict[str, tuple[int, str]] = {}
+    for i, name in names:
+        key = name.casefold()
+        if key in seen:
+            j, other = seen[key]
+            how = "is used twice" if other == name else f"differs from {section}[{j}].name {other!r} only in case"
+            errors.add(f"{section}[{i}].name", f"{name!r} {how}; give every {what} its own name "
+                       "(names become file names, and some disks ignore case)")
+        else:
+            seen[key] = (i, name)
+
+
+def _referenced_file(name: Any, field: str, what: str, path: Path | None, errors: ErrorList) -> Any:
+    """The absolute path of a file that the scene file names (the containment rule of the module header).
+
+    None when ``name`` is None; :data:`INVALID` (and an error) when it leaves
+    the scene file's folder or does not exist.
     """
-    name = head[key]
-    if name is None:
-        return None
+    if name is None or not _valid(name):
+        return name
     base = (path.parent if path is not None else Path.cwd()).resolve()
-    target = (base / name).resolve()
+    try:
+        target = (base / name).resolve()
+    except (OSError, ValueError) as err:  # a NUL byte, a symlink loop
+        errors.add(field, f"{what} path {name!r} cannot be used ({err}); give a plain path relative to the scene file")
+        return INVALID
     if not Path(name).is_absolute() and not target.is_relative_to(base):
-        raise SceneError(path, f"scene.{key}", f"{name!r} leaves the scene file's folder; "
-                         f"put the {what} beside the scene file (or below it), or give an absolute path")
+        errors.add(field, f"{name!r} leaves the scene file's folder; "
+                   f"put the {what} beside the scene file (or below it), or give an absolute path")
+        return INVALID
     if not target.is_file():
-        raise SceneError(path, f"scene.{key}", f"{what} file {name!r} does not exist (looked at {target}); fix the path, relative to the scene file")
+        errors.add(field, f"{what} file {name!r} does not exist (looked at {target}); fix the path, relative to the scene file")
+        return INVALID
     return target
 
 
-def _heightmap(head: dict[str, Any], raw_head: dict[str, Any], path: Path | None) -> tuple[Path | None, np.ndarray | None]:
+def _heightmap(head: dict[str, Any], raw_head: dict[str, Any], path: Path | None, errors: ErrorList) -> tuple[Any, np.ndarray | None]:
     """The file and the checked heights of a heightmap scene (metres, row 0 south); (None, None) without one."""
     given = head["heightmap"] is not None
     if given and head["mesh"] is not None:
-        raise SceneError(path, "scene.heightmap", "a scene's ground comes from a mesh or a heightmap, not both; remove mesh or heightmap")
+        errors.add("scene.heightmap", "a scene's ground comes from a mesh or a heightmap, not both; remove mesh or heightmap")
+        return INVALID, None
     for key in HEIGHTMAP_ONLY if not given else MESH_ONLY:
         if key in raw_head:
             what, fix = ("a heightmap", "add heightmap or remove it") if not given else \
                 ("a mesh file", "remove it (a heightmap's heights scale by height_scale, its cells by interval)")
-            raise SceneError(path, f"scene.{key}", f"applies to {what} only; {fix}")
-    if not given:
-        return None, None
-    if head["height_scale"] <= 0:
-        raise SceneError(path, "scene.height_scale", f"{head['height_scale']:g} is not positive; give metres per unit of the heightmap file")
-    file = _referenced_file(head, "heightmap", "heightmap", path)
+            errors.add(f"scene.{key}", f"applies to {what} only; {fix}")
+    if not given or not _valid(head["heightmap"]):
+        return head["heightmap"], None
+    scale = head["height_scale"]
+    if _valid(scale) and scale <= 0:
+        errors.add("scene.height_scale", f"{scale:g} is not positive; give metres per unit of the heightmap file")
+        scale = INVALID
+    file = _referenced_file(head["heightmap"], "scene.heightmap", "heightmap", path, errors)
+    if not _valid(file, scale):
+        return file, None
     try:
-        return file, load_heightmap(file, head["height_scale"])
+        return file, load_heightmap(file, scale)
     except RasterError as err:
-        raise SceneError(path, "scene.heightmap", str(err)) from None
+        errors.add("scene.heightmap", str(err))
+        return INVALID, None
 
 
-def _camera_above_heightmap(c: dict[str, Any], i: int, heights: np.ndarray, cell: float, path: Path | None) -> None:
+def _pedestrians(rows: list[dict[str, Any] | None], buildings: list[tuple[int, Building]],
+                 outside_roi: Callable[[tuple[float, ...]], bool], errors: ErrorList) -> list[Pedestrian]:
+    """Cross-field checks of the pedestrians, then their records (default names P1, P2, ...)."""
+    out, names = [], []
+    for i, p in enumerate(rows):
+        if p is None:
+            continue
+        where = f"pedestrians[{i}]"
+        good = True
+        name = p["name"] if p["name"] is not None else f"P{i + 1}"
+        if _valid(name):
+            problem = name_problem(name)
+            if problem is not None:
+                errors.add(f"{where}.name", problem)
+                good = False
+            else:
+                names.append((i, name))
+        for key in ("height", "width"):
+            if _valid(p[key]) and p[key] <= 0:
+                errors.add(f"{where}.{key}", f"{p[key]} is not positive; give metres")
+                good = False
+        if _valid(p["speed"]) and p["speed"] < 0:
+            errors.add(f"{where}.speed", f"{p['speed']} is negative; give a speed in m/s >= 0")
+            good = False
+        for key, pts in (("position", [p["position"]]), ("path", p["path"])):
+            if not _valid(pts[0] if key == "position" else pts):
+                continue
+            bad = next((xy for xy in pts if outside_roi(xy)), None)
+            if bad is not None:
+                errors.add(f"{where}.{key}", f"{list(bad)} lies outside the ROI; move it inside")
+                good = False
+        if _valid(p["position"]):
+            inside = next((j for j, b in buildings if b.contains_xy(*p["position"])), None)
+            if inside is not None:
+                errors.add(f"{where}.position", f"{list(p['position'])} is inside buildings[{inside}]; move the pedestrian onto open ground")
+                good = False
+        if good and all(_valid(v) for v in p.values()):
+            out.append(Pedestrian(name=name, position=p["position"], heading=p["heading"], height=p["height"],
+                                  width=p["width"], path=p["path"], speed=p["speed"], loop=p["loop"]))
+    _unique_names(names, "pedestrians", "pedestrian", errors)
+    return out
+
+
+def _camera_above_heightmap(c: dict[str, Any], i: int, heights: np.ndarray, cell: float, errors: ErrorList) -> None:
     """Refuse a camera at or below the heightmap's top in its cell (inside a building or the ground)."""
     x, y, z = c["position"]
     ny, nx = heights.shape
     col, row = min(int(x // cell), nx - 1), min(int(y // cell), ny - 1)
     top = float(heights[row, col])
     if z <= top:
-        raise SceneError(path, f"cameras[{i}].position", f"({x:g}, {y:g}, {z:g}) is at or below the heightmap's top "
-                         f"({top:.2f} m in cell row {row}, column {col} from the south-west); raise it above {top:.2f} m or move it")
+        errors.add(f"cameras[{i}].position", f"({x:g}, {y:g}, {z:g}) is at or below the heightmap's top "
+                   f"({top:.2f} m in cell row {row}, column {col} from the south-west); raise it above {top:.2f} m or move it")
 
 
-def _camera(c: dict[str, Any], i: int, size: tuple[float, float], buildings: list[Building], path: Path | None) -> PTZCamera:
-    """Cross-field checks of one camera, then the record (degrees to radians)."""
+def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Building]], path: Path | None,
+            errors: ErrorList) -> PTZCamera | None:
+    """Cross-field checks of one camera, then the record (degrees to radians); None when refused."""
     where = f"cameras[{i}]"
-    x, y, z = c["position"]
-    if not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
-        raise SceneError(path, f"{where}.position", f"({x:g}, {y:g}) lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move the camera inside")
-    if z <= 0:
-        raise SceneError(path, f"{where}.position", f"height {z:g} is not above the ground; give z > 0 metres")
-    for j, b in enumerate(buildings):
-        if b.contains(c["position"]):
-            raise SceneError(path, f"{where}.position", f"({x:g}, {y:g}, {z:g}) is inside buildings[{j}]; move it outside or above the roof (z > {b.size[2]:g})")
-    if not 0.0 < c["hfov"] < 180.0:
-        raise SceneError(path, f"{where}.hfov", f"{c['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
-    lo, hi = c["zoom_range"]
-    if not 1.0 <= lo <= hi:
-        raise SceneError(path, f"{where}.zoom_range", f"{[lo, hi]} is not an interval within [1, inf); give [min, max] with 1 <= min <= max")
-    if not lo <= c["zoom"] <= hi:
-        raise SceneError(path, f"{where}.zoom", f"{c['zoom']:g} is outside zoom_range [{lo:g}, {hi:g}]; use a zoom within it")
-    tlo, thi = c["tilt_range"]
-    if not -90.0 <= tlo <= thi <= 90.0:
-        raise SceneError(path, f"{where}.tilt_range", f"{[tlo, thi]} is not an interval within [-90, 90]; give [min, max] degrees")
-    if not tlo <= c["tilt"] <= thi:
-        raise SceneError(path, f"{where}.tilt", f"{c['tilt']:g} is outside tilt_range [{tlo:g}, {thi:g}]; use a tilt within it (90 = straight down)")
-    pano = c["panorama"]
-    if pano is not None:
-        pano = str(((path.parent if path is not None else Path.cwd()) / pano).resolve())
+    before = len(errors.found)
+    if _valid(c["position"]):
+        x, y, z = c["position"]
+        if _valid(size) and not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
+            errors.add(f"{where}.position", f"({x:g}, {y:g}) lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move the camera inside")
+        elif z <= 0:
+            errors.add(f"{where}.position", f"height {z:g} is not above the ground; give z > 0 metres")
+        elif z > defaults.MAX_CAMERA_HEIGHT:
+            errors.add(f"{where}.position", f"height {z:g} m is above the highest mount ptz3d models "
+                       f"({defaults.MAX_CAMERA_HEIGHT:g} m); give the mounting height in metres (is it in millimetres?)")
+        else:
+            inside = next(((j, b) for j, b in buildings if b.contains(c["position"])), None)
+            if inside is not None:
+                j, b = inside
+                errors.add(f"{where}.position", f"({x:g}, {y:g}, {z:g}) is inside buildings[{j}]; move it outside or above the roof (z > {b.size[2]:g})")
+    if _valid(c["hfov"]) and not 0.0 < c["hfov"] < 180.0:
+        errors.add(f"{where}.hfov", f"{c['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
+    if _valid(c["zoom_range"]):
+        lo, hi = c["zoom_range"]
+        if not 1.0 <= lo <= hi:
+            errors.add(f"{where}.zoom_range", f"{[lo, hi]} is not an interval within [1, inf); give [min, max] with 1 <= min <= max")
+        elif hi > defaults.MAX_ZOOM:
+            errors.add(f"{where}.zoom_range", f"the maximum zoom {hi:g} is above {defaults.MAX_ZOOM:g}; give the lens's optical zoom range")
+        elif _valid(c["zoom"]) and not lo <= c["zoom"] <= hi:
+            errors.add(f"{where}.zoom", f"{c['zoom']:g} is outside zoom_range [{lo:g}, {hi:g}]; use a zoom within it")
+    if _valid(c["tilt_range"]):
+        tlo, thi = c["tilt_range"]
+        if not -90.0 <= tlo <= thi <= 90.0:
+            errors.add(f"{where}.tilt_range", f"{[tlo, thi]} is not an interval within [-90, 90]; give [min, max] degrees")
+        elif _valid(c["tilt"]) and not tlo <= c["tilt"] <= thi:
+            errors.add(f"{where}.tilt", f"{c['tilt']:g} is outside tilt_range [{tlo:g}, {thi:g}]; use a tilt within it (90 = straight down)")
+    pano = _referenced_file(c["panorama"], f"{where}.panorama", "panorama", path, errors)
+    if len(errors.found) > before or not all(_valid(v) for v in c.values()):
+        return None
     return PTZCamera(
         name=c["name"], position=c["position"], pan=math.radians(c["pan"]), tilt=math.radians(c["tilt"]),
         zoom=c["zoom"], hfov=math.radians(c["hfov"]), resolution=c["resolution"],
-        zoom_range=(lo, hi), tilt_range=(math.radians(tlo), math.radians(thi)),
-        panorama=pano, pano_yaw_offset=math.radians(c["pano_yaw_offset"]),
+        zoom_range=c["zoom_range"], tilt_range=(math.radians(c["tilt_range"][0]), math.radians(c["tilt_range"][1])),
+        panorama=None if pano is None else str(pano), pano_yaw_offset=math.radians(c["pano_yaw_offset"]),
     )
 
 
@@ -493,10 +685,14 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
     return doc
 
 
-def write_scene(scene: Scene, path: str | Path) -> Path:
-    """Write a scene file atomically; TOML unless the suffix is ``.json``."""
+def write_scene(scene: Scene, path: str | Path, folder: str | Path | None = None) -> Path:
+    """Write a scene file atomically; TOML unless the suffix is ``.json``.
+
+    Its file paths are relative to ``folder``, the folder the file will be
+    read from (default ``path``'s own; a staged output set gives the final one).
+    """
     path = Path(path)
-    doc = scene_to_dict(scene, relative_to=path.resolve().parent)
+    doc = scene_to_dict(scene, relative_to=Path(folder if folder is not None else path.parent).resolve())
     if path.suffix.lower() == ".json":
         text = json.dumps(doc, indent=2) + "\n"
     else:

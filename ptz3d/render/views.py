@@ -19,9 +19,13 @@ if TYPE_CHECKING:
 Backend = Literal["egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
 
-GROUND_COLOUR = (150, 150, 140, 255)
-BUILDING_COLOUR = (170, 120, 95, 255)
+# Class colours (RGBA) of a mesh without colours of its own, and of the flat ground and box buildings.
+GROUND_COLOUR = (150, 150, 140, 255)   # grey: the terrain
+WALL_COLOUR = (228, 200, 152, 255)     # warm beige: building faces that face sideways
+ROOF_COLOUR = (140, 66, 46, 255)       # red-brown: building faces that face up
 SKY_COLOUR = (200, 220, 240)
+# A building face whose unit normal has an up component above this is a roof (slopes under about 45 degrees).
+ROOF_NORMAL_Z = 0.7
 
 
 class View(NamedTuple):
@@ -63,6 +67,65 @@ def _import_pyrender(backend: Backend):
 # Labels of the segmentation image (uint8): 0 is nothing (sky).
 LABELS = {"ground": 1, "building": 2, "pedestrian": 3}
 PEDESTRIAN_COLOUR = (40, 90, 200, 255)
+# RGB of each label in a colourised segmentation image (:func:`label_colours`): the class colours.
+LABEL_PALETTE = np.array([SKY_COLOUR, GROUND_COLOUR[:3], WALL_COLOUR[:3], PEDESTRIAN_COLOUR[:3]], dtype=np.uint8)
+
+
+def label_colours(labels: np.ndarray) -> np.ndarray:
+    """``(h, w, 3)`` uint8: a segmentation image ``(h, w)`` of :data:`LABELS` in :data:`LABEL_PALETTE` colours.
+
+    Sky (0) is the sky colour, ground grey, building beige, pedestrian blue;
+    a value beyond the palette is black.
+    """
+    labels = np.asarray(labels)
+    out = np.zeros((*labels.shape, 3), dtype=np.uint8)
+    known = labels < len(LABEL_PALETTE)
+    out[known] = LABEL_PALETTE[labels[known]]
+    return out
+
+
+def has_own_colours(mesh: trimesh.Trimesh) -> bool:
+    """True when a mesh carries colours: vertex or face colours, or a texture, of more than one colour.
+
+    A mesh without visuals, with one flat colour, or with a one-colour
+    placeholder texture (a PLY with UVs and no image) is uncoloured and is drawn
+    in the class colours (:func:`class_coloured`).
+    """
+    visual = mesh.visual
+    if visual is None or visual.kind is None:
+        return False
+    try:
+        if visual.kind == "texture":
+            colours = visual.to_color().vertex_colors
+        else:
+            colours = visual.face_colors if visual.kind == "face" else visual.vertex_colors
+    except Exception:  # a texture trimesh cannot sample: draw it in class colours
+        return False
+    rgb = np.asarray(colours).reshape(-1, np.shape(colours)[-1])[:, :3]
+    return bool(len(rgb)) and bool((rgb != rgb[0]).any())
+
+
+def class_coloured(mesh: trimesh.Trimesh, building: np.ndarray) -> trimesh.Trimesh:
+    """A copy of ``mesh`` with class face colours: ground grey, walls beige, roofs red-brown.
+
+    building : (m,) bool
+        The faces that belong to a building (the rest are ground). A building
+        face is a roof when its normal's up component exceeds
+        :data:`ROOF_NORMAL_Z`, else a wall.
+    """
+    roof = building & (mesh.face_normals[:, 2] > ROOF_NORMAL_Z)
+    colours = np.where(building[:, None], np.where(roof[:, None], ROOF_COLOUR, WALL_COLOUR), GROUND_COLOUR)
+    m = mesh.copy()
+    m.visual = trimesh.visual.ColorVisuals(m, face_colors=colours.astype(np.uint8))
+    return m
+
+
+def _face_subset(mesh: trimesh.Trimesh, faces: np.ndarray) -> trimesh.Trimesh:
+    """The faces ``faces`` of a mesh, with their own face colours (trimesh's submesh would average them per vertex)."""
+    part = mesh.submesh([faces], append=True)
+    if mesh.visual.kind == "face":
+        part.visual = trimesh.visual.ColorVisuals(part, face_colors=mesh.visual.face_colors[faces])
+    return part
 
 
 def _coloured(m: trimesh.Trimesh, colour) -> trimesh.Trimesh:
@@ -134,7 +197,7 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None"
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
     if mesh is not None:
         if not scene.has_terrain:
-            parts["building"].append(_coloured(mesh, BUILDING_COLOUR))
+            tall = np.ones(len(mesh.faces), dtype=bool)  # box buildings on the flat ground
         else:
             if grid is None:
                 from ptz3d.grid import make_grid
@@ -142,10 +205,13 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None"
                 grid = make_grid(scene, mesh)
             centroids = mesh.triangles_center
             tall = centroids[:, 2] > grid.ground_height(centroids[:, :2]) + defaults.OBSTACLE_HEIGHT
-            coloured = _coloured(mesh, BUILDING_COLOUR)
-            for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
-                if len(faces):
-                    parts[label].append(coloured.submesh([faces], append=True))
+        # A mesh keeps its own colours or texture; an uncoloured one gets the class colours.
+        coloured = mesh.copy() if has_own_colours(mesh) else class_coloured(mesh, tall)
+        for label, faces in (("building", np.flatnonzero(tall)), ("ground", np.flatnonzero(~tall))):
+            if len(faces) == len(mesh.faces):
+                parts[label].append(coloured)
+            elif len(faces):
+                parts[label].append(_face_subset(coloured, faces))
     if not scene.has_terrain:
         sx, sy = scene.size
         ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])

@@ -82,10 +82,10 @@ from typing import TYPE_CHECKING, Literal, NamedTuple, Sequence
 
 import numpy as np
 
-from ptz3d import defaults
 from ptz3d.alul import UnmonitoredTime, uncovered_regions
 from ptz3d.camera import PTZCamera
 from ptz3d.coverage import covered_by_camera
+from ptz3d.budget import human, memory_budget
 from ptz3d.errors import BudgetError
 
 if TYPE_CHECKING:
@@ -173,10 +173,10 @@ def pan_masks(problem: Problem, cameras: Sequence[PTZCamera], roi: np.ndarray | 
         raise ValueError("roi holds no ground cell")
     roi_cells = grid.index[roi]
     need = len(cameras) * n_pans * len(roi_cells)
-    if need > defaults.MEMORY_BUDGET_BYTES:
+    if need > memory_budget():
         raise BudgetError(f"pan masks: {len(cameras)} cameras x {n_pans} pans x {len(roi_cells)} ROI cells need "
-                          f"{need / 2**30:.1f} GiB, over the {defaults.MEMORY_BUDGET_BYTES / 2**30:.0f} GiB budget; "
-                          f"use fewer cameras, a larger pan step, a smaller ROI or a coarser interval")
+                          f"{need / 2**30:.1f} GiB, over the {human(memory_budget())} budget; "
+                          f"use fewer cameras, a larger pan step, a smaller ROI or a coarser interval, or raise --max-memory")
     lookup = np.full(grid.n_samples, -1, dtype=np.int64)
     lookup[roi_cells] = np.arange(len(roi_cells))
     pans = 2.0 * np.pi * np.arange(n_pans) / n_pans

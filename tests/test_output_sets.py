@@ -1,0 +1,164 @@
+"""Complete output sets, the umask's file mode, errors that name the user's path, output formats by suffix."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ptz3d.cli import main
+from ptz3d.errors import Interrupted
+from ptz3d.files import atomic
+from ptz3d.files.atomic import atomic_path, atomic_write_text
+from ptz3d.files.output_set import clear_stop, output_set, request_stop
+
+ASSET = Path(__file__).resolve().parents[1] / "assets" / "sample_plaza.toml"
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` (hidden ones too), by relative path, with its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def hidden(folder: Path) -> list[str]:
+    return [p.name for p in folder.iterdir() if p.name.startswith(".")]
+
+
+@pytest.fixture
+def umask_027():
+    """Run with umask 027 (group read, others nothing), the cached umask read again; restored after."""
+    old = os.umask(0o027)
+    atomic.umask.cache_clear()
+    yield
+    os.umask(old)
+    atomic.umask.cache_clear()
+
+
+def earlier_set(out: Path) -> dict[str, bytes]:
+    out.mkdir()
+    (out / "result.json").write_text('{"old": true}\n')
+    (out / "map.png").write_bytes(b"old map")
+    (out / "notes.txt").write_text("the user's own file\n")
+    return snapshot(out)
+
+
+def test_set_appears_whole_and_leaves_other_files(tmp_path):
+    out = tmp_path / "OUT"
+    before = earlier_set(out)
+    with output_set(out) as stage:
+        atomic_write_text(stage / "result.json", "new\n")
+        atomic_write_text(stage / "sub" / "a.md", "a\n")
+        visible = {k: v for k, v in snapshot(out).items() if not k.startswith(".ptz3d-staging-")}
+        assert visible == before  # nothing new visible until the block ends
+    after = snapshot(out)
+    assert after["result.json"] == b"new\n" and after["sub/a.md"] == b"a\n"
+    assert after["map.png"] == b"old map" and after["notes.txt"] == before["notes.txt"]
+    assert hidden(out) == [] and hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("failure", [RuntimeError("boom"), Interrupted(15)])
+def test_failure_keeps_the_earlier_set_byte_for_byte(tmp_path, failure):
+    out = tmp_path / "OUT"
+    before = earlier_set(out)
+    with pytest.raises(type(failure)):
+        with output_set(out) as stage:
+            atomic_write_text(stage / "result.json", "new\n")
+            (stage / "half.png").write_bytes(b"")  # a file cut short
+            raise failure
+    assert snapshot(out) == before
+    assert hidden(out) == [] and hidden(tmp_path) == []
+
+
+def test_failure_into_a_new_folder_leaves_nothing(tmp_path):
+    out = tmp_path / "a" / "b" / "OUT"
+    with pytest.raises(RuntimeError):
+        with output_set(out) as stage:
+            atomic_write_text(stage / "x.json", "{}\n")
+            raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []  # the folders this run created went too
+
+
+def test_a_stop_request_refuses_the_commit(tmp_path):
+    out = tmp_path / "OUT"
+    before = earlier_set(out)
+    request_stop(2)  # a signal whose exception some library swallowed
+    try:
+        with pytest.raises(Interrupted):
+            with output_set(out) as stage:
+                atomic_write_text(stage / "result.json", "new\n")
+    finally:
+        clear_stop()
+    assert snapshot(out) == before and hidden(out) == []
+
+
+def test_a_folder_in_the_way_moves_nothing_and_names_the_users_path(tmp_path):
+    out = tmp_path / "OUT"
+    (out / "map.png").mkdir(parents=True)
+    with pytest.raises(IsADirectoryError) as err:
+        with output_set(out) as stage:
+            atomic_write_text(stage / "result.json", "new\n")
+            atomic_write_text(stage / "map.png", "new\n")
+    assert err.value.filename == str(out / "map.png")
+    assert sorted(p.name for p in out.iterdir()) == ["map.png"]  # result.json was not moved in either
+
+
+def test_files_and_folders_get_the_umask_mode(tmp_path, umask_027):
+    with atomic_path(tmp_path / "one.txt") as tmp:
+        tmp.write_text("x")
+    assert (tmp_path / "one.txt").stat().st_mode & 0o777 == 0o640  # 0o666 & ~0o027, not mkstemp's 0o600
+    with output_set(tmp_path / "OUT") as stage:
+        atomic_write_text(stage / "sub" / "a.txt", "a")
+    assert (tmp_path / "OUT").stat().st_mode & 0o777 == 0o750
+    assert (tmp_path / "OUT" / "sub").stat().st_mode & 0o777 == 0o750  # not mkdtemp's 0o700
+    assert (tmp_path / "OUT" / "sub" / "a.txt").stat().st_mode & 0o777 == 0o640
+
+
+def test_atomic_error_names_the_users_path_not_the_temp_name(tmp_path):
+    (tmp_path / "v.png").mkdir()
+    with pytest.raises(IsADirectoryError) as err:
+        atomic_write_text(tmp_path / "v.png", "x")
+    assert str(tmp_path / "v.png") in (err.value.filename, err.value.filename2)
+    assert ".v.png." not in str(err.value)
+    assert hidden(tmp_path) == []
+
+
+def test_solve_writes_a_whole_set_with_the_umask_mode(tmp_path, capsys, umask_027):
+    out = tmp_path / "OUT"
+    before = earlier_set(out)
+    assert main(["solve", str(ASSET), "--method", "initial", "-o", str(out)]) == 0
+    after = snapshot(out)
+    assert set(after) == {"result.json", "scene.toml", "map.png", "notes.txt"}
+    assert after["notes.txt"] == before["notes.txt"] and json.loads(after["result.json"])["method"] == "initial"
+    assert {(out / n).stat().st_mode & 0o777 for n in ("result.json", "scene.toml", "map.png")} == {0o640}
+    assert hidden(out) == [] and hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".jpg", b"\xff\xd8\xff"), (".tif", b"II*\x00")])
+def test_pano_extract_writes_the_format_its_suffix_names(tmp_path, capsys, suffix, magic):
+    from PIL import Image
+
+    pano = tmp_path / "pano.png"
+    rng = np.random.default_rng(0)
+    Image.fromarray(rng.integers(0, 255, (32, 64, 3), dtype=np.uint8)).save(pano)
+    out = tmp_path / f"v{suffix}"
+    assert main(["pano", "extract", str(pano), "--pan", "0", "--tilt", "0", "--size", "16x12", "-o", str(out)]) == 0
+    assert out.read_bytes()[:len(magic)] == magic
+    with Image.open(out) as im:
+        assert im.size == (16, 12)
+
+
+@pytest.mark.parametrize("argv", [
+    ["plot", str(ASSET), "-o", "map.xyz"],
+    ["pano", "extract", "nope.png", "--pan", "0", "--tilt", "0", "-o", "v.gif"],
+    ["pano", "stitch", "a.png", "--poses", "p.json", "-o", "pano.jpg"],  # no alpha in JPEG
+    ["scene", "generate", "--kind", "empty", "--seed", "0", "-o", "scene.yaml"],
+])
+def test_an_unknown_output_suffix_is_one_line_before_any_work(tmp_path, capsys, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ptz3d: error: ") and "give a file ending in" in err[0]
+    assert list(tmp_path.iterdir()) == []

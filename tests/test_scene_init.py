@@ -1,0 +1,171 @@
+"""``ptz3d scene init MESH``: a commented draft scene whose guesses are checked against meshes built by hand."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from ptz3d import defaults
+from ptz3d.budget import memory_budget
+from ptz3d.cli import main
+from ptz3d.draft import guess_units, guess_up
+from ptz3d.files.scene_file import read_scene
+from ptz3d.mesh import Y_UP_TO_Z_UP
+from ptz3d.site import estimate_bytes
+
+# The hand-built town: a 60 m x 40 m ground plane at z = 5 with its min corner at
+# (1000, 2000), and one 10 m x 10 m x 12 m block whose min corner is at (1020, 2010).
+TOWN_MIN = (1000.0, 2000.0, 5.0)
+TOWN_SIZE = (60.0, 40.0)
+BLOCK = ((1020.0, 2010.0), (10.0, 10.0, 12.0))
+
+
+def town(size=TOWN_SIZE, block=True) -> trimesh.Trimesh:
+    x0, y0, z0 = TOWN_MIN
+    sx, sy = size
+    ground = trimesh.Trimesh([[x0, y0, z0], [x0 + sx, y0, z0], [x0 + sx, y0 + sy, z0], [x0, y0 + sy, z0]],
+                             [[0, 1, 2], [0, 2, 3]])
+    parts = [ground]
+    if block:
+        (bx, by), (lx, ly, lz) = BLOCK
+        parts.append(trimesh.creation.box((lx, ly, lz), trimesh.transformations.translation_matrix(
+            (bx + lx / 2, by + ly / 2, z0 + lz / 2))))
+    return trimesh.util.concatenate(parts)
+
+
+def run(capsys, *argv) -> tuple[int, str, str]:
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_one_line_error(rc: int, err: str, *words: str) -> None:
+    assert rc == 2
+    assert err.startswith("ptz3d: error:") and err.count("\n") == 1, err
+    for w in words:
+        assert w in err, err
+
+
+def test_a_metre_z_up_town_gets_its_min_corner_as_origin_and_passes_scene_check(tmp_path, capsys):
+    town().export(tmp_path / "town.ply")
+    rc, out, err = run(capsys, "scene", "init", tmp_path / "town.ply", "-o", tmp_path / "town.toml")
+    assert rc == 0, err
+    text = (tmp_path / "town.toml").read_text()
+    assert "# GUESS" in text  # the guesses are said in comments
+    doc = tomllib.loads(text)
+    head = doc["scene"]
+    assert head["mesh"] == "town.ply"  # relative to the scene file
+    assert head["up"] == "z" and head["units"] == 1.0
+    assert head["origin"] == pytest.approx(TOWN_MIN, abs=0.01)
+    assert head["size"] == pytest.approx(TOWN_SIZE, abs=0.01)
+    # 60 m x 40 m fits the finest draft step, 0.5 m: 120 x 80 cells.
+    assert head["interval"] == 0.5
+    rc, out, err = run(capsys, "scene", "check", tmp_path / "town.toml")
+    assert rc == 0 and "valid scene" in out, err
+    # Mounts: on poles 6 m above the flat ground (z = 5 in the file is scene z = 0), outside the block,
+    # at least POLE_CLEARANCE from it and from the ROI border.
+    cams = doc["cameras"]
+    assert 1 <= len(cams) <= defaults.DRAFT_MAX_CAMERAS
+    (bx, by), (lx, ly, _) = BLOCK
+    bx, by = bx - TOWN_MIN[0], by - TOWN_MIN[1]
+    for c in cams:
+        x, y, z = c["position"]
+        assert z == pytest.approx(defaults.POLE_HEIGHT, abs=0.02)
+        dx, dy = max(bx - x, 0.0, x - (bx + lx)), max(by - y, 0.0, y - (by + ly))
+        assert np.hypot(dx, dy) >= defaults.POLE_CLEARANCE - 0.5  # half a cell of slack: cells, not points
+        assert min(x, y, TOWN_SIZE[0] - x, TOWN_SIZE[1] - y) >= defaults.POLE_CLEARANCE - 0.5
+    positions = np.array([c["position"][:2] for c in cams])
+    if len(positions) > 1:  # spread apart, not stacked
+        d = np.linalg.norm(positions[:, None] - positions[None], axis=-1)
+        assert d[np.triu_indices(len(d), 1)].min() > 5.0
+
+
+def test_a_centimetre_y_up_mesh_is_guessed_as_such(tmp_path, capsys):
+    mesh = town()
+    mesh.apply_transform(np.linalg.inv(Y_UP_TO_Z_UP))  # z-up metres to y-up, as glTF is
+    mesh.apply_scale(100.0)  # centimetres: 6000 x 4000 units
+    mesh.export(tmp_path / "cm.glb")
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "cm.glb")
+    assert rc == 0, err
+    text = (tmp_path / "cm.toml").read_text()  # the default -o: beside the mesh
+    head = tomllib.loads(text)["scene"]
+    assert head["up"] == "y" and head["units"] == 0.01
+    assert "centimetres" in text
+    assert head["size"] == pytest.approx(TOWN_SIZE, abs=0.02)
+    scene = read_scene(tmp_path / "cm.toml")  # the checked scene file
+    assert scene.units == 0.01 and scene.up == "y"
+    rc, _, err = run(capsys, "scene", "check", tmp_path / "cm.toml")
+    assert rc == 0, err
+
+
+def test_a_large_mesh_gets_an_interval_whose_samples_fit_the_draft_target_and_the_budget(tmp_path, capsys):
+    # 3000 m x 2000 m: 5 m gives 600 x 400 = 240,000 cells (over 200,000); 10 m gives 60,000.
+    town(size=(3000.0, 2000.0), block=False).export(tmp_path / "big.ply")
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "big.ply", "--cameras", "2")
+    assert rc == 0, err
+    scene = read_scene(tmp_path / "big.toml")
+    assert scene.interval == 10.0
+    cells = int(scene.size[0] // scene.interval) * int(scene.size[1] // scene.interval)
+    assert cells == 300 * 200 and cells <= defaults.DRAFT_MAX_SAMPLES
+    assert estimate_bytes(scene, 2) <= memory_budget()
+    assert len(scene.cameras) == 2
+
+
+def test_an_existing_file_is_kept_unless_forced(tmp_path, capsys):
+    town().export(tmp_path / "town.ply")
+    (tmp_path / "town.toml").write_text("mine\n")
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "town.ply")
+    assert_one_line_error(rc, err, "town.toml", "exists", "--force")
+    assert (tmp_path / "town.toml").read_text() == "mine\n"
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "town.ply", "--force")
+    assert rc == 0, err
+    assert (tmp_path / "town.toml").read_text().startswith("# Draft scene")
+
+
+def test_a_mesh_outside_the_output_folder_is_refused(tmp_path, capsys):
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "scenes").mkdir()
+    town().export(tmp_path / "meshes" / "town.ply")
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "meshes" / "town.ply", "-o", tmp_path / "scenes" / "s.toml")
+    assert_one_line_error(rc, err, "town.ply", "outside the folder", "s.toml")
+    assert not (tmp_path / "scenes" / "s.toml").exists()
+
+
+def test_a_missing_mesh_says_no_such_file(tmp_path, capsys):
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "nothing.glb")
+    assert_one_line_error(rc, err, "nothing.glb", "no such file")
+
+
+def test_a_file_that_is_not_a_mesh_is_one_line(tmp_path, capsys):
+    (tmp_path / "junk.ply").write_bytes(b"ply\nthis is not a mesh\x00\xff")
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "junk.ply")
+    assert_one_line_error(rc, err, "junk.ply")
+    assert not (tmp_path / "junk.toml").exists()
+
+
+def test_guess_up_and_units_on_hand_made_cases():
+    # A flat 10 x 10 plate facing +z, and the same plate facing +y: all its area faces one axis.
+    plate = trimesh.Trimesh([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], [[0, 1, 2], [0, 2, 3]])
+    assert guess_up(np.asarray(plate.vertices), np.asarray(plate.faces))[0] == "z"
+    turned = plate.vertices[:, [0, 2, 1]]
+    assert guess_up(np.asarray(turned), np.asarray(plate.faces))[0] == "y"
+    assert guess_units(854.0)[0] == 1.0
+    assert guess_units(85_400.0)[0] == 0.01  # 854 m in centimetres
+    assert guess_units(5_000_000.0)[0] == 0.001  # 5 km in millimetres (50 km as centimetres)
+
+
+@pytest.mark.slow
+def test_the_bundled_intersection_drafts_a_scene_that_checks(tmp_path, capsys):
+    assets = Path(__file__).resolve().parents[1] / "assets"
+    (tmp_path / "intersection.glb").write_bytes((assets / "intersection.glb").read_bytes())
+    rc, _, err = run(capsys, "scene", "init", tmp_path / "intersection.glb")
+    assert rc == 0, err
+    scene = read_scene(tmp_path / "intersection.toml")
+    assert scene.up == "y" and scene.size == pytest.approx((70.0, 70.0), abs=0.01) and scene.cameras
+    rc, _, err = run(capsys, "scene", "check", tmp_path / "intersection.toml")
+    assert rc == 0, err

@@ -1,0 +1,64 @@
+"""SIGINT and SIGTERM: one line, exit code 130 or 143, the earlier output set intact, no temporary files.
+
+Real subprocesses, as a user's shell or a job scheduler sends the signals:
+one during start-up (numpy, trimesh and open3d still importing) and one
+during the solve, each into a folder that holds an earlier complete run.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ASSET = Path(__file__).resolve().parents[1] / "assets" / "sample_plaza.toml"
+# Far more iterations than run before the signal: the run is always cut mid-way.
+ENDLESS = ["--method", "pq-vpf", "--iterations", "1000000"]
+
+
+def ptz3d(*argv: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "ptz3d.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def earlier_run(tmp_path_factory) -> Path:
+    """A folder holding a complete, quick solve (the set an interrupted run must leave alone)."""
+    out = tmp_path_factory.mktemp("runs") / "OUT"
+    proc = ptz3d("solve", str(ASSET), "--method", "initial", "-o", str(out))
+    assert proc.wait(timeout=120) == 0, proc.stderr.read()
+    assert {p.name for p in out.iterdir()} == {"result.json", "scene.toml", "map.png"}
+    return out
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("delay", [0.1, 4.0], ids=["start-up", "solving"])
+def test_signal_leaves_the_earlier_set_and_one_line(earlier_run, sig, code, delay):
+    before = snapshot(earlier_run)
+    proc = ptz3d("solve", str(ASSET), *ENDLESS, "-o", str(earlier_run))
+    time.sleep(delay)
+    assert proc.poll() is None, "the run ended before the signal"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code
+    assert err.strip().splitlines() == ["ptz3d: interrupted; nothing written"]
+    assert snapshot(earlier_run) == before  # byte for byte, no new file, no hidden temp file
+    assert [p.name for p in earlier_run.parent.iterdir()] == ["OUT"]
+
+
+def test_signal_into_a_new_folder_creates_nothing(tmp_path):
+    out = tmp_path / "new" / "OUT"
+    proc = ptz3d("solve", str(ASSET), *ENDLESS, "-o", str(out))
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and err.strip() == "ptz3d: interrupted; nothing written"
+    assert list(tmp_path.iterdir()) == []
