@@ -63,11 +63,12 @@ VISIBILITY_CACHE_BYTES = 512 << 20  # line-of-sight cache of a site, all camera 
 BYTES_PER_CELL = 160               # bytes a job holds per grid cell (grid arrays, quality maps, heightmap rays, potentials)
 BYTES_PER_WINDOW_CELL = 200        # bytes per cell of the largest camera footprint window (its points, projections, masks)
 BYTES_PER_FACE = 200               # bytes a site holds per mesh triangle (trimesh + Embree)
-# Cameras: each is a scene-file table, a PTZCamera and its footprint arrays; an evaluation costs each one
-# SECONDS_PER_CAMERA. 20,000 cameras are 20 times the 1 km^2 scale benchmark and about a minute per evaluation.
+# Cameras: each is a scene-file table, a PTZCamera and its footprint arrays (9 KiB measured at 5,000 cameras);
+# an evaluation costs each about SECONDS_PER_CAMERA (0.2-0.4 ms measured). 50,000 cameras are 50 times the
+# 1 km^2 scale benchmark, about 25 s per evaluation and 20 minutes for a 50-iteration solve.
 BYTES_PER_CAMERA = 16 << 10        # bytes per camera
-SECONDS_PER_CAMERA = 3e-3          # seconds per camera per evaluation (measured on a 1 km^2 city, 2 cores)
-MAX_CAMERAS = 20_000               # cameras in one scene
+SECONDS_PER_CAMERA = 5e-4          # seconds per camera per evaluation (2 cores)
+MAX_CAMERAS = 50_000               # cameras in one scene
 # Rays: the first evaluation casts each camera's cells within its range R(L) at the current zoom.
 RAYS_PER_SECOND = 5e6              # Open3D line-of-sight rays per second on 2 cores
 MAX_RAYS = 1_000_000_000           # rays of one evaluation (over 3 minutes of casting)
@@ -78,9 +79,9 @@ DEPTH_BYTES_PER_PIXEL = 8          # bytes: float32 depth, and its copy as writt
 SEGMENTATION_BYTES_PER_PIXEL = 8   # bytes: label image and its colours
 FRAMEBUFFER_BYTES_PER_PIXEL = 32   # bytes: RGBA8 + depth renderbuffers, pyrender's read-back colour and float depth
 CUBE_FACE_OVERSIZE = 1.1           # a panorama's cube faces are about width / pi * this pixels a side
-PANORAMA_BYTES_PER_PIXEL = 48      # bytes per rendered panorama pixel: six faces, their float blend, the PNG
+PANORAMA_BYTES_PER_PIXEL = 32      # bytes per rendered panorama pixel: six faces, their float blend, the PNG (20 measured)
 PANORAMA_INPUT_BYTES_PER_PIXEL = 8  # bytes per pixel of a read panorama: decoded RGB and its gathering layout
-EXTRACT_BYTES_PER_PIXEL = 16       # bytes per extracted pixel: float32 map_x, map_y, the view, its PNG
+EXTRACT_BYTES_PER_PIXEL = 20       # bytes per extracted pixel: float32 map_x, map_y, the view, its PNG (14 measured)
 # Tracking: steps are held as records until written to steps.jsonl, frames until animation.gif is written.
 MAX_TRACK_STEPS = 1_000_000        # steps of one run (about a day at dt = 0.1 s)
 TRACK_STEP_BYTES = 2 << 10         # bytes per step: its record and the history of every camera's pose

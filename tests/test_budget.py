@@ -84,9 +84,8 @@ def test_the_option_and_the_environment_set_the_budget(tmp_path, capsys, monkeyp
     need = budget.site_bytes((20.0, 20.0), 1.0, cameras=1)
     assert defaults.BASE_BYTES < need < defaults.BASE_BYTES + (1 << 20)
     monkeypatch.setenv(budget.ENV_VAR, "64M")
-    line = refused(capsys, ["evaluate", path], "scene.interval", "needs about", "over the 64 MiB budget",
-                   "raise --max-memory")
-    assert "386 MiB" in line or "385 MiB" in line
+    refused(capsys, ["evaluate", path], "scene.interval", f"needs about {need >> 20} MiB", "over the 64 MiB budget",
+            f"raise --max-memory to at least {-(-need // 2**20)}M")
     monkeypatch.setenv(budget.ENV_VAR, "1G")
     assert main(["evaluate", path]) == 0
     monkeypatch.setenv(budget.ENV_VAR, "64M")
@@ -133,7 +132,8 @@ def test_bench_and_experiment_refuse_a_fine_interval(tmp_path, capsys):
 
 # --- cameras and rays ----------------------------------------------------------------
 
-def test_too_many_cameras_are_refused_while_reading(tmp_path, capsys):
+def test_too_many_cameras_are_refused_while_reading(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(defaults, "MAX_CAMERAS", 50)  # the rule, not the 50,000 tables of the real limit
     n = defaults.MAX_CAMERAS + 1
     path = tmp_path / "many.toml"
     path.write_text('version = 1\n[scene]\nsize = [100.0, 100.0]\ninterval = 1.0\n'
@@ -178,8 +178,9 @@ def test_a_huge_extraction_is_refused_before_decoding(tmp_path, capsys):
 
     pano = tmp_path / "pano.png"
     Image.fromarray(np.zeros((32, 64, 3), np.uint8)).save(pano)
-    for size in ("30000x20000", "100000x100000"):
-        refused(capsys, ["pano", "extract", str(pano), "--pan", "0", "--tilt", "0", "--size", size,
+    # 30000 x 20000 px x EXTRACT_BYTES_PER_PIXEL (20) = 11 GiB: over 4 GiB; 1e10 px: over the default too.
+    for size, options in (("30000x20000", ["--max-memory", "4G"]), ("100000x100000", [])):
+        refused(capsys, [*options, "pano", "extract", str(pano), "--pan", "0", "--tilt", "0", "--size", size,
                          "-o", str(tmp_path / "v.png")], "--size: 1 view(s) of up to", "give at most about")
     assert not (tmp_path / "v.png").exists()
 
@@ -219,7 +220,7 @@ def test_animation_frames_over_the_budget_are_refused(tmp_path, capsys):
                    "100,001 steps", "100,001 animation frames", "use --every", "or raise --max-memory")
     every = int(line.split("use --every ")[1].split(" ")[0])
     frames = -(-100_001 // every)
-    assert budget.track_bytes(100_001, 1, 1, frames) + budget.site_bytes((20.0, 20.0), 1.0) <= budget.memory_budget()
+    assert budget.track_bytes(100_001, 1, 1, frames) + budget.site_bytes((20.0, 20.0), 1.0, cameras=1) <= budget.memory_budget()
 
 
 def test_a_bounded_track_fits():

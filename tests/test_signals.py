@@ -39,12 +39,35 @@ def earlier_run(tmp_path_factory) -> Path:
     return out
 
 
+def wait_for_handlers(proc: subprocess.Popen, timeout: float = 30.0) -> None:
+    """Return as soon as ``proc`` catches SIGTERM: ptz3d.cli.main's first act, before numpy is imported.
+
+    Before that the interpreter itself is starting (its ``site`` import), which
+    no Python code can guard; Linux shows the caught signals in /proc.
+    """
+    status = Path(f"/proc/{proc.pid}/status")
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        caught = next((int(line.split()[1], 16) for line in status.read_text().splitlines()
+                       if line.startswith("SigCgt:")), 0)
+        if caught >> (signal.SIGTERM - 1) & 1:
+            return
+        time.sleep(0.001)
+    raise AssertionError("ptz3d never installed its signal handlers")
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-@pytest.mark.parametrize("delay", [0.1, 4.0], ids=["start-up", "solving"])
-def test_signal_leaves_the_earlier_set_and_one_line(earlier_run, sig, code, delay):
+@pytest.mark.parametrize("when", ["start-up", "solving"])
+def test_signal_leaves_the_earlier_set_and_one_line(earlier_run, sig, code, when):
     before = snapshot(earlier_run)
     proc = ptz3d("solve", str(ASSET), *ENDLESS, "-o", str(earlier_run))
-    time.sleep(delay)
+    if when == "start-up":
+        if not Path("/proc/self/status").exists():
+            proc.kill()
+            pytest.skip("needs /proc to see when the handlers are in place")
+        wait_for_handlers(proc)  # numpy, trimesh and open3d are still to be imported
+    else:
+        time.sleep(4.0)
     assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)

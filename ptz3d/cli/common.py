@@ -219,7 +219,10 @@ def non_negative_int(text: str) -> int:
 
 def positive_int(text: str) -> int:
     """An argparse type: a whole number, 1 or more (repeats, workers, frame intervals)."""
-    v = non_negative_int(text)
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"{text!r} is below 1; give 1 or more")
     return v

@@ -73,7 +73,8 @@ def _output_sets():
 def handlers() -> Iterator[Stops]:
     """Within the block, SIGINT and SIGTERM are caught as the module header says; yields the :class:`Stops`.
 
-    The previous handlers come back afterwards, and the output-set stop is
+    A signal ignored when the block starts stays ignored. The previous
+    handlers come back afterwards, and the output-set stop is
     cleared (a later command in the same process, as in tests, may write).
     Outside the main thread, where Python cannot set handlers, the signals
     keep their handlers and the :class:`Stops` records nothing.
@@ -82,7 +83,8 @@ def handlers() -> Iterator[Stops]:
     if threading.current_thread() is not threading.main_thread():
         yield stops
         return
-    saved = {sig: signal.signal(sig, stops.handle) for sig in SIGNALS}
+    # A signal ignored from the start (``nohup``, a shell's background job) stays ignored.
+    saved = {sig: signal.signal(sig, stops.handle) for sig in SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
     try:
         yield stops
     finally:

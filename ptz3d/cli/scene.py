@@ -124,7 +124,7 @@ def add_parser(sub) -> None:
     gen.set_defaults(func=cmd_scene_generate)
     ini = ssub.add_parser("init", help="write a commented draft scene file for a mesh (bounds, units, up axis, cameras)")
     ini.add_argument("mesh", help="mesh file (glb, gltf, obj, ply, stl, off)")
-    ini.add_argument("-o", "--output", help="scene file to write, in the mesh's folder or a folder above it "
+    ini.add_argument("-o", "--output", type=output_file(SCENE_SUFFIXES), help="scene file to write, in the mesh's folder or a folder above it "
                      "(default: the mesh's name with .toml, beside it)")
     ini.add_argument("--cameras", type=int, help=f"number of suggested cameras (default one per {defaults.POLE_AREA:g} m^2 "
                      f"of open ground, at most {defaults.DRAFT_MAX_CAMERAS})")
