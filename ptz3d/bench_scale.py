@@ -99,7 +99,7 @@ def _time_evaluate_command(code_root: Path | None, scene_file: Path) -> float:
 
 def compare_with_baseline(baseline: Path, size: float = 300.0, n_cameras: int = 180, seed: int = 0) -> dict[str, Any]:
     """``ptz3d evaluate`` of one city with this ptz3d and with the one at ``baseline``, in this run."""
-    from ptz3d.files.scene_file import write_scene
+    from ptz3d.files.scene_writer import write_scene
     from ptz3d.procedural import box_city
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -105,6 +105,10 @@ DRAFT_TILT_DEG = 30.0              # tilt of a suggested camera, degrees below t
 # many characters: far below every file system's 255, leaving room for suffixes
 # such as ".seg.color.png", and short enough to read in a table.
 MAX_NAME_LENGTH = 64
+# Largest scene file read, bytes: MAX_CAMERAS cameras, as write_scene writes
+# them, take 9.8 MiB; a file past this is refused before it is parsed (parsing
+# a 30 MiB TOML alone takes 15 s and a few GiB).
+MAX_SCENE_FILE_BYTES = 16 << 20
 # `ptz3d scene check` lists at most this many errors of one file; past it, the
 # rest are likely consequences of one mistake repeated (a units slip, a copy-paste).
 MAX_SCENE_ERRORS = 20

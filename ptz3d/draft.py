@@ -37,7 +37,8 @@ import numpy as np
 from ptz3d import __version__, defaults
 from ptz3d.budget import memory_budget
 from ptz3d.errors import MeshError, SceneError, UsageError
-from ptz3d.files.scene_file import scene_from_dict, toml_dumps
+from ptz3d.files.scene_file import scene_from_dict
+from ptz3d.files.scene_writer import toml_dumps
 from ptz3d.mesh import MESH_EXTENT, Y_UP_TO_Z_UP, load_mesh
 from ptz3d.scene import Scene
 from ptz3d.site import Site, estimate_bytes

@@ -32,6 +32,8 @@ from ptz3d.scene import Building
 MESH_EXTENT = (1.0, 50_000.0)
 # Farther than this from the scene origin, float32 raycasting loses centimetres: re-centre.
 MESH_FAR = 20_000.0
+# The formats a scene's mesh may have (what trimesh reads), as error messages list them.
+READABLE = "glb, gltf, obj, ply, stl, off"
 
 # y-up to z-up: x stays, y becomes z, z becomes -y (a +90 degree turn about x).
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
@@ -129,12 +131,12 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
             raise resolver.refused[0] from None
         if resolver.missing:
             raise MeshError(resolver.missing[0]) from None
-        raise MeshError(f"cannot read {path.name} ({type(err).__name__}: {err})") from None
+        raise MeshError(f"cannot read {path.name} ({type(err).__name__}: {err}); give a mesh trimesh reads ({READABLE})") from None
     if resolver.refused:
         raise resolver.refused[0]
     mesh = loaded if isinstance(loaded, trimesh.Trimesh) else trimesh.util.concatenate(list(getattr(loaded, "geometry", {}).values()))
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise MeshError(f"{path.name} holds no triangles")
+        raise MeshError(f"{path.name} holds no triangles; give a mesh of triangles ({READABLE})")
     bad = int((~np.isfinite(mesh.vertices).all(axis=1)).sum())
     if bad:
         raise MeshError(f"{path.name} has {bad} of {len(mesh.vertices)} vertices that are not finite numbers (NaN or inf); "

@@ -30,7 +30,7 @@ from scipy import ndimage
 
 from ptz3d.camera import PTZCamera
 from ptz3d.files.atomic import atomic_path
-from ptz3d.files.scene_file import write_scene
+from ptz3d.files.scene_writer import write_scene
 from ptz3d.mesh import Y_UP_TO_Z_UP
 from ptz3d.scene import Pedestrian, Scene
 

@@ -237,3 +237,14 @@ def test_estimates_are_exact_sums_of_the_documented_costs():
         300 * (defaults.COLOR_BYTES_PER_PIXEL + defaults.DEPTH_BYTES_PER_PIXEL) + 200 * defaults.FRAMEBUFFER_BYTES_PER_PIXEL)
     with pytest.raises(BudgetError):
         budget.check_extract([(1000, 1000)], "--size", budget=defaults.BASE_BYTES)
+
+
+def test_a_scene_file_over_the_size_limit_is_refused_before_it_is_parsed(tmp_path, capsys):
+    from ptz3d import defaults
+
+    big = tmp_path / "big.toml"
+    with open(big, "wb") as fh:  # sparse: no 16 MiB written, and not even TOML (the size is checked first)
+        fh.truncate(defaults.MAX_SCENE_FILE_BYTES + 1)
+    assert main(["evaluate", str(big)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{big}: the file is 16.0 MiB, over the 16 MiB" in err[0]

@@ -107,7 +107,7 @@ def test_the_overview_of_a_flat_roof_box_shows_a_red_brown_roof_on_grey_ground()
 @pytest.mark.slow
 def test_render_segmentation_writes_the_colourised_labels(tmp_path, capsys):
     from ptz3d.cli import main
-    from ptz3d.files.scene_file import write_scene
+    from ptz3d.files.scene_writer import write_scene
     from ptz3d.camera import PTZCamera
 
     cam = PTZCamera("C1", (20.0, 1.0, 6.0), resolution=(160, 120)).aimed_at(np.array([20.0, 9.0, 2.0]))

@@ -225,7 +225,7 @@ def test_cli_runs_and_prints_json(tmp_path, capsys):
     assert len(doc["runtime"]) == 2 * 4 and len(doc["alpha_sweep"]) == 25
     for path in doc["files"]:
         assert (tmp_path / "out" / path.rsplit("/", 1)[-1]).stat().st_size > 0
-    assert {p.rsplit("/", 1)[-1] for p in doc["files"]} == {p.name for p in out.iterdir()}
+    assert {p.rsplit("/", 1)[-1] for p in doc["files"]} == {p.name for p in out.iterdir() if not p.name.startswith(".ptz3d-set-")}
 
 
 def test_cli_method_that_cannot_be_imported_is_a_usage_error(tmp_path, monkeypatch):

@@ -9,7 +9,7 @@ import trimesh
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem
-from ptz3d.files.scene_file import write_scene
+from ptz3d.files.scene_writer import write_scene
 from ptz3d.mesh import heightmap, load_mesh
 from ptz3d.scene import Scene
 

@@ -19,7 +19,8 @@ import pytest
 
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.errors import SceneError
-from ptz3d.files.scene_file import read_scene, write_scene
+from ptz3d.files.scene_file import read_scene
+from ptz3d.files.scene_writer import write_scene
 from ptz3d.scene import Scene
 
 ASSET = Path(__file__).resolve().parents[1] / "assets" / "sample_plaza.toml"

@@ -48,7 +48,7 @@ def earlier_set(out: Path) -> dict[str, bytes]:
 def test_set_appears_whole_and_leaves_other_files(tmp_path):
     out = tmp_path / "OUT"
     before = earlier_set(out)
-    with output_set(out) as stage:
+    with output_set(out, "test") as stage:
         atomic_write_text(stage / "result.json", "new\n")
         atomic_write_text(stage / "sub" / "a.md", "a\n")
         visible = {k: v for k, v in snapshot(out).items() if not k.startswith(".ptz3d-staging-")}
@@ -56,7 +56,37 @@ def test_set_appears_whole_and_leaves_other_files(tmp_path):
     after = snapshot(out)
     assert after["result.json"] == b"new\n" and after["sub/a.md"] == b"a\n"
     assert after["map.png"] == b"old map" and after["notes.txt"] == before["notes.txt"]
-    assert hidden(out) == [] and hidden(tmp_path) == []
+    assert hidden(out) == [".ptz3d-set-test.txt"] and hidden(tmp_path) == []  # the manifest, no temp file
+    assert (out / ".ptz3d-set-test.txt").read_text() == "result.json\nsub/a.md\n"
+
+
+def test_a_new_set_removes_the_earlier_sets_files_it_does_not_write_again(tmp_path):
+    out = tmp_path / "OUT"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's own file\n")
+    with output_set(out, "render") as stage:
+        for name in ("C1.png", "C2.png"):
+            atomic_write_text(stage / name, "old\n")
+    with output_set(out, "views") as stage:  # another command's set in the same folder
+        atomic_write_text(stage / "V1.png", "other\n")
+    with output_set(out, "render") as stage:  # one camera fewer
+        atomic_write_text(stage / "C1.png", "new\n")
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["C1.png", "V1.png", "notes.txt"]
+    assert (out / "C1.png").read_text() == "new\n"
+
+
+def test_a_tampered_manifest_cannot_remove_files_outside_the_folder(tmp_path):
+    out = tmp_path / "OUT"
+    (out / "sub").mkdir(parents=True)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep\n")
+    (out / ".secret").write_text("keep\n")
+    lines = ["../victim.txt", str(victim), "sub/../../victim.txt", ".secret", "sub"]
+    (out / ".ptz3d-set-render.txt").write_text("\n".join(lines) + "\n")
+    with output_set(out, "render") as stage:
+        atomic_write_text(stage / "C1.png", "new\n")
+    assert victim.read_text() == "keep\n" and (out / ".secret").read_text() == "keep\n" and (out / "sub").is_dir()
+    assert (out / ".ptz3d-set-render.txt").read_text() == "C1.png\n"
 
 
 @pytest.mark.parametrize("failure", [RuntimeError("boom"), Interrupted(15)])
@@ -64,7 +94,7 @@ def test_failure_keeps_the_earlier_set_byte_for_byte(tmp_path, failure):
     out = tmp_path / "OUT"
     before = earlier_set(out)
     with pytest.raises(type(failure)):
-        with output_set(out) as stage:
+        with output_set(out, "test") as stage:
             atomic_write_text(stage / "result.json", "new\n")
             (stage / "half.png").write_bytes(b"")  # a file cut short
             raise failure
@@ -75,7 +105,7 @@ def test_failure_keeps_the_earlier_set_byte_for_byte(tmp_path, failure):
 def test_failure_into_a_new_folder_leaves_nothing(tmp_path):
     out = tmp_path / "a" / "b" / "OUT"
     with pytest.raises(RuntimeError):
-        with output_set(out) as stage:
+        with output_set(out, "test") as stage:
             atomic_write_text(stage / "x.json", "{}\n")
             raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []  # the folders this run created went too
@@ -87,7 +117,7 @@ def test_a_stop_request_refuses_the_commit(tmp_path):
     request_stop(2)  # a signal whose exception some library swallowed
     try:
         with pytest.raises(Interrupted):
-            with output_set(out) as stage:
+            with output_set(out, "test") as stage:
                 atomic_write_text(stage / "result.json", "new\n")
     finally:
         clear_stop()
@@ -98,7 +128,7 @@ def test_a_folder_in_the_way_moves_nothing_and_names_the_users_path(tmp_path):
     out = tmp_path / "OUT"
     (out / "map.png").mkdir(parents=True)
     with pytest.raises(IsADirectoryError) as err:
-        with output_set(out) as stage:
+        with output_set(out, "test") as stage:
             atomic_write_text(stage / "result.json", "new\n")
             atomic_write_text(stage / "map.png", "new\n")
     assert err.value.filename == str(out / "map.png")
@@ -109,7 +139,7 @@ def test_files_and_folders_get_the_umask_mode(tmp_path, umask_027):
     with atomic_path(tmp_path / "one.txt") as tmp:
         tmp.write_text("x")
     assert (tmp_path / "one.txt").stat().st_mode & 0o777 == 0o640  # 0o666 & ~0o027, not mkstemp's 0o600
-    with output_set(tmp_path / "OUT") as stage:
+    with output_set(tmp_path / "OUT", "test") as stage:
         atomic_write_text(stage / "sub" / "a.txt", "a")
     assert (tmp_path / "OUT").stat().st_mode & 0o777 == 0o750
     assert (tmp_path / "OUT" / "sub").stat().st_mode & 0o777 == 0o750  # not mkdtemp's 0o700
@@ -130,10 +160,10 @@ def test_solve_writes_a_whole_set_with_the_umask_mode(tmp_path, capsys, umask_02
     before = earlier_set(out)
     assert main(["solve", str(ASSET), "--method", "initial", "-o", str(out)]) == 0
     after = snapshot(out)
-    assert set(after) == {"result.json", "scene.toml", "map.png", "notes.txt"}
+    assert set(after) == {"result.json", "scene.toml", "map.png", "notes.txt", ".ptz3d-set-solve.txt"}
     assert after["notes.txt"] == before["notes.txt"] and json.loads(after["result.json"])["method"] == "initial"
     assert {(out / n).stat().st_mode & 0o777 for n in ("result.json", "scene.toml", "map.png")} == {0o640}
-    assert hidden(out) == [] and hidden(tmp_path) == []
+    assert hidden(out) == [".ptz3d-set-solve.txt"] and hidden(tmp_path) == []
 
 
 @pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".jpg", b"\xff\xd8\xff"), (".tif", b"II*\x00")])

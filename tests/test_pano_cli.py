@@ -75,7 +75,7 @@ def test_extract_batch_writes_one_png_per_pose(tmp_path, capsys):
     poses = write_poses(tmp_path / "poses.json", POSES)
     rc, out, err = run_main(capsys, "pano", "extract", tmp_path / "pano.png", "--poses", poses, "-o", tmp_path / "views")
     assert rc == 0, err
-    assert sorted(p.name for p in (tmp_path / "views").iterdir()) == ["a.png", "b.png", "c.png"]
+    assert sorted(p.name for p in (tmp_path / "views").iterdir() if not p.name.startswith(".ptz3d-set-")) == ["a.png", "b.png", "c.png"]
     c = np.asarray(Image.open(tmp_path / "views" / "c.png"))
     want = extract_view(pano, pinhole(math.radians(200), math.radians(-20), 1.0, math.radians(80), (80, 40)))
     assert np.array_equal(c, want)
@@ -85,7 +85,7 @@ def test_stitch_of_extracted_views_reproduces_the_covered_part(tmp_path, capsys)
     pano = smooth_pano(tmp_path / "pano.png", width=512)
     poses = write_poses(tmp_path / "poses.json", POSES)
     run_main(capsys, "pano", "extract", tmp_path / "pano.png", "--poses", poses, "-o", tmp_path / "views")
-    rc, out, err = run_main(capsys, "pano", "stitch", *sorted((tmp_path / "views").iterdir()), "--poses", poses,
+    rc, out, err = run_main(capsys, "pano", "stitch", *sorted((tmp_path / "views").glob("*.png")), "--poses", poses,
                             "--width", 512, "-o", tmp_path / "stitched.png")
     assert rc == 0, err
     rgba = np.asarray(Image.open(tmp_path / "stitched.png"))
@@ -112,7 +112,7 @@ def test_views_cuts_each_camera_view_from_its_panorama(tmp_path, capsys):
         '[[cameras]]\nname = "C2"\nposition = [15.0, 5.0, 3.0]\n', encoding="utf-8")
     rc, out, err = run_main(capsys, "views", tmp_path / "scene.toml", "-o", tmp_path / "views")
     assert rc == 0, err
-    assert [p.name for p in (tmp_path / "views").iterdir()] == ["C1.png"]
+    assert [p.name for p in (tmp_path / "views").iterdir() if not p.name.startswith(".ptz3d-set-")] == ["C1.png"]
     assert "no panorama for C2" in out
     want = extract_view(pano, pinhole(math.radians(30), math.radians(10), 2.0, math.radians(60), (64, 48)),
                         yaw_offset=math.radians(40))

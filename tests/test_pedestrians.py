@@ -16,7 +16,7 @@ from ptz3d.cli import main
 from ptz3d.site import Site
 from ptz3d.control import Problem, solve
 from ptz3d.control.vpf import follow_zoom, select_cameras
-from ptz3d.files.scene_file import write_scene
+from ptz3d.files.scene_writer import write_scene
 from ptz3d.pedestrians import (
     analytic_boxes, at_time, body_corners, centre_distance, occupancy, pedestrian_quality, resolution_quality,
     view_quality, zoom_for_box,

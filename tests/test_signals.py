@@ -35,7 +35,7 @@ def earlier_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("runs") / "OUT"
     proc = ptz3d("solve", str(ASSET), "--method", "initial", "-o", str(out))
     assert proc.wait(timeout=120) == 0, proc.stderr.read()
-    assert {p.name for p in out.iterdir()} == {"result.json", "scene.toml", "map.png"}
+    assert {p.name for p in out.iterdir()} == {"result.json", "scene.toml", "map.png", ".ptz3d-set-solve.txt"}
     return out
 
 

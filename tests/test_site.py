@@ -11,7 +11,8 @@ from ptz3d.camera import PTZCamera
 from ptz3d.cli import main
 from ptz3d.control import Problem, solve
 from ptz3d.errors import BudgetError, SceneError
-from ptz3d.files.scene_file import read_scene, write_scene
+from ptz3d.files.scene_file import read_scene
+from ptz3d.files.scene_writer import write_scene
 from ptz3d.procedural import box_city
 from ptz3d.scene import Building, Pedestrian, Scene
 from ptz3d.site import Site, estimate_bytes

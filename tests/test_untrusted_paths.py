@@ -19,7 +19,8 @@ import pytest
 from PIL import Image
 
 from ptz3d.cli import main
-from ptz3d.files.scene_file import read_scene, write_scene
+from ptz3d.files.scene_file import read_scene
+from ptz3d.files.scene_writer import write_scene
 
 HEAD = 'version = 1\n[scene]\nname = "p"\nsize = [20.0, 20.0]\ninterval = 1.0\n'
 

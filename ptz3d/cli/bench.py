@@ -110,7 +110,7 @@ def _bench_scale(args: argparse.Namespace) -> int:
         command = "ptz3d bench --scale " + " ".join(
             f"--{k} {v}" for k, v in (("sizes", args.sizes), ("seed", args.seed), ("iterations", args.iterations),
                                       ("baseline", args.baseline)) if v is not None) + f" -o {args.output}"
-        with output_set(args.output) as out:  # both files, or neither
+        with output_set(args.output, "bench-scale") as out:  # both files, or neither
             atomic_write_text(out / "scale.json", json.dumps(to_jsonable(res | {"command": command}), indent=2) + "\n")
             atomic_write_text(out / "scale.md", f"# Scale benchmark\n\n```bash\n{command}\n```\n\n{table}\n")
     if args.json:

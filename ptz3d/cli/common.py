@@ -40,7 +40,7 @@ def load_site(scene, rho_min: float, status: str = "loading the site..."):
         try:
             return Site.from_scene(scene, rho_min)
         except MeshError as err:
-            raise SceneError(scene.source, "scene.mesh", f"{err}; give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
+            raise SceneError(scene.source, "scene.mesh", str(err)) from None
 
 
 def result_cameras(scene, path: str):

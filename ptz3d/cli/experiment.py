@@ -140,7 +140,7 @@ def cmd_experiment_scene_coverage(args: argparse.Namespace) -> int:
     common = dict(workers=args.workers, dask_address=args.dask, size=args.size, n_cameras=args.cameras)
     with_options = dict(common, method_options=method_options)
     try:
-        with output_set(args.output) as stage:  # every table and figure, or none
+        with output_set(args.output, "experiment-scene-coverage") as stage:  # every table and figure, or none
             rows = run_scene_coverage(kinds, seeds, methods, stage, iterations=args.iterations,
                                       interval=args.interval, **with_options)
             runtime = run_runtime_table(seeds, methods, stage, kind=kinds, iterations=args.iterations,
@@ -188,7 +188,7 @@ def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
     from ptz3d.files.output_set import output_set
 
     out = Path(args.output)
-    with output_set(out) as stage:  # every part's files, or none
+    with output_set(out, "experiment-pedestrians") as stage:  # every part's files, or none
         report = pedestrians.run(stage, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
     if "static" in report:
         names = [k[:-3] for k in report["static"][0] if k.endswith("_qp") and k != "mean_qp"]
@@ -218,7 +218,7 @@ def cmd_experiment_acquisition(args: argparse.Namespace) -> int:
     from ptz3d.files.output_set import output_set
 
     out = Path(args.output)
-    with Progress(transient=True) as bar, output_set(out) as stage:  # tables, runs and figure, or none
+    with Progress(transient=True) as bar, output_set(out, "experiment-acquisition") as stage:  # tables, runs and figure, or none
         task = bar.add_task(f"{len(sets)} camera sets", total=len(sets))
         rows = acquisition.run(stage, args.scene, steps=args.steps, n_targets=args.targets, pan_step=args.pan_step,
                                seed=args.seed, workers=args.workers, sets=sets,

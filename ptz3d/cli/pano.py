@@ -192,7 +192,7 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
         return 0
     from ptz3d.files.output_set import output_set
 
-    with output_set(out) as stage:  # every view, or none
+    with output_set(out, "pano-extract") as stage:  # every view, or none
         for pose, image in zip(poses, images):
             save_png(image, stage / f"{pose.name}.png")
     print(f"wrote {len(poses)} views into {out}/ ({', '.join(p.name + '.png' for p in poses)})")
@@ -243,7 +243,7 @@ def cmd_views(args: argparse.Namespace) -> int:
     for cam in with_pano:  # one view at a time, each beside its panorama
         budget.check_extract([cam.resolution], f"cameras[{index[id(cam)]}].resolution", header_pixels(cam.panorama),
                              source=args.file)
-    with output_set(out) as stage:  # every view, or none
+    with output_set(out, "views") as stage:  # every view, or none
         for cam in with_pano:
             pano = read_panorama(cam.panorama)
             save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), stage / f"{cam.name}.png")

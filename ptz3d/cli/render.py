@@ -33,7 +33,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)
-    with output_set(out) as stage:  # every view, or none
+    with output_set(out, "render") as stage:  # every view, or none
         for view in views:
             save_png(view.color, stage / f"{view.camera}.png")
             if view.depth is not None:

@@ -15,7 +15,7 @@ from ptz3d.errors import UsageError
 
 def cmd_scene_generate(args: argparse.Namespace) -> int:
     from ptz3d.experiments.protocol import protocol_scene
-    from ptz3d.files.scene_file import write_scene
+    from ptz3d.files.scene_writer import write_scene
 
     if args.cameras < 0:
         raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")

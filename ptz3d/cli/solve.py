@@ -37,7 +37,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
     from ptz3d.files.output_set import output_set
     from ptz3d.files.results import to_jsonable, write_result
-    from ptz3d.files.scene_file import write_scene
+    from ptz3d.files.scene_writer import write_scene
 
     scene = load(args.file)
     options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
@@ -46,7 +46,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     doc = to_jsonable(result.to_dict() | {"scene_file": str(Path(args.file).resolve()), "versions": versions()})
     if args.output:
         solved = scene.with_cameras(result.cameras)
-        with output_set(args.output) as out:  # all three files, or none
+        with output_set(args.output, "solve") as out:  # all three files, or none
             write_result(out / "result.json", doc)
             write_scene(solved, out / "scene.toml", folder=args.output)
             fig = viz.coverage_figure(solved, problem.grid, result.coverage, f"{scene.name}: {args.method}",
@@ -93,7 +93,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     table = compare_table(rows)
     print(table)
     if args.output:
-        with output_set(args.output) as out:
+        with output_set(args.output, "compare") as out:
             atomic_write_text(out / "compare.md", f"# {scene.name}\n\n{table}\n")
             atomic_write_text(out / "compare.json", json.dumps(rows, indent=2) + "\n")
             viz.save_figure(viz.comparison_figure(scene, problem.grid, panels),

@@ -40,7 +40,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     with Progress(transient=True) as bar:
         task = bar.add_task(f"tracking {len(scene.pedestrians)} pedestrians", total=None)
         site = load_site(scene, defaults.RHO_MIN)
-        with output_set(Path(args.output)) as stage:  # steps, summary and animation, or none
+        with output_set(Path(args.output), "track") as stage:  # steps, summary and animation, or none
             summary = write_track(site, options, stage, animation=not args.no_animation, every=args.every,
                                   progress=lambda k, n: bar.update(task, completed=k, total=n))
     con = console()

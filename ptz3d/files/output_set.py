@@ -8,6 +8,12 @@ removed, so the folder holds either the earlier run's complete set or the new
 one, and no temporary files. The output folder itself is never renamed or
 removed: it may be ``.`` or hold the user's other files. Files and folders
 get the umask's mode (:func:`ptz3d.files.atomic.file_mode`).
+
+Each set leaves a manifest, ``OUT/.ptz3d-set-<kind>.txt``: the files it
+wrote, one relative path a line. The next set of the same kind in the same
+folder removes, in the same commit, the earlier files it does not write
+again (``render`` with fewer cameras leaves no old ``C2.png``), and nothing
+else: another command's set in the same folder, and the user's files, stay.
 """
 
 from __future__ import annotations
@@ -23,10 +29,12 @@ from typing import Iterator
 
 from ptz3d.errors import Interrupted
 from ptz3d.files.atomic import dir_mode, file_mode
+from ptz3d.files.names import check_file_name
 
 # The signals that end a run; held off while a set is renamed into place.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STAGING_PREFIX = ".ptz3d-staging-"
+MANIFEST_PREFIX = ".ptz3d-set-"
 
 # Output folders committed in this process, in order: a command interrupted after
 # its commit has written them in full (ptz3d.cli says so instead of "nothing written").
@@ -101,9 +109,34 @@ def _staged(stage: Path) -> tuple[list[Path], list[Path]]:
     return dirs, files
 
 
-def _commit(stage: Path, out: Path) -> None:
+def manifest_path(out: Path, kind: str) -> Path:
+    """The manifest of the last set of ``kind`` committed into ``out``."""
+    return out / f"{MANIFEST_PREFIX}{kind}.txt"
+
+
+def _earlier_files(out: Path, kind: str) -> list[Path]:
+    """The files the earlier set of ``kind`` wrote into ``out``, as its manifest lists them.
+
+    The manifest lies in a folder anyone may have written to: only relative
+    paths whose every part is a safe file name are taken, so it cannot name a
+    file outside ``out``.
+    """
+    try:
+        lines = manifest_path(out, kind).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return []
+    return [Path(line) for line in lines
+            if line and not Path(line).is_absolute() and not any(check_file_name(part) for part in Path(line).parts)]
+
+
+def _commit(stage: Path, out: Path, kind: str) -> None:
     """Rename everything staged into ``out``; checked first, so a clash moves nothing."""
     dirs, files = _staged(stage)
+    written = set(files)
+    stale = [rel for rel in _earlier_files(out, kind) if rel not in written]
+    manifest = manifest_path(stage, kind)
+    manifest.write_text("".join(f"{rel.as_posix()}\n" for rel in files), encoding="utf-8")
+    files.append(manifest.relative_to(stage))
     for rel in dirs:
         if (out / rel).exists() and not (out / rel).is_dir():
             raise IsADirectoryError(21, "a file is in the way of an output folder", str(out / rel))
@@ -122,16 +155,22 @@ def _commit(stage: Path, out: Path) -> None:
             (out / rel).mkdir(exist_ok=True)
         for rel in files:
             os.replace(stage / rel, out / rel)
+        for rel in stale:
+            if (out / rel).is_file() and not (out / rel).is_symlink():
+                with contextlib.suppress(OSError):
+                    (out / rel).unlink()
         _committed.append(out)
 
 
 @contextlib.contextmanager
-def output_set(out_dir: str | Path) -> Iterator[Path]:
+def output_set(out_dir: str | Path, kind: str) -> Iterator[Path]:
     """Yield a staging folder whose files become ``out_dir``'s together when the block succeeds.
 
     Write each output to ``stage / name`` (sub-folders are fine). An existing
-    file of the same name in ``out_dir`` is replaced; other files there are
-    left alone. On any exception (an interrupt included) nothing new is left:
+    file of the same name in ``out_dir`` is replaced; so is the earlier set of
+    the same ``kind`` (the command's name, a safe file name): its files that
+    this set does not write again are removed. Other files there are left
+    alone. On any exception (an interrupt included) nothing new is left:
     the staging folder goes, and so do ``out_dir`` and the parents this call
     created, if still empty. An ``OSError`` names ``out_dir``'s own paths,
     never the staging folder.
@@ -146,7 +185,7 @@ def output_set(out_dir: str | Path) -> Iterator[Path]:
         except OSError as err:  # it names the staging folder it tried; the user knows out
             raise OSError(err.errno, err.strerror or str(err), str(out)) from None
         yield stage
-        _commit(stage, out)
+        _commit(stage, out, kind)
         done = True
     except OSError as err:
         names = (_unstage(err.filename, stage, out), _unstage(err.filename2, stage, out))

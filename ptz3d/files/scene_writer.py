@@ -1,0 +1,133 @@
+"""Writing scene files (schema v1, TOML or JSON), in the form :mod:`ptz3d.files.scene_file` reads.
+
+Angles are written in degrees, rounded so that a round trip prints clean
+numbers; a file the scene refers to (mesh, heightmap, ROI mask, panorama) is
+written relative to the new file's folder when it lies inside it, else
+absolute, since a reader refuses relative paths that leave the folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ptz3d.camera import PTZCamera
+from ptz3d.files.atomic import atomic_write_text
+from ptz3d.files.scene_file import SCHEMA_VERSION
+from ptz3d.scene import Scene
+
+
+def _deg(rad: float) -> float:
+    """Radians to degrees, rounded to 1e-9 so that a round trip prints clean numbers."""
+    return round(math.degrees(rad), 9)
+
+
+def _file_path(path: str | Path, relative_to: Path | None) -> str:
+    """How a written scene names a file it refers to: relative to the scene's folder
+    when the file lies inside it, else absolute (a reader refuses relative paths
+    that leave the folder)."""
+    path = Path(path).resolve()
+    if relative_to is not None and path.is_relative_to(Path(relative_to).resolve()):
+        return os.path.relpath(path, Path(relative_to).resolve())
+    return str(path)
+
+
+def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str, Any]:
+    """One camera as a file table (degrees); a panorama path relative to ``relative_to``."""
+    doc = {
+        "name": cam.name,
+        "position": list(cam.position),
+        "pan": _deg(cam.pan),
+        "tilt": _deg(cam.tilt),
+        "zoom": float(cam.zoom),
+        "hfov": _deg(cam.hfov),
+        "resolution": list(cam.resolution),
+        "zoom_range": list(cam.zoom_range),
+        "tilt_range": [_deg(t) for t in cam.tilt_range],
+    }
+    if cam.panorama is not None:
+        doc["panorama"] = _file_path(cam.panorama, relative_to)
+        doc["pano_yaw_offset"] = _deg(cam.pano_yaw_offset)
+    return doc
+
+
+def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, Any]:
+    """The file form of a scene (schema v1, degrees); the mesh path relative to ``relative_to``."""
+    head: dict[str, Any] = {"name": scene.name, "size": list(scene.size), "interval": scene.interval}
+    if scene.heightmap is not None:
+        head["heightmap"] = _file_path(scene.heightmap, relative_to)
+        head["height_scale"] = scene.height_scale
+    elif scene.mesh is not None:
+        head["mesh"] = _file_path(scene.mesh, relative_to)
+        head.update(up=scene.up, units=scene.units, origin=list(scene.origin))
+    if scene.roi_mask is not None:
+        head["roi_mask"] = _file_path(scene.roi_mask, relative_to)
+    doc: dict[str, Any] = {"version": SCHEMA_VERSION, "scene": head}
+    if scene.buildings:
+        doc["buildings"] = [{"corner": list(b.corner), "size": list(b.size)} for b in scene.buildings]
+    if scene.targets:
+        doc["targets"] = [{"position": list(t.position), "radius": t.radius} for t in scene.targets]
+    if scene.pedestrians:
+        peds = []
+        for p in scene.pedestrians:
+            d = {"name": p.name, "position": list(p.position), "heading": p.heading, "height": p.height, "width": p.width}
+            if p.path:
+                d.update(path=[list(q) for q in p.path], speed=p.speed, loop=p.loop)
+            peds.append(d)
+        doc["pedestrians"] = peds
+    if scene.cameras:
+        doc["cameras"] = [camera_to_dict(c, relative_to) for c in scene.cameras]
+    return doc
+
+
+def write_scene(scene: Scene, path: str | Path, folder: str | Path | None = None) -> Path:
+    """Write a scene file atomically; TOML unless the suffix is ``.json``.
+
+    Its file paths are relative to ``folder``, the folder the file will be
+    read from (default ``path``'s own; a staged output set gives the final one).
+    """
+    path = Path(path)
+    doc = scene_to_dict(scene, relative_to=Path(folder if folder is not None else path.parent).resolve())
+    if path.suffix.lower() == ".json":
+        text = json.dumps(doc, indent=2) + "\n"
+    else:
+        text = toml_dumps(doc)
+    atomic_write_text(path, text)
+    return path
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write {v} to a scene file")
+        return repr(float(v))
+    if isinstance(v, str):
+        # A JSON string is a TOML basic string, once DEL (legal in JSON) is escaped too.
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def toml_dumps(doc: dict[str, Any]) -> str:
+    """A scene document as TOML: top-level keys, tables, arrays of tables, inline lists.
+
+    tomli-w would write every list over several lines; a scene file is read
+    and edited by people, so positions stay on one line.
+    """
+    lines = [f"{k} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, (dict, list)) or (isinstance(v, list) and not (v and isinstance(v[0], dict)))]
+    for key, value in doc.items():
+        tables = [value] if isinstance(value, dict) else value if isinstance(value, list) and value and isinstance(value[0], dict) else []
+        for table in tables:
+            lines += ["", f"[{key}]" if isinstance(value, dict) else f"[[{key}]]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
