@@ -45,7 +45,7 @@ import numpy as np
 from ptz3d.camera import PTZCamera
 from ptz3d.files.atomic import atomic_path, atomic_write_text
 from ptz3d.files.rasters import write_png
-from ptz3d.files.scene_file import scene_to_dict, toml_dumps
+from ptz3d.files.scene_writer import scene_to_dict, toml_dumps
 from ptz3d.scene import Scene
 
 ROOT = Path(__file__).resolve().parents[1]

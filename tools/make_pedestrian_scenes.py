@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 
 from ptz3d.experiments.pedestrian_scenes import check_layout, crowd_scene, static_scene, street_scene
-from ptz3d.files.scene_file import write_scene
+from ptz3d.files.scene_writer import write_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 
