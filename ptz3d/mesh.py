@@ -77,14 +77,16 @@ class ContainedResolver(trimesh.resolvers.FilePathResolver):
     :func:`load_mesh` raises the first refusal whatever trimesh did with it.
     """
 
-    def __init__(self, source: str | Path, root: Path | None = None, refused: list[MeshError] | None = None):
+    def __init__(self, source: str | Path, root: Path | None = None, refused: list[MeshError] | None = None,
+                 read: list[Path] | None = None):
         super().__init__(str(source))
         self.root = Path(self.parent).resolve() if root is None else root
         self.refused = [] if refused is None else refused
+        self.read = [] if read is None else read  # every resource file read, resolved
         self.missing: list[str] = []
 
     def namespaced(self, namespace: str) -> "ContainedResolver":
-        return ContainedResolver(Path(self.parent) / namespace / "_", self.root, self.refused)
+        return ContainedResolver(Path(self.parent) / namespace / "_", self.root, self.refused, self.read)
 
     def _refuse(self, message: str) -> MeshError:
         err = MeshError(message)
@@ -102,11 +104,40 @@ class ContainedResolver(trimesh.resolvers.FilePathResolver):
                 raise self._refuse(f"{self.file_name}: resource {raw[:200]!r} lies outside the mesh's folder {self.root}; "
                                    "copy it into that folder and refer to it by its path relative to the mesh")
             if target.is_file():
+                self.read.append(target)
                 return target.read_bytes()
         # Not a refusal: trimesh loads a mesh without a missing texture, and fails without a missing buffer.
         self.missing.append(f"{self.file_name}: resource {raw[:200]!r} does not exist (looked in {self.parent}); "
                             "put it beside the mesh, where the mesh file refers to it")
         raise FileNotFoundError(self.missing[-1])
+
+
+# Formats that name no other file: their resources need no load to list.
+SELF_CONTAINED = (".stl", ".off")
+
+
+def mesh_resources(path: str | Path) -> list[Path]:
+    """The files besides ``path`` that loading the mesh reads (glTF buffers and images, OBJ materials and textures).
+
+    Each is resolved and lies in the mesh's folder or below
+    (:class:`ContainedResolver`); the list is empty for a file that names none.
+
+    Raises
+    ------
+    MeshError
+        A resource that is a URL or lies outside the mesh's folder.
+    """
+    path = Path(path)
+    if path.suffix.lower() in SELF_CONTAINED:
+        return []
+    resolver = ContainedResolver(path)
+    try:
+        trimesh.load(str(path), force="mesh", resolver=resolver, process=False)
+    except Exception:  # load_mesh reports an unreadable mesh; here only what it read counts
+        pass
+    if resolver.refused:
+        raise resolver.refused[0]
+    return list(dict.fromkeys(resolver.read))
 
 
 def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:

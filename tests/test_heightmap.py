@@ -203,8 +203,11 @@ def test_solve_on_real_meshes(tmp_path, capsys, name, origin, size, cams):
 
     from ptz3d.cli import main
 
+    import shutil
+
+    shutil.copy(REALDATA / name, tmp_path / name)  # a scene file names only files in its folder
     cameras = "".join(f'[[cameras]]\nname = "C{i}"\nposition = [{x}, {y}, {z}]\n' for i, (x, y, z) in enumerate(cams))
-    text = (f'version = 1\n[scene]\nsize = [{size[0]}, {size[1]}]\ninterval = 4.0\nmesh = "{REALDATA / name}"\n'
+    text = (f'version = 1\n[scene]\nsize = [{size[0]}, {size[1]}]\ninterval = 4.0\nmesh = "{name}"\n'
             f'origin = [{origin[0]}, {origin[1]}, {origin[2]}]\n{cameras}')
     (tmp_path / "s.toml").write_text(text)
     assert main(["solve", str(tmp_path / "s.toml"), "--method", "pq-vpf", "--iterations", "10", "-o", str(tmp_path / "o"), "--json"]) == 0

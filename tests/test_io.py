@@ -200,19 +200,51 @@ def test_round_trip_protocol_scene(tmp_path, suffix):
 
 
 def test_round_trip_mesh_scene_written_elsewhere(tmp_path):
-    """A solved mesh scene written to another folder still finds its mesh (absolute
-    path), and one written beside the mesh keeps a relative one."""
+    """A mesh scene written to another folder takes its mesh and panoramas along (hard
+    links at their paths relative to the original scene), and is read back the same;
+    one written beside the mesh keeps a relative path and brings nothing."""
     original = read_scene(ASSET.parent / "intersection.toml")
-    elsewhere = write_scene(original, tmp_path / "out" / "scene.toml")
+    out = tmp_path / "out"
+    elsewhere = write_scene(original, out / "scene.toml")
     back = read_scene(elsewhere)
-    assert back.mesh == original.mesh and Path(back.mesh).is_file()
-    assert str(original.mesh) in elsewhere.read_text(encoding="utf-8")
+    assert back.mesh == out / "intersection.glb" and Path(back.mesh).read_bytes() == Path(original.mesh).read_bytes()
+    text = elsewhere.read_text(encoding="utf-8")
+    assert 'mesh = "intersection.glb"' in text and str(ASSET.parent) not in text  # no absolute path
+    for old, new in zip(original.cameras, back.cameras):
+        rel = Path(old.panorama).relative_to(ASSET.parent)  # intersection_panoramas/C1.jpg
+        assert Path(new.panorama) == out / rel
+        assert Path(new.panorama).read_bytes() == Path(old.panorama).read_bytes()
+    assert dataclasses.replace(back, mesh=original.mesh, source=original.source,
+                               cameras=original.cameras) == original  # nothing else changed
+    again = write_scene(back, out / "again.toml")  # its files already lie in the folder: nothing is brought twice
+    assert read_scene(again).mesh == back.mesh
     copy_of_mesh = tmp_path / "meshes" / "intersection.glb"
     copy_of_mesh.parent.mkdir()
     copy_of_mesh.write_bytes(Path(original.mesh).read_bytes())
-    beside = write_scene(dataclasses.replace(original, mesh=str(copy_of_mesh)), tmp_path / "beside.toml")
+    beside = write_scene(dataclasses.replace(original, mesh=str(copy_of_mesh), cameras=()), tmp_path / "beside.toml")
     assert 'mesh = "meshes/intersection.glb"' in beside.read_text(encoding="utf-8")
     assert Path(read_scene(beside).mesh) == copy_of_mesh.resolve()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["beside.toml", "meshes", "out"]
+
+
+def test_a_gltf_written_elsewhere_brings_its_buffers(tmp_path):
+    """A .gltf names its buffers: written to another folder, they come along, at the same place relative to it."""
+    import trimesh
+
+    src = tmp_path / "src"
+    (src / "m").mkdir(parents=True)
+    box = trimesh.creation.box(extents=(4.0, 4.0, 4.0))
+    box.apply_translation((10.0, 10.0, 2.0))
+    box.export(src / "m" / "box.gltf")  # writes m/gltf_buffer_*.bin beside it
+    buffers = sorted(p.name for p in (src / "m").iterdir() if p.suffix == ".bin")
+    assert buffers
+    (src / "scene.toml").write_text('version = 1\n[scene]\nsize = [20.0, 20.0]\ninterval = 1.0\nmesh = "m/box.gltf"\n')
+    written = write_scene(read_scene(src / "scene.toml"), tmp_path / "out" / "scene.toml")
+    assert sorted(p.name for p in (tmp_path / "out" / "m").iterdir()) == sorted(["box.gltf", *buffers])
+    back = read_scene(written)
+    from ptz3d.mesh import load_mesh
+
+    assert load_mesh(back.mesh).volume == pytest.approx(64.0)  # the buffers were found: 4 m cube
 
 
 def test_write_is_atomic_no_temp_files(tmp_path):
@@ -449,9 +481,11 @@ def test_heightmap_scene_reads_and_round_trips(tmp_path, fmt):
     back = read_scene(out)
     assert_scenes_equal(scene, back)
     assert (back.heightmap, back.height_scale, back.roi_mask) == (scene.heightmap, scene.height_scale, scene.roi_mask)
-    # Written elsewhere: absolute paths that still find the files.
-    far = read_scene(write_scene(scene, tmp_path / "sub" / "far" / f"s.{fmt}"))
-    assert (far.heightmap, far.roi_mask) == (scene.heightmap, scene.roi_mask)
+    # Written elsewhere: the files come along (hard links), named relative to the new file.
+    far_dir = tmp_path / "sub" / "far"
+    far = read_scene(write_scene(scene, far_dir / f"s.{fmt}"))
+    assert (far.heightmap, far.roi_mask) == (far_dir / "ground.npy", far_dir / "roi.npy")
+    assert far.heightmap.read_bytes() == scene.heightmap.read_bytes() and far.roi_mask.read_bytes() == scene.roi_mask.read_bytes()
 
 
 def test_png_heightmap_with_height_scale(tmp_path):
@@ -513,13 +547,15 @@ def _roi(shape: tuple[int, int], value: int = 1) -> Callable[[Path, dict], None]
     return mutate
 
 
-def _outside(key: str) -> Callable[[Path, dict], None]:
+def _outside(key: str, absolute: bool = False) -> Callable[[Path, dict], None]:
     def mutate(tmp_path: Path, doc: dict) -> None:
-        # The scene file goes to inner/; the other file is named by an absolute path (allowed).
-        (tmp_path / "inner").mkdir()
-        doc["scene"]["heightmap"] = str(tmp_path / "ground.npy")
-        doc["scene"]["roi_mask"] = str(tmp_path / "roi.npy")
-        doc["scene"][key] = f"../{'ground' if key == 'heightmap' else 'roi'}.npy"
+        # The scene file goes to inner/, with a copy of the other file beside it; ``key`` names the one outside.
+        inner = tmp_path / "inner"
+        inner.mkdir()
+        for name in ("ground.npy", "roi.npy"):
+            (inner / name).write_bytes((tmp_path / name).read_bytes())
+        name = f"{'ground' if key == 'heightmap' else 'roi'}.npy"
+        doc["scene"][key] = str(tmp_path / name) if absolute else f"../{name}"
     return mutate
 
 
@@ -534,6 +570,8 @@ BAD_HEIGHTMAP_DOCS = [
     pytest.param(_roi((10, 20), 0), "scene.roi_mask", "marks no cell", id="roi-empty"),
     pytest.param(_outside("heightmap"), "scene.heightmap", "leaves the scene file's folder", id="heightmap-leaves-folder"),
     pytest.param(_outside("roi_mask"), "scene.roi_mask", "leaves the scene file's folder", id="roi-leaves-folder"),
+    pytest.param(_outside("heightmap", absolute=True), "scene.heightmap", "is an absolute path", id="heightmap-absolute"),
+    pytest.param(_outside("roi_mask", absolute=True), "scene.roi_mask", "is an absolute path", id="roi-absolute"),
     pytest.param(_doc("scene", "height_scale", 0.0), "scene.height_scale", "not positive", id="height-scale-zero"),
     pytest.param(_doc("scene", "units", 0.01), "scene.units", "applies to a mesh file only", id="mesh-key-with-heightmap"),
     pytest.param(_doc("cameras", 0, "position", [1.0, 9.0, 2.5]), "cameras[0].position", "at or below the heightmap's top (3.00 m", id="camera-inside-heightmap-block"),

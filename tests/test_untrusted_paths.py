@@ -103,25 +103,30 @@ def test_mesh_heightmap_roi_mask_and_panorama_share_the_rule(tmp_path):
         assert "leaves the scene file's folder; put the" in str(info.value), str(info.value)
 
 
-def test_absolute_and_contained_paths_are_read_and_round_trip(tmp_path):
-    """An absolute path stays allowed (write_scene writes one for a file outside its folder)."""
+def test_an_absolute_path_is_refused_and_a_written_scene_brings_its_files(tmp_path, capsys):
+    """A scene file names only files in its folder; write_scene brings an outside file in (a hard link)."""
     inside = write_pano(tmp_path / "site" / "panos" / "c1.png")
     elsewhere = write_pano(tmp_path / "elsewhere" / "c1.png")
     scene_path = tmp_path / "site" / "scene.toml"
     scene_path.write_text(HEAD + camera("panos/c1.png"), encoding="utf-8")
     scene = read_scene(scene_path)
     assert Path(scene.cameras[0].panorama) == inside.resolve()
-    # Written into another folder: the panorama is named by its absolute path, and read back.
+    # Written into another folder: the panorama comes along, at its path relative to the scene.
     out = write_scene(scene, tmp_path / "out" / "scene.toml")
-    assert f'panorama = "{inside.resolve()}"' in out.read_text(encoding="utf-8")
-    assert read_scene(out).cameras[0].panorama == scene.cameras[0].panorama
-    # Written beside it: relative again.
+    assert 'panorama = "panos/c1.png"' in out.read_text(encoding="utf-8")
+    copied = Path(read_scene(out).cameras[0].panorama)
+    assert copied == (tmp_path / "out" / "panos" / "c1.png").resolve() and copied.samefile(inside)
+    # Written beside it: relative, and nothing brought.
     beside = write_scene(scene, tmp_path / "site" / "copy.toml")
     assert 'panorama = "panos/c1.png"' in beside.read_text(encoding="utf-8")
-    assert read_scene(beside).cameras[0].panorama == scene.cameras[0].panorama
-    # An absolute path given by hand is read as written.
-    scene_path.write_text(HEAD + camera(str(elsewhere)), encoding="utf-8")
-    assert Path(read_scene(scene_path).cameras[0].panorama) == elsewhere.resolve()
+    assert sorted(p.name for p in (tmp_path / "site").iterdir()) == ["copy.toml", "panos", "scene.toml"]
+    # An absolute path given by hand is refused, whatever it names.
+    for target in (elsewhere, inside):
+        scene_path.write_text(HEAD + camera(str(target)), encoding="utf-8")
+        assert main(["scene", "check", str(scene_path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "cameras[0].panorama" in err[0] and "is an absolute path" in err[0]
+    # A camera moved to an outside panorama in Python: brought in by its bare name.
     moved = dataclasses.replace(scene.cameras[0], panorama=str(elsewhere))
-    back = read_scene(write_scene(dataclasses.replace(scene, cameras=(moved,)), tmp_path / "site" / "abs.toml"))
-    assert back.cameras[0].panorama == str(elsewhere.resolve())
+    back = read_scene(write_scene(dataclasses.replace(scene, cameras=(moved,)), tmp_path / "third" / "abs.toml"))
+    assert Path(back.cameras[0].panorama) == (tmp_path / "third" / "c1.png").resolve()

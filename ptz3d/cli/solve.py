@@ -46,12 +46,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     doc = to_jsonable(result.to_dict() | {"scene_file": str(Path(args.file).resolve()), "versions": versions()})
     if args.output:
         solved = scene.with_cameras(result.cameras)
-        with output_set(args.output, "solve") as out:  # all three files, or none
+        with output_set(args.output, "solve") as out:  # all three files (and the scene's own), or none
             write_result(out / "result.json", doc)
-            write_scene(solved, out / "scene.toml", folder=args.output)
             fig = viz.coverage_figure(solved, problem.grid, result.coverage, f"{scene.name}: {args.method}",
                                       evaluation=result.evaluation)
             viz.save_figure(fig, out / "map.png")
+            try:  # last: a file of the scene's that would land on result.json or map.png is refused
+                write_scene(solved, out / "scene.toml", folder=args.output)
+            except ValueError as err:
+                raise UsageError(f"-o: {err}") from None
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
@@ -64,7 +67,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if isinstance(value, (int, float, str, bool)):
             con.print(f"  {key}: {value}")
     if args.output:
-        con.print(f"  wrote {args.output}/result.json, scene.toml, map.png")
+        con.print(f"  wrote {args.output}/result.json, scene.toml (with the files it names), map.png")
     return 0
 
 

@@ -16,12 +16,13 @@ Scene files travel, so what they name is untrusted:
   are safe file names, distinct after case folding (:mod:`ptz3d.files.names`);
   ``scene.name`` holds no control characters (it is printed).
 * **Paths** (``scene.mesh``, ``scene.heightmap``, ``scene.roi_mask``,
-  ``cameras[i].panorama``, and any later one) follow one rule: a relative path
-  is read from the scene file's folder and, once symlinks are resolved, must
-  stay inside it; an absolute path is taken as written (it is the scene's
-  author's explicit choice, and :func:`~ptz3d.files.scene_writer.write_scene` writes one for a file that
-  lies outside the folder it writes into, so that ``solve -o OUT`` output still
-  finds the input's mesh). Either way the file must exist.
+  ``cameras[i].panorama``, and any later one) follow one rule: a path is
+  relative, read from the scene file's folder, and once symlinks are resolved
+  it stays inside that folder; the file exists. An absolute path is refused:
+  a scene from someone else must not read the rest of the disk.
+  :func:`~ptz3d.files.scene_writer.write_scene` keeps written scenes to the
+  rule by bringing the files they name into their folder (``solve -o OUT``
+  links the input's mesh and panoramas into ``OUT``).
 """
 
 from __future__ import annotations
@@ -483,9 +484,13 @@ def _referenced_file(name: Any, field: str, what: str, path: Path | None, errors
     except (OSError, ValueError) as err:  # a NUL byte, a symlink loop
         errors.add(field, f"{what} path {name!r} cannot be used ({err}); give a plain path relative to the scene file")
         return INVALID
-    if not Path(name).is_absolute() and not target.is_relative_to(base):
+    if Path(name).is_absolute():
+        errors.add(field, f"{name!r} is an absolute path, and a scene file names only files in its folder or below; "
+                   f"copy the {what} there and give its path relative to the scene file")
+        return INVALID
+    if not target.is_relative_to(base):
         errors.add(field, f"{name!r} leaves the scene file's folder; "
-                   f"put the {what} beside the scene file (or below it), or give an absolute path")
+                   f"put the {what} beside the scene file (or below it) and give its path relative to it")
         return INVALID
     if not target.is_file():
         errors.add(field, f"{what} file {name!r} does not exist (looked at {target}); fix the path, relative to the scene file")

@@ -1,16 +1,21 @@
 """Writing scene files (schema v1, TOML or JSON), in the form :mod:`ptz3d.files.scene_file` reads.
 
 Angles are written in degrees, rounded so that a round trip prints clean
-numbers; a file the scene refers to (mesh, heightmap, ROI mask, panorama) is
-written relative to the new file's folder when it lies inside it, else
-absolute, since a reader refuses relative paths that leave the folder.
+numbers. A reader takes only files in the scene file's folder or below, so a
+written scene is self-contained: every file it refers to (mesh and the mesh's
+own resources, heightmap, ROI mask, panoramas) that lies outside the folder
+it is written into is brought in first (:func:`bring_files`: a hard link, or
+a copy across file systems), at its path relative to the scene it came from,
+and named by that relative path.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +24,7 @@ import numpy as np
 from ptz3d.camera import PTZCamera
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.files.scene_file import SCHEMA_VERSION
+from ptz3d.mesh import mesh_resources
 from ptz3d.scene import Scene
 
 
@@ -29,8 +35,8 @@ def _deg(rad: float) -> float:
 
 def _file_path(path: str | Path, relative_to: Path | None) -> str:
     """How a written scene names a file it refers to: relative to the scene's folder
-    when the file lies inside it, else absolute (a reader refuses relative paths
-    that leave the folder)."""
+    when the file lies inside it, else absolute (what :func:`scene_to_dict` gives
+    for a scene not brought together; a reader refuses it)."""
     path = Path(path).resolve()
     if relative_to is not None and path.is_relative_to(Path(relative_to).resolve()):
         return os.path.relpath(path, Path(relative_to).resolve())
@@ -85,14 +91,80 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
     return doc
 
 
+def _link_or_copy(source: Path, dest: Path, rel: Path) -> None:
+    """``dest`` (``rel`` in the written scene's folder) becomes the same file as ``source``: a hard link, else a copy."""
+    if dest.exists():
+        if dest.samefile(source):
+            return
+        raise ValueError(f"the scene's file {source.name} would land on {rel.as_posix()}, which another file holds; "
+                         "rename one of them, or write the scene into another folder")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.link(source, dest)
+    except OSError:  # another file system, or links not allowed
+        shutil.copy2(source, dest)
+
+
+def bring_files(scene: Scene, here: str | Path, final: str | Path | None = None) -> Scene:
+    """The scene with every file it refers to inside ``final``: those outside are linked or copied into ``here``.
+
+    A file is placed at its path relative to the folder of ``scene.source``
+    (where a reader found it, so the path is contained and keeps its
+    sub-folders), or at its bare name for a scene built in Python; a mesh's own
+    resources (glTF buffers, OBJ materials) follow it. ``final`` is the folder
+    the written scene will be read from (default ``here``; a staged output set
+    writes into ``here`` and is renamed into ``final``), and the returned
+    scene's paths lie there.
+
+    Raises
+    ------
+    ValueError
+        When two different files would land on one path.
+    MeshError
+        When a mesh resource is a URL or lies outside the mesh's folder.
+    """
+    here = Path(here).resolve()
+    final = here if final is None else Path(final).resolve()
+    root = Path(scene.source).resolve().parent if scene.source is not None else None
+
+    def bring(file, rel: Path | None = None) -> Path:
+        file = Path(file).resolve()
+        if file.is_relative_to(final):
+            return file
+        if rel is None:
+            rel = file.relative_to(root) if root is not None and file.is_relative_to(root) else Path(file.name)
+        _link_or_copy(file, here / rel, rel)
+        return final / rel
+
+    def bring_mesh(mesh) -> Path:
+        placed = bring(mesh)
+        if Path(mesh).resolve() != placed:  # it moved: its resources follow, at the same place relative to it
+            for res in mesh_resources(mesh):
+                bring(res, placed.relative_to(final).parent / res.relative_to(Path(mesh).resolve().parent))
+        return placed
+
+    return dataclasses.replace(
+        scene,
+        mesh=bring_mesh(scene.mesh) if scene.mesh is not None else None,
+        heightmap=bring(scene.heightmap) if scene.heightmap is not None else None,
+        roi_mask=bring(scene.roi_mask) if scene.roi_mask is not None else None,
+        cameras=tuple(dataclasses.replace(c, panorama=str(bring(c.panorama))) if c.panorama is not None else c
+                      for c in scene.cameras),
+    )
+
+
 def write_scene(scene: Scene, path: str | Path, folder: str | Path | None = None) -> Path:
-    """Write a scene file atomically; TOML unless the suffix is ``.json``.
+    """Write a scene file atomically, with the files it refers to (:func:`bring_files`); TOML unless the suffix is ``.json``.
 
     Its file paths are relative to ``folder``, the folder the file will be
-    read from (default ``path``'s own; a staged output set gives the final one).
+    read from (default ``path``'s own; a staged output set gives the final
+    one, and the files brought in go beside ``path``).
     """
     path = Path(path)
-    doc = scene_to_dict(scene, relative_to=Path(folder if folder is not None else path.parent).resolve())
+    final = Path(folder if folder is not None else path.parent).resolve()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scene = bring_files(scene, path.parent, final)
+    doc = scene_to_dict(scene, relative_to=final)
     if path.suffix.lower() == ".json":
         text = json.dumps(doc, indent=2) + "\n"
     else:
