@@ -21,7 +21,7 @@ _EXPORTS = {
     "PTZCamera": "ptz3d.camera", "CONTROLLERS": "ptz3d.control", "Problem": "ptz3d.control",
     "Result": "ptz3d.control", "solve": "ptz3d.control", "Coverage": "ptz3d.coverage",
     "covered_samples": "ptz3d.coverage", "BudgetError": "ptz3d.errors", "SceneError": "ptz3d.errors",
-    "read_scene": "ptz3d.files.scene_file", "write_scene": "ptz3d.files.scene_file", "GroundGrid": "ptz3d.grid",
+    "read_scene": "ptz3d.files.scene_file", "write_scene": "ptz3d.files.scene_writer", "GroundGrid": "ptz3d.grid",
     "Evaluation": "ptz3d.metrics", "evaluate": "ptz3d.metrics", "Building": "ptz3d.scene",
     "Pedestrian": "ptz3d.scene", "Scene": "ptz3d.scene", "Target": "ptz3d.scene", "Site": "ptz3d.site",
     "Visibility": "ptz3d.visibility",

@@ -213,3 +213,11 @@ def test_known_layer_exceptions_still_exist():
 def test_find_cycle_names_the_cycle():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_every_public_name_of_the_package_resolves():
+    """``ptz3d.X`` for each name of ``ptz3d.__all__`` (imported lazily, so a moved name would fail only when used)."""
+    import ptz3d
+
+    for name in ptz3d.__all__:
+        assert getattr(ptz3d, name) is not None, name

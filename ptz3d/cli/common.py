@@ -140,16 +140,6 @@ def save_image(image, path: Path) -> None:
         im.save(tmp, format=fmt, **({"quality": 95} if fmt == "JPEG" else {}))
 
 
-def save_png(image, path: Path) -> None:
-    """Write an image array as PNG, atomically (the per-view files of a folder of outputs)."""
-    from PIL import Image
-
-    from ptz3d.files.atomic import atomic_path
-
-    with atomic_path(path) as tmp:
-        Image.fromarray(image).save(tmp, format="PNG")
-
-
 def console():
     """The rich console of a command's human-readable output (stdout, no highlighting, no wrapping)."""
     from rich.console import Console

@@ -24,7 +24,7 @@ import numpy as np
 
 from ptz3d import budget, defaults
 from ptz3d.cli.common import (ALPHA_SUFFIXES, IMAGE_FORMATS, console, finite_float, load, load_site, output_file,
-                              output_folder, place_problem, result_cameras, save_image, save_png, suffix_problem)
+                              output_folder, place_problem, result_cameras, save_image, suffix_problem)
 from ptz3d.errors import RenderError, UsageError
 from ptz3d.files.names import name_problem
 
@@ -194,7 +194,7 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
 
     with output_set(out, "pano-extract") as stage:  # every view, or none
         for pose, image in zip(poses, images):
-            save_png(image, stage / f"{pose.name}.png")
+            save_image(image, stage / f"{pose.name}.png")
     print(f"wrote {len(poses)} views into {out}/ ({', '.join(p.name + '.png' for p in poses)})")
     return 0
 
@@ -246,7 +246,7 @@ def cmd_views(args: argparse.Namespace) -> int:
     with output_set(out, "views") as stage:  # every view, or none
         for cam in with_pano:
             pano = read_panorama(cam.panorama)
-            save_png(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), stage / f"{cam.name}.png")
+            save_image(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), stage / f"{cam.name}.png")
     skipped = [c.name for c in cams if c.panorama is None]
     print(f"wrote {len(with_pano)} views cut from panoramas into {out}/ ({', '.join(c.name for c in with_pano)})"
           + (f"; no panorama for {', '.join(skipped)}" if skipped else ""))

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, output_folder, result_cameras, save_png
+from ptz3d.cli.common import console, load, load_site, output_folder, result_cameras, save_image
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -35,14 +35,14 @@ def cmd_render(args: argparse.Namespace) -> int:
     out = Path(args.output)
     with output_set(out, "render") as stage:  # every view, or none
         for view in views:
-            save_png(view.color, stage / f"{view.camera}.png")
+            save_image(view.color, stage / f"{view.camera}.png")
             if view.depth is not None:
                 with atomic_path(stage / f"{view.camera}.depth.npy") as tmp:
                     with open(tmp, "wb") as fh:
                         np.save(fh, view.depth)
             if view.segmentation is not None:
-                save_png(view.segmentation, stage / f"{view.camera}.seg.png")
-                save_png(label_colours(view.segmentation), stage / f"{view.camera}.seg.color.png")
+                save_image(view.segmentation, stage / f"{view.camera}.seg.png")
+                save_image(label_colours(view.segmentation), stage / f"{view.camera}.seg.color.png")
     print(f"rendered {len(views)} views with {views[0].backend} into {out}/ ({', '.join(v.camera for v in views)})")
     if args.segmentation:
         from ptz3d.render.views import LABELS
