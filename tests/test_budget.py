@@ -158,10 +158,11 @@ def test_rays_over_the_limit_are_refused(tmp_path, capsys):
 
 # --- pixels -----------------------------------------------------------------------
 
-def test_a_huge_resolution_is_refused_before_rendering(tmp_path, capsys):
+def test_a_huge_resolution_is_refused_when_the_scene_is_read(tmp_path, capsys):
     path = scene_file(tmp_path, camera="resolution = [100000, 100000]")
-    refused(capsys, ["render", path, "-o", str(tmp_path / "out")], "cameras[0].resolution: [100000, 100000]",
-            "16384", "give at most")
+    for argv in (["scene", "check", path], ["solve", path, "--method", "initial"], ["render", path, "-o", str(tmp_path / "out")]):
+        refused(capsys, argv, "cameras[0].resolution: [100000, 100000] is larger than 16384 pixels a side",
+                "give the camera's image size")
     assert not (tmp_path / "out").exists()
 
 
@@ -197,8 +198,10 @@ def test_views_refuse_a_huge_camera_resolution(tmp_path, capsys):
     from PIL import Image
 
     Image.fromarray(np.zeros((32, 64, 3), np.uint8)).save(tmp_path / "c1.png")
-    path = scene_file(tmp_path, camera='resolution = [60000, 45000]\npanorama = "c1.png"')
-    refused(capsys, ["views", path, "-o", str(tmp_path / "v")], "cameras[0].resolution: 1 view(s) of up to 60000 x 45000")
+    path = scene_file(tmp_path, camera='resolution = [16000, 12000]\npanorama = "c1.png"')
+    # 1.92e8 px x EXTRACT_BYTES_PER_PIXEL (20) = 3.6 GiB, over 2 GiB.
+    refused(capsys, ["--max-memory", "2G", "views", path, "-o", str(tmp_path / "v")],
+            "cameras[0].resolution: 1 view(s) of up to 16000 x 12000")
 
 
 # --- time steps ----------------------------------------------------------------------

@@ -7,6 +7,7 @@ during the solve, each into a folder that holds an earlier complete run.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -85,3 +86,31 @@ def test_signal_into_a_new_folder_creates_nothing(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and err.strip() == "ptz3d: interrupted; nothing written"
     assert list(tmp_path.iterdir()) == []
+
+
+def _sleep_quietly(seconds: float) -> None:
+    from ptz3d.experiments.workers import quiet_worker
+
+    quiet_worker()
+    time.sleep(seconds)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_an_experiment_worker_ends_silently_on_a_signal(capfd, sig):
+    """A Ctrl-C reaches every worker too: each ends with 128 + the signal and prints nothing."""
+    import multiprocessing
+
+    proc = multiprocessing.get_context("spawn").Process(target=_sleep_quietly, args=(60.0,))
+    proc.start()
+    deadline = time.monotonic() + 30.0
+    status = Path(f"/proc/{proc.pid}/status")
+    while time.monotonic() < deadline:  # until the worker's handler is in place (SigCgt shows it)
+        caught = next((int(line.split()[1], 16) for line in status.read_text().splitlines() if line.startswith("SigCgt:")), 0)
+        if caught >> (int(sig) - 1) & 1 and caught >> (signal.SIGTERM - 1) & 1:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, sig)
+    proc.join(timeout=30)
+    assert proc.exitcode == 128 + int(sig)
+    out, err = capfd.readouterr()
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from ptz3d.experiments.workers import quiet_worker, stop_workers
 from ptz3d.files.atomic import atomic_write_text
 
 CAMPUS = Path(__file__).resolve().parents[2] / "assets" / "campus" / "campus.toml"
@@ -118,12 +119,16 @@ def run(out: Path, scene_file: str | Path = CAMPUS, steps: int = 1000, n_targets
     results: dict[str, dict] = {}
     args = [(str(scene_file), s, steps, n_targets, pan_step, seed, dyn, static_limit) for s, dyn in jobs]
     if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
+        with ProcessPoolExecutor(workers, initializer=quiet_worker) as pool:
             futures = {pool.submit(run_camera_set, *a): a[1] for a in args}
-            for k, fut in enumerate(futures):
-                results[futures[fut]] = fut.result()
-                if progress:
-                    progress(k + 1, len(args))
+            try:
+                for k, fut in enumerate(futures):
+                    results[futures[fut]] = fut.result()
+                    if progress:
+                        progress(k + 1, len(args))
+            except BaseException:  # an error, or Ctrl-C: the running sets are not waited for
+                stop_workers()
+                raise
     else:
         for k, a in enumerate(args):
             results[a[1]] = run_camera_set(*a)

@@ -60,6 +60,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.control import CONTROLLERS, Problem, options_for, solve
 from ptz3d.experiments.figures import alpha_sweep_figure, convergence_figure, metric_bars_figure, scene_maps_figure
 from ptz3d.experiments.protocol import KINDS, N_CAMERAS, SIZE, SceneKind, protocol_scene
+from ptz3d.experiments.workers import quiet_worker, stop_workers
 from ptz3d.files.atomic import atomic_write_text
 
 if TYPE_CHECKING:
@@ -237,7 +238,8 @@ def map_scenes(tasks: Sequence[SceneTask], workers: int = 1, dask_address: str |
 
 def _map_processes(tasks: list[SceneTask], workers: int, advance: Callable[[], None]) -> list[list[RunOutcome]]:
     results: list[Any] = [None] * len(tasks)
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=quiet_worker)
     try:
         index = {pool.submit(run_scene, t): i for i, t in enumerate(tasks)}
         pending = set(index)
@@ -246,6 +248,9 @@ def _map_processes(tasks: list[SceneTask], workers: int, advance: Callable[[], N
             for fut in done:
                 results[index[fut]] = fut.result()  # re-raises a worker's error
                 advance()
+    except BaseException:  # an error, or Ctrl-C: the running tasks are not waited for
+        stop_workers()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     return results

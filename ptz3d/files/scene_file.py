@@ -600,6 +600,9 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
                 errors.add(f"{where}.position", f"({x:g}, {y:g}, {z:g}) is inside buildings[{j}]; move it outside or above the roof (z > {b.size[2]:g})")
     if _valid(c["hfov"]) and not 0.0 < c["hfov"] < 180.0:
         errors.add(f"{where}.hfov", f"{c['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
+    if _valid(c["resolution"]) and max(c["resolution"]) > defaults.RENDER_MAX_SIDE:
+        errors.add(f"{where}.resolution", f"{list(c['resolution'])} is larger than {defaults.RENDER_MAX_SIDE} pixels a side "
+                   "(what an offscreen GL framebuffer holds, and twice an 8K sensor); give the camera's image size in pixels")
     if _valid(c["zoom_range"]):
         lo, hi = c["zoom_range"]
         if not 1.0 <= lo <= hi:
