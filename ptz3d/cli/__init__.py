@@ -34,8 +34,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
+import time
 import traceback
 from typing import Sequence
 
@@ -99,27 +101,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = _wants_debug(argv)
     with interrupt.handlers() as stops:
         before = 0
+        stops.debug = debug
         try:
-            before = len(_committed())
+            before = stops.committed_before = len(_committed())
             code = _run(argv, stops)
             if stops.signum is None:
                 return code
             # A signal whose exception some library swallowed: the run went on, but committed nothing after it.
-            return _interrupted(debug, stops.signum, _committed()[before:])
+            return _interrupted(debug, stops, stops.signum, _committed()[before:])
         except KeyboardInterrupt as err:  # SIGINT, or SIGTERM (ptz3d.cli.interrupt)
             signum = stops.signum or getattr(err, "signum", None) or signal.SIGINT  # the first signal
-            return _interrupted(debug, signum, _committed()[before:])
+            return _interrupted(debug, stops, signum, _committed()[before:])
         except MemoryError as err:
             detail = f" ({err})" if str(err) else ""
             return _report(debug, f"error: out of memory{detail}; make the job smaller (a coarser interval, a smaller "
                                   "ROI or image) or lower --max-memory to what this machine can hold", 2)
         except Exception as err:
             if stops.signum is not None:  # e.g. ImportError("initialization failed"): an import the signal cut
-                return _interrupted(debug, stops.signum, _committed()[before:])
+                return _interrupted(debug, stops, stops.signum, _committed()[before:])
             return _report(debug, f"error: {type(err).__name__}: {err}; run with --debug for the traceback", 1)
 
 
-def _interrupted(debug: bool, signum: int, done: tuple) -> int:
+def run() -> None:
+    """The ``ptz3d`` console script: :func:`main` on ``sys.argv``, then end the process with its code.
+
+    It ends with ``os._exit`` once the output streams are flushed: every
+    output was written and closed by then (atomically), and a normal
+    interpreter shutdown tears down Open3D, numpy and matplotlib for no use.
+    That takes a while, a signal meanwhile would kill the process with no line,
+    and after a signal that cut a native library's import short it can hang.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _interrupted(debug: bool, stops: interrupt.Stops, signum: int, done: tuple) -> int:
+    if stops.watched and stops.signum is not None:
+        # The watcher thread, woken by the same signal, prints the line and ends the process within
+        # milliseconds (ptz3d.cli.interrupt); printing here too would say it twice.
+        time.sleep(10.0)
     what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
     return _report(debug, f"interrupted; {what}", interrupt.exit_code(signum))
 

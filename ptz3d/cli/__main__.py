@@ -1,7 +1,5 @@
 """``python -m ptz3d.cli``: the ``ptz3d`` command."""
 
-import sys
+from ptz3d.cli import run
 
-from ptz3d.cli import main
-
-sys.exit(main())
+run()

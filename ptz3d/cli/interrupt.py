@@ -1,15 +1,21 @@
 """SIGINT and SIGTERM end a command cleanly: one line, exit code 128 + the signal, no temporary files.
 
-Python turns SIGINT into ``KeyboardInterrupt`` but lets SIGTERM kill the
-process outright, skipping every ``finally`` block (and so the removal of
-temporary files and staging folders). :func:`handlers` makes both raise
-:class:`~ptz3d.errors.Interrupted`, a ``KeyboardInterrupt``, so the same
-cleanup runs for either.
+Python runs a signal's handler only when the main thread next runs Python
+code, which can be a minute away inside a C call (a MILP solve, an import of
+Open3D); and it lets SIGTERM kill the process outright, skipping every
+``finally`` block. So :func:`handlers` sets a *watcher*: a thread woken at
+once by the signal (``signal.set_wakeup_fd``) that takes
+:data:`ptz3d.temporaries.LOCK`, removes every temporary file and staging
+folder still registered (:mod:`ptz3d.temporaries`), stops the experiments'
+worker processes, prints the one line and ends the process
+(``os._exit``). An output set being renamed into place holds the same lock,
+so a signal then waits for the commit and the line says the set is complete.
 
-Two phases, because an exception raised from a signal handler lands wherever
-the main thread happens to be, and some libraries' import-time code catches
-everything (scipy's docstring parser, networkx's backends) or turns it into
-``ImportError: initialization failed``:
+Where no watcher can run (not the main thread, or the wakeup descriptor is
+taken), the handlers fall back to raising :class:`~ptz3d.errors.Interrupted`
+in the main thread, in two phases, because some libraries' import-time code
+catches everything (scipy's docstring parser, networkx's backends) or turns
+it into ``ImportError: initialization failed``:
 
 * start-up (importing numpy, trimesh, open3d; building the parser): a signal
   is only recorded; :meth:`Stops.arm` raises it once start-up is done;
@@ -18,18 +24,22 @@ everything (scipy's docstring parser, networkx's backends) or turns it into
   library swallows still cannot produce a new output set; ``ptz3d.cli.main``
   reports it when the command returns.
 
-This module imports only the standard library and :mod:`ptz3d.errors`, so
-``ptz3d.cli.main`` installs the handlers before anything heavy is imported.
+This module imports only the standard library, :mod:`ptz3d.errors` and
+:mod:`ptz3d.temporaries`, so ``ptz3d.cli.main`` installs the handlers before
+anything heavy is imported.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
+import traceback
 from typing import Iterator
 
+from ptz3d import temporaries
 from ptz3d.errors import Interrupted
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -46,10 +56,15 @@ class Stops:
     def __init__(self):
         self.signum: int | None = None  # the first one
         self.armed = False
+        self.watched = False  # a watcher thread ends the process (see the module header)
+        self.debug = False  # the watcher also prints where the main thread was
+        self.committed_before = 0  # output sets committed in this process before this command
 
     def handle(self, signum, frame) -> None:
         if self.signum is None:
             self.signum = signum
+        if self.watched:
+            return  # the watcher, woken by the same signal, ends the process
         if self.armed:
             _output_sets().request_stop(signum)
             raise Interrupted(signum)
@@ -69,6 +84,77 @@ def _output_sets():
     return output_set
 
 
+def _committed() -> tuple:
+    module = sys.modules.get("ptz3d.files.output_set")
+    return module.committed() if module is not None else ()
+
+
+def _end(stops: Stops, signum: int) -> None:
+    """Remove the temporaries, stop the workers, print the one line and end the process (the watcher's act)."""
+    with temporaries.LOCK:  # an output set being committed holds it: its renames finish first
+        temporaries.remove_all()
+        if "multiprocessing" in sys.modules:  # the experiments' workers (ptz3d.experiments.workers)
+            for child in sys.modules["multiprocessing"].active_children():
+                child.terminate()
+        done = _committed()[stops.committed_before:]
+        if stops.debug:
+            frame = sys._current_frames().get(threading.main_thread().ident)
+            if frame is not None:
+                traceback.print_stack(frame, file=sys.stderr)
+        if sys.stderr.isatty():
+            sys.stderr.write("\r\x1b[K\x1b[?25h")  # clear a progress line, show the cursor rich hid
+        what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
+        sys.stderr.write(f"ptz3d: interrupted; {what}\n")
+        sys.stderr.flush()
+        sys.stdout.flush()
+        os._exit(exit_code(signum))
+
+
+def _watch(read_fd: int, stops: Stops) -> None:
+    """The watcher thread: wait for a signal byte from the wakeup descriptor, then :func:`_end`."""
+    while True:
+        try:
+            data = os.read(read_fd, 64)
+        except OSError:
+            return
+        if not data:  # the write end closed: the command is over
+            return
+        for signum in data:
+            if signum in SIGNALS:
+                _end(stops, signum)
+
+
+@contextlib.contextmanager
+def _watcher(stops: Stops) -> Iterator[None]:
+    """Run the watcher thread within the block (see the module header); nothing when the descriptor is taken."""
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    try:
+        old = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    except (ValueError, OSError):
+        os.close(read_fd)
+        os.close(write_fd)
+        yield
+        return
+    if old != -1:  # someone else's (an event loop's): leave it to them
+        signal.set_wakeup_fd(old)
+        os.close(read_fd)
+        os.close(write_fd)
+        yield
+        return
+    thread = threading.Thread(target=_watch, args=(read_fd, stops), name="ptz3d-signal-watcher", daemon=True)
+    thread.start()
+    stops.watched = True
+    try:
+        yield
+    finally:
+        stops.watched = False
+        signal.set_wakeup_fd(-1)
+        os.close(write_fd)  # the watcher reads EOF and returns
+        thread.join(timeout=5)
+        os.close(read_fd)
+
+
 @contextlib.contextmanager
 def handlers() -> Iterator[Stops]:
     """Within the block, SIGINT and SIGTERM are caught as the module header says; yields the :class:`Stops`.
@@ -86,7 +172,8 @@ def handlers() -> Iterator[Stops]:
     # A signal ignored from the start (``nohup``, a shell's background job) stays ignored.
     saved = {sig: signal.signal(sig, stops.handle) for sig in SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN}
     try:
-        yield stops
+        with _watcher(stops):
+            yield stops
     finally:
         for sig, handler in saved.items():
             signal.signal(sig, handler if handler is not None else signal.SIG_DFL)

@@ -16,6 +16,8 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
+from ptz3d import temporaries
+
 
 @functools.cache
 def umask() -> int:
@@ -80,20 +82,26 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+        with temporaries.LOCK:  # registered as it is made: a signal removes it (ptz3d.temporaries)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+            temporaries.register(tmp)
         os.close(fd)
         yield Path(tmp)
         # mkstemp makes the file 0600; a writer that reopens it keeps that mode.
         os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
+        with temporaries.LOCK:
+            os.replace(tmp, path)
+            temporaries.unregister(tmp)
     except OSError as err:
         mapped = as_user_path(err, path.parent / f".{path.name}.", path)
         if mapped is err:
             raise
         raise mapped from None
     finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp is not None:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            temporaries.unregister(tmp)
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -27,6 +27,7 @@ import threading
 from pathlib import Path
 from typing import Iterator
 
+from ptz3d import temporaries
 from ptz3d.errors import Interrupted
 from ptz3d.files.atomic import dir_mode, file_mode
 from ptz3d.files.names import check_file_name
@@ -148,7 +149,7 @@ def _commit(stage: Path, out: Path, kind: str) -> None:
         os.chmod(stage / rel, dmode)
     for rel in files:
         os.chmod(stage / rel, fmode)  # mkstemp's 0600 otherwise
-    with signals_held():
+    with signals_held(), temporaries.LOCK:  # the CLI's signal watcher waits for the renames too
         if _stop:
             raise Interrupted(_stop[0])
         for rel in dirs:
@@ -179,11 +180,15 @@ def output_set(out_dir: str | Path, kind: str) -> Iterator[Path]:
     created = _missing_parents(out)
     stage, done = None, False
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        try:
-            stage = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
-        except OSError as err:  # it names the staging folder it tried; the user knows out
-            raise OSError(err.errno, err.strerror or str(err), str(out)) from None
+        with temporaries.LOCK:  # registered as they are made: a signal removes them (ptz3d.temporaries)
+            out.mkdir(parents=True, exist_ok=True)
+            for path in created:
+                temporaries.register(path, if_empty=True)
+            try:
+                stage = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
+            except OSError as err:  # it names the staging folder it tried; the user knows out
+                raise OSError(err.errno, err.strerror or str(err), str(out)) from None
+            temporaries.register(stage)
         yield stage
         _commit(stage, out, kind)
         done = True
@@ -196,10 +201,12 @@ def output_set(out_dir: str | Path, kind: str) -> Iterator[Path]:
         with signals_held():  # a second Ctrl-C must not leave half a staging folder
             if stage is not None:
                 shutil.rmtree(stage, ignore_errors=True)
-            if not done:
-                for path in created:  # deepest first; rmdir leaves a folder someone filled meanwhile
+                temporaries.unregister(stage)
+            for path in created:  # deepest first; rmdir leaves a folder someone filled meanwhile
+                if not done:
                     with contextlib.suppress(OSError):
                         path.rmdir()
+                temporaries.unregister(path)
 
 
 def _unstage(name, stage: Path | None, out: Path):
