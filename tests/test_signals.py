@@ -88,6 +88,20 @@ def test_signal_into_a_new_folder_creates_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_signal_inside_a_long_c_call_ends_the_run_at_once(tmp_path):
+    """The MILP solve is one C call of up to 60 s (HiGHS), where Python runs no handler: the watcher ends it."""
+    intersection = ASSET.parent / "intersection.toml"
+    proc = ptz3d("solve", str(intersection), "--method", "milp", "-o", str(tmp_path / "OUT"))
+    time.sleep(6.0)  # start-up and the site take ~2 s here; the candidates and the solve ~60 s
+    assert proc.poll() is None, "the run ended before the signal"
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 3.0  # not the solve's remaining minute
+    assert proc.returncode == 130 and err.strip().splitlines() == ["ptz3d: interrupted; nothing written"]
+    assert list(tmp_path.iterdir()) == []
+
+
 def _sleep_quietly(seconds: float) -> None:
     from ptz3d.experiments.workers import quiet_worker
 
