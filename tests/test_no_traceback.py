@@ -157,3 +157,21 @@ def test_the_base_command_lines_parse(words, inputs, tmp_path):
     """The valid lines the hostile cases start from parse, so each case fails for its own value only."""
     args = build_parser().parse_args(base_argv(words, dict(LEAVES)[words], inputs, tmp_path))
     assert callable(args.func)
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(monkeypatch, capsys, debug):
+    """A bug (here an evaluate that raises) is exit code 1 and one line; ``--debug`` adds the traceback."""
+    import ptz3d.cli.evaluate
+
+    def broken(args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(ptz3d.cli.evaluate, "cmd_evaluate", broken)
+    assert main([*(["--debug"] if debug else []), "evaluate", "any.toml"]) == 1
+    err = capsys.readouterr().err
+    last = err.strip().splitlines()[-1]
+    assert last == "ptz3d: error: RuntimeError: a bug; run with --debug for the traceback"
+    assert ("Traceback (most recent call last)" in err) == debug
+    if not debug:
+        assert err.strip().splitlines() == [last]
