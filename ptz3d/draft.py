@@ -40,6 +40,7 @@ from ptz3d.errors import MeshError, SceneError, UsageError
 from ptz3d.files.scene_file import scene_from_dict
 from ptz3d.files.scene_writer import toml_dumps
 from ptz3d.mesh import MESH_EXTENT, Y_UP_TO_Z_UP, load_mesh
+from ptz3d.raycast import first_hits
 from ptz3d.scene import Scene
 from ptz3d.site import Site, estimate_bytes
 
@@ -143,47 +144,53 @@ def open_ground_mounts(site: Site, count: int | None = None) -> list[Mount]:
 
     The clearance of a ground cell is its distance to the nearest obstacle
     cell or the ROI border (scipy's Euclidean distance transform). Candidates
-    are the cells where the clearance peaks among their 3 x 3 neighbours (the
-    medial axis: street centre lines, the middle of squares and junctions), is
-    at least :data:`~ptz3d.defaults.POLE_CLEARANCE`, and lies within
+    are the cells whose clearance is at least
+    :data:`~ptz3d.defaults.POLE_CLEARANCE` and that lie within
     :data:`~ptz3d.defaults.POLE_REACH` of a building (streets, not the empty
-    land around a city; without buildings, any open ground). The first mount takes
-    the most open candidate; each next one the candidate that maximises its
-    distance to the mounts chosen times the square root of its clearance
-    (farthest-point sampling that prefers junctions and squares to narrow
-    streets). ``count`` defaults to one per :data:`~ptz3d.defaults.POLE_AREA`
+    land around a city; without buildings, any open ground). The first mount
+    takes the most open candidate; each next one the candidate that maximises
+    its distance to the mounts chosen times the square root of its clearance,
+    halved off the medial axis (farthest-point sampling that prefers street
+    centre lines, junctions and squares to the kerb), until the farthest is
+    under twice the clearance from a chosen mount. ``count`` defaults to one per :data:`~ptz3d.defaults.POLE_AREA`
     of open ground, at most :data:`~ptz3d.defaults.DRAFT_MAX_CAMERAS`.
 
-    Each pole stands :data:`~ptz3d.defaults.POLE_HEIGHT` above the ground of
-    its cell; ``pan_deg`` faces the ROI's centre.
+    Only cells where the mesh has ground count (not the void of a bounding box
+    the mesh does not fill). Each pole stands
+    :data:`~ptz3d.defaults.POLE_HEIGHT` above the ground of its cell;
+    ``pan_deg`` faces the ROI's centre.
     """
     from scipy import ndimage
 
     grid = site.grid
-    free = grid.ground & site.roi
+    free = grid.ground & site.roi & _under_the_mesh(site)
     if not free.any():
         return []
     h = grid.interval
     # Metres to the nearest obstacle (cells off the ground) and to the ROI border (a padding of obstacles).
-    to_building = ndimage.distance_transform_edt(np.pad(free | grid.ground, 1, constant_values=True))[1:-1, 1:-1] * h
+    # (scipy measures from a phantom corner cell when there is no obstacle at all: then nothing is near one.)
+    obstacle = ~grid.ground
+    to_building = ndimage.distance_transform_edt(~obstacle) * h if obstacle.any() else np.full(obstacle.shape, np.inf)
     clear = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * h
-    peak = free & (clear >= ndimage.maximum_filter(clear, size=3)) & (clear >= defaults.POLE_CLEARANCE)
-    # Streets and squares: the medial axis within reach of a building; open land far from any is the fallback.
-    ridge = peak & (to_building <= defaults.POLE_REACH)
-    if not ridge.any():
-        ridge = peak
-    if not ridge.any():  # no open ground that wide: the most open cells
-        ridge = free & (clear >= clear[free].max())
+    wide = free & (clear >= defaults.POLE_CLEARANCE)
+    # Streets and squares: open ground within reach of a building; open land far from any is the fallback.
+    near = wide & (to_building <= defaults.POLE_REACH)
+    candidates = near if near.any() else wide
+    if not candidates.any():  # no open ground that wide: the most open cells
+        candidates = free & (clear >= clear[free].max())
+    # The medial axis (the clearance peaks among its 3 x 3 neighbours: street centre lines, the
+    # middle of squares) is preferred two to one; the rest keeps a wide square from one cluster.
+    ridge = clear >= ndimage.maximum_filter(clear, size=3)
     if count is None:
         count = int(np.clip(round(free.sum() * h * h / defaults.POLE_AREA), 1, defaults.DRAFT_MAX_CAMERAS))
-    rows, cols = np.nonzero(ridge)
+    rows, cols = np.nonzero(candidates)
     xy = np.column_stack([grid.xs[cols], grid.ys[rows]])
-    weight = np.sqrt(clear[rows, cols])
+    weight = np.sqrt(clear[rows, cols]) * np.where(ridge[rows, cols], 1.0, 0.5)
     chosen = [int(np.argmax(clear[rows, cols]))]
     nearest = np.linalg.norm(xy - xy[chosen[0]], axis=1)
     for _ in range(min(count, len(xy)) - 1):
         k = int(np.argmax(nearest * weight))
-        if nearest[k] <= 0:
+        if nearest[k] < 2 * defaults.POLE_CLEARANCE:  # the rest would crowd the poles chosen
             break
         chosen.append(k)
         nearest = np.minimum(nearest, np.linalg.norm(xy - xy[k], axis=1))
@@ -195,6 +202,21 @@ def open_ground_mounts(site: Site, count: int | None = None) -> list[Mount]:
         pan = math.degrees(math.atan2(centre[1] - y, centre[0] - x)) % 360.0 if np.hypot(*(centre - (x, y))) > h else 0.0
         mounts.append(Mount((x, y, float(grid.height[r, c]) + defaults.POLE_HEIGHT), float(clear[r, c]), round(pan, 1)))
     return mounts
+
+
+def _under_the_mesh(site: Site) -> np.ndarray:
+    """The grid cells a downward ray from above hits (ny, nx): where the mesh has ground, not the void around it.
+
+    A scanned or modelled city often covers less than its bounding box; a pole
+    there would stand on nothing. Without a mesh every cell counts.
+    """
+    grid = site.grid
+    if site.raycaster is None or site.mesh is None:
+        return np.ones(grid.ground.shape, dtype=bool)
+    top = float(site.mesh.bounds[1][2]) + 1.0
+    origins = np.column_stack([grid.cells[..., 0].ravel(), grid.cells[..., 1].ravel(), np.full(grid.cells[..., 0].size, top)])
+    down = np.broadcast_to([0.0, 0.0, -1.0], origins.shape)
+    return np.isfinite(first_hits(site.raycaster, origins, down)).reshape(grid.ground.shape)
 
 
 def _line(key: str, value) -> str:

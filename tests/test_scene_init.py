@@ -169,3 +169,38 @@ def test_the_bundled_intersection_drafts_a_scene_that_checks(tmp_path, capsys):
     assert scene.up == "y" and scene.size == pytest.approx((70.0, 70.0), abs=0.01) and scene.cameras
     rc, _, err = run(capsys, "scene", "check", tmp_path / "intersection.toml")
     assert rc == 0, err
+
+
+def test_no_pole_stands_where_the_mesh_has_no_ground(tmp_path, capsys):
+    """An L-shaped town: its bounding box's north-east quarter is void, and gets no suggested mount."""
+    x0, y0, z0 = TOWN_MIN
+    # Ground on x in [0, 60], y in [0, 20] and on x in [0, 30], y in [20, 40] (metres from the corner).
+    quads = [((0, 0), (60, 20)), ((0, 20), (30, 40))]
+    parts = []
+    for (ax, ay), (bx, by) in quads:
+        parts.append(trimesh.Trimesh([[x0 + ax, y0 + ay, z0], [x0 + bx, y0 + ay, z0], [x0 + bx, y0 + by, z0], [x0 + ax, y0 + by, z0]],
+                                     [[0, 1, 2], [0, 2, 3]]))
+    trimesh.util.concatenate(parts).export(tmp_path / "l.ply")
+    rc, out, err = run(capsys, "scene", "init", tmp_path / "l.ply", "-o", tmp_path / "l.toml", "--cameras", "8")
+    assert rc == 0, err
+    cams = tomllib.loads((tmp_path / "l.toml").read_text())["cameras"]
+    assert len(cams) >= 2
+    for c in cams:
+        x, y, _ = c["position"]
+        assert not (x > 30.0 and y > 20.0), c  # not in the void quarter
+
+
+def test_poles_on_open_ground_spread_out(tmp_path, capsys):
+    """No building, one 60 m x 40 m rectangle: four poles, the first where it is most open, none within 10 m of another.
+
+    (The clearance peaks at 20 m on the segment y = 20, x in [20, 40]; farthest-point
+    sampling from there reaches the corners' 2 m clearance, over 20 m away.)
+    """
+    town(block=False).export(tmp_path / "open.ply")
+    rc, out, err = run(capsys, "scene", "init", tmp_path / "open.ply", "-o", tmp_path / "open.toml", "--cameras", "4")
+    assert rc == 0, err
+    xy = np.array([c["position"][:2] for c in tomllib.loads((tmp_path / "open.toml").read_text())["cameras"]])
+    assert len(xy) == 4
+    assert abs(xy[0, 1] - 20.0) <= 0.75 and 19.0 <= xy[0, 0] <= 41.0
+    gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(4, 1)]
+    assert gaps.min() >= 10.0, xy

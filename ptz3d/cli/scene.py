@@ -113,7 +113,7 @@ def add_parser(sub) -> None:
     """Add ``scene`` (generate, check) to the ``ptz3d`` subcommands."""
     from ptz3d.experiments.protocol import KINDS
 
-    scene = sub.add_parser("scene", help="generate or check scene files")
+    scene = sub.add_parser("scene", help="generate, draft (from a mesh) or check scene files")
     ssub = scene.add_subparsers(dest="scene_command", required=True, metavar="SUBCOMMAND")
     gen = ssub.add_parser("generate", help="a protocol scene of the papers' simulations (2026 Table 1)")
     gen.add_argument("--kind", choices=KINDS, required=True)
