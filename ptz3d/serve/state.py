@@ -1,0 +1,200 @@
+"""The state of a ``ptz3d serve`` session: one site, the cameras' pointing, their coverage, undo, save.
+
+Every client of one server sees this one state (the web page is a view of
+it). It holds the site in memory and each camera's covered samples X_ci; a
+camera that moves is the only one recomputed (its footprint window and line
+of sight, :func:`~ptz3d.coverage.covered_in_frame`), and the per-sample
+counts change by its old and new samples alone. The metrics are then those
+of ``ptz3d evaluate`` on the same pointing
+(:func:`~ptz3d.metrics.evaluate_coverage` on the same :class:`Coverage`).
+
+Angles here are degrees, as the page and the files show them; the cameras
+hold radians. All methods are thread-safe (one lock): the page's handlers
+run in the web server's threads, a solve in a worker.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ptz3d.camera import PTZCamera
+from ptz3d.control import Problem
+from ptz3d.coverage import Coverage, covered_in_frame, covered_in_frames
+from ptz3d.errors import UsageError
+from ptz3d.metrics import Evaluation
+from ptz3d.site import Site
+
+# Most steps ``undo`` can take back.
+UNDO_DEPTH = 100
+
+
+class ServeState:
+    """The cameras of one site as the page shows them, with their coverage kept up to date one camera at a time.
+
+    Parameters
+    ----------
+    site : Site
+        Built once (:meth:`Site.from_scene`).
+    cameras : sequence of PTZCamera, optional
+        The starting pointing (a ``--result``); default the scene's installed one.
+    """
+
+    def __init__(self, site: Site, cameras: tuple[PTZCamera, ...] | list[PTZCamera] | None = None):
+        self.site = site
+        self.installed = tuple(site.scene.cameras)
+        self._lock = threading.RLock()
+        self._undo: list[tuple[PTZCamera, ...]] = []
+        self._problem = Problem(site)
+        self.recomputed = 0  # cameras whose coverage was computed, for tests and the benchmark
+        self.cameras: tuple[PTZCamera, ...] = ()
+        self._indices: list[np.ndarray] = []
+        self._set_all(tuple(self.installed if cameras is None else cameras))
+        self.selected = self.cameras[0].name if self.cameras else None
+
+    # ------------------------------------------------------------------
+    # reading
+    # ------------------------------------------------------------------
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.cameras)
+
+    def camera(self, name: str) -> PTZCamera:
+        """The camera called ``name``; a usage error for an unknown one."""
+        try:
+            return self.cameras[self.names.index(name)]
+        except ValueError:
+            raise UsageError(f"no camera {name!r}; the scene has {', '.join(self.names) or 'none'}") from None
+
+    def coverage(self) -> Coverage:
+        """The current :class:`Coverage` (per-camera X_ci and the per-sample counts)."""
+        with self._lock:
+            return Coverage(tuple(self._indices), self._counts.copy())
+
+    def evaluation(self) -> Evaluation:
+        """Every metric of the current pointing, as ``ptz3d evaluate`` reports it."""
+        with self._lock:
+            return self._problem.evaluate(self.cameras, Coverage(tuple(self._indices), self._counts))
+
+    def limits(self, name: str) -> dict[str, tuple[float, float]]:
+        """Pan, tilt (degrees) and zoom ranges of a camera, as the page's sliders offer them."""
+        cam = self.camera(name)
+        return {"pan": (0.0, 360.0), "tilt": tuple(math.degrees(t) for t in cam.tilt_range), "zoom": tuple(cam.zoom_range)}
+
+    # ------------------------------------------------------------------
+    # changing
+    # ------------------------------------------------------------------
+
+    def select(self, name: str) -> None:
+        with self._lock:
+            self.camera(name)
+            self.selected = name
+
+    def move(self, name: str, pan: float | None = None, tilt: float | None = None, zoom: float | None = None) -> PTZCamera:
+        """Point one camera (degrees, zoom factor; None keeps a value), clamped to its limits; recompute it alone.
+
+        A value that is not a finite number is a usage error. Returns the
+        camera as pointed (after clamping).
+        """
+        for key, v in (("pan", pan), ("tilt", tilt), ("zoom", zoom)):
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise UsageError(f"{key}: {v!r} is not a finite number")
+        with self._lock:
+            i = self.names.index(self.camera(name).name)
+            cam = self.cameras[i]
+            lo, hi = cam.tilt_range
+            moved = cam.with_ptz(
+                pan=None if pan is None else math.radians(pan % 360.0),
+                tilt=None if tilt is None else float(np.clip(math.radians(tilt), lo, hi)),
+                zoom=None if zoom is None else float(np.clip(zoom, *cam.zoom_range)),
+            )
+            if moved == cam:
+                return cam
+            self._push_undo()
+            self._replace(i, moved)
+            return moved
+
+    def apply(self, cameras: tuple[PTZCamera, ...] | list[PTZCamera]) -> None:
+        """Point every camera at once (a solve's result, or a step of its history); one undo step."""
+        cameras = tuple(cameras)
+        if tuple(c.name for c in cameras) != self.names:
+            raise UsageError("the cameras to apply are not this scene's (names differ)")
+        with self._lock:
+            self._push_undo()
+            self._set_all(cameras)
+
+    def reset(self) -> None:
+        """Back to the installed pointing (the scene file's); one undo step."""
+        self.apply(self.installed)
+
+    def undo(self) -> bool:
+        """Take back the last change; False when there is none."""
+        with self._lock:
+            if not self._undo:
+                return False
+            self._set_all(self._undo.pop())
+            return True
+
+    # ------------------------------------------------------------------
+    # inside
+    # ------------------------------------------------------------------
+
+    def _push_undo(self) -> None:
+        self._undo.append(self.cameras)
+        del self._undo[:-UNDO_DEPTH]
+
+    def _set_all(self, cameras: tuple[PTZCamera, ...]) -> None:
+        """Every camera's coverage, in one batch of rays; only those that changed are recomputed."""
+        old = dict(zip(self.names, self._indices))
+        old_cams = dict(zip(self.names, self.cameras))
+        changed = [i for i, c in enumerate(cameras) if old_cams.get(c.name) != c]
+        fresh = covered_in_frames([cameras[i] for i in changed], self.site.grid, self.site.visibility, self.site.rho_min)
+        self.recomputed += len(changed)
+        by_index = dict(zip(changed, (f.indices for f in fresh)))
+        self._indices = [by_index[i] if i in by_index else old[c.name] for i, c in enumerate(cameras)]
+        self.cameras = cameras
+        self._counts = Coverage.from_indices(self._indices, self.site.grid.n_samples).counts
+
+    def _replace(self, i: int, cam: PTZCamera) -> None:
+        """Camera ``i`` becomes ``cam``: its samples leave the counts and its new ones join (no other camera is touched)."""
+        new = covered_in_frame(cam, self.site.grid, self.site.visibility, self.site.rho_min).indices
+        self.recomputed += 1
+        # X_ci holds each sample once, so plain fancy indexing counts it once.
+        self._counts[self._indices[i]] -= 1
+        self._counts[new] += 1
+        self._indices[i] = new
+        self.cameras = self.cameras[:i] + (cam,) + self.cameras[i + 1:]
+
+    # ------------------------------------------------------------------
+    # saving
+    # ------------------------------------------------------------------
+
+    def result_document(self, method: str = "serve") -> dict[str, Any]:
+        """The ``result.json`` document of the current pointing, in ``solve -o``'s format."""
+        from ptz3d.cli.common import versions
+
+        source = self.site.scene.source
+        return self.evaluation().to_dict() | {
+            "method": method, "iterations": 0, "time_s": 0.0, "options": {}, "extra": {}, "history": [],
+            "scene_file": str(Path(source).resolve()) if source is not None else None, "versions": versions(),
+        }
+
+    def save(self, out: str | Path) -> tuple[Path, Path]:
+        """Write ``out/scene.toml`` (with the files it names) and ``out/result.json`` together, as ``solve -o`` does."""
+        from ptz3d.files.output_set import output_set
+        from ptz3d.files.results import write_result
+        from ptz3d.files.scene_writer import write_scene
+
+        out = Path(out)
+        with self._lock:
+            doc = self.result_document()
+            scene = self.site.scene.with_cameras(self.cameras)
+        with output_set(out, "serve") as stage:
+            write_result(stage / "result.json", doc)
+            write_scene(scene, stage / "scene.toml", folder=out)
+        return out / "scene.toml", out / "result.json"
