@@ -15,6 +15,7 @@ module                          commands
 :mod:`ptz3d.cli.experiment`     ``experiment scene-coverage|pedestrians|acquisition``
 :mod:`ptz3d.cli.alul`           ``alul``
 :mod:`ptz3d.cli.track`          ``track``
+:mod:`ptz3d.cli.serve`          ``serve`` (the web tool)
 :mod:`ptz3d.cli.bench`          ``bench``
 ==============================  ===========================================
 
@@ -44,7 +45,7 @@ from typing import Sequence
 from ptz3d.cli import interrupt
 
 # In the order ``ptz3d --help`` lists them: modules of ptz3d.cli, each with add_parser(sub).
-COMMAND_GROUPS = ("scene", "evaluate", "plot", "solve", "render", "pano", "experiment", "alul", "track", "bench")
+COMMAND_GROUPS = ("scene", "evaluate", "plot", "solve", "render", "pano", "experiment", "alul", "track", "serve", "bench")
 
 
 class Parser(argparse.ArgumentParser):

@@ -1,0 +1,264 @@
+"""The web page of ``ptz3d serve``: a viser scene and panel over one :class:`~ptz3d.serve.state.ServeState`.
+
+viser serves its own built web client (no network) and pushes every change
+to all connected browsers, so two clients see one state. The page shows:
+
+* the scene mesh, and the ground samples coloured as ``map.png`` colours them
+  (grey never covered, green once, orange twice or more);
+* each camera as a frustum with its ground footprint (before occlusion) and
+  its name: yellow, the selected one red (the 2026 paper's Figure 10);
+* a panel: the camera list, pan / tilt / zoom sliders within the camera's
+  limits, the metrics of ``ptz3d evaluate``, the selected camera's view
+  (rendered offscreen at a preview size), Reset, Undo and Save.
+
+A slider move recomputes the moved camera only (:meth:`ServeState.move`) and
+redraws its frustum and footprint and the sample colours. Offscreen rendering
+runs in one worker thread: an OpenGL context belongs to the thread that made it.
+
+Frames: the world is ptz3d's (x east, y north, z up, metres); viser's camera
+frustums follow OpenCV's camera frame (x right, y down, z forward), which is
+ptz3d's camera frame, so a frustum's orientation is the camera's rotation.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import math
+import threading
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ptz3d.camera import PTZCamera, footprint_polygon
+from ptz3d.serve.state import ServeState
+from ptz3d.viz import COVERAGE_COLOURS
+
+YELLOW = (255, 210, 0)           # a camera's frustum and footprint (Figure 10)
+RED = (220, 30, 30)              # the selected camera's
+PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the panel
+FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum, as a fraction of the ROI's larger side (at least 2 m)
+SAMPLE_LIFT = 0.05               # metres above the ground at which samples are drawn (over the mesh's ground)
+
+
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    return tuple(int(hex_colour[i:i + 2], 16) for i in (1, 3, 5))
+
+
+# Sample colours by how many cameras cover them: 0, 1, 2 or more (viz.COVERAGE_COLOURS).
+SAMPLE_COLOURS = np.array([_rgb(c) for c in COVERAGE_COLOURS[:3]], dtype=np.uint8)
+
+
+def sample_colours(counts: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8: each sample's colour for its camera count (never, once, twice or more)."""
+    return SAMPLE_COLOURS[np.minimum(counts, 2)]
+
+
+def frustum_wxyz(cam: PTZCamera) -> np.ndarray:
+    """The camera's orientation as viser wants it: a (w, x, y, z) quaternion of the camera-to-world rotation."""
+    x, y, z, w = Rotation.from_matrix(np.asarray(cam.rotation)).as_quat()
+    return np.array([w, x, y, z])
+
+
+def footprint_segments(cam: PTZCamera, ground_z: float, rho_min: float) -> np.ndarray:
+    """(k, 2, 3) float: the footprint's outline (before occlusion) as line segments, at ``ground_z``; (0, 2, 3) if empty."""
+    poly = footprint_polygon(cam, rho_min, ground_z=ground_z, arc_segments=64)
+    if poly.is_empty:
+        return np.zeros((0, 2, 3))
+    xy = np.asarray(poly.exterior.coords)
+    pts = np.column_stack([xy, np.full(len(xy), ground_z + 2 * SAMPLE_LIFT)])
+    return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
+def metrics_markdown(state: ServeState) -> str:
+    """The metrics panel: what ``ptz3d evaluate`` prints, as Markdown."""
+    ev = state.evaluation()
+    lines = [f"**coverage** {100 * ev.coverage:.2f} %  ", f"**overlap** {100 * ev.overlap:.2f} %  ", f"**rho** {ev.rho:.4f}  "]
+    if ev.targets:
+        lines.append(f"**targets** {ev.target_successes}/{ev.targets} found  ")
+    if ev.pedestrians:
+        lines.append(f"**pedestrians** {100 * ev.pedestrian_coverage:.1f} % of {ev.pedestrians} covered  ")
+    lines.append("")
+    lines.append("| camera | pan | tilt | zoom | covered |")
+    lines.append("|---|---|---|---|---|")
+    for c in ev.cameras:
+        lines.append(f"| {c['name']} | {c['pan']:.1f} | {c['tilt']:.1f} | {c['zoom']:.2f} | {c['covered']} |")
+    return "\n".join(lines)
+
+
+class ServeApp:
+    """The viser server and page of one state; :meth:`close` stops it."""
+
+    def __init__(self, state: ServeState, out: Path, host: str = "127.0.0.1", port: int = 8080):
+        import viser
+
+        self.state = state
+        self.out = Path(out)
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self._renderer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ptz3d-render")
+        self._draw_lock = threading.RLock()
+        self._frustums: dict[str, object] = {}
+        self._footprints: dict[str, object] = {}
+        grid = state.site.grid
+        self._ground_z = {c.name: float(grid.ground_height(np.array([c.position[:2]]))[0]) for c in state.cameras}
+        self._draw_scene()
+        self._build_panel()
+        self.redraw()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.server.get_host()}:{self.server.get_port()}/"
+
+    def close(self) -> None:
+        self._renderer.shutdown(wait=True)
+        self.server.stop()
+
+    # ------------------------------------------------------------------
+    # the 3D scene
+    # ------------------------------------------------------------------
+
+    def _draw_scene(self) -> None:
+        scene, site = self.server.scene, self.state.site
+        scene.set_up_direction("+z")
+        # A first view from the south-west, above the ROI, of all of it.
+        sx, sy = site.scene.size
+        centre = np.array([sx / 2, sy / 2, 0.0])
+        span = float(max(sx, sy))
+        view = self.server.initial_camera
+        view.look_at = tuple(centre)
+        view.position = tuple(centre + np.array([-0.55 * span, -0.75 * span, 0.7 * span]))
+        view.up = (0.0, 0.0, 1.0)
+        view.far = 10.0 * span
+        if site.mesh is not None:
+            scene.add_mesh_trimesh("/site/mesh", site.mesh)
+        grid = site.grid
+        points = grid.points + np.array([0.0, 0.0, SAMPLE_LIFT])
+        self._samples = scene.add_point_cloud("/site/samples", points.astype(np.float32), sample_colours(self.state.coverage().counts),
+                                              point_size=float(grid.interval) * 0.9, point_shape="square")
+        for t_i, t in enumerate(site.scene.targets):
+            ring = np.linspace(0.0, 2.0 * np.pi, 49)
+            z = float(grid.ground_height(np.array([t.position]))[0]) + 3 * SAMPLE_LIFT
+            pts = np.column_stack([t.position[0] + t.radius * np.cos(ring), t.position[1] + t.radius * np.sin(ring), np.full(49, z)])
+            scene.add_line_segments(f"/site/targets/{t_i}", np.stack([pts[:-1], pts[1:]], axis=1), colors=(200, 30, 30),
+                                    thickness=2.0, thickness_units="screen")
+        for p in site.scene.pedestrians:
+            z = float(grid.ground_height(np.array([p.position]))[0])
+            scene.add_box(f"/site/pedestrians/{p.name}", dimensions=(p.width, p.width, p.height), color=(40, 90, 200),
+                          position=(p.position[0], p.position[1], z + p.height / 2))
+        for cam in self.state.cameras:
+            scene.add_label(f"/cameras/{cam.name}/label", cam.name, position=tuple(np.asarray(cam.position) + (0.0, 0.0, 1.0)))
+
+    def _draw_camera(self, cam: PTZCamera) -> None:
+        """(Re)draw one camera's frustum and footprint, in red when it is selected."""
+        colour = RED if cam.name == self.state.selected else YELLOW
+        scene = self.server.scene
+        hfov, vfov = cam.fov
+        frustum = scene.add_camera_frustum(
+            f"/cameras/{cam.name}/frustum", fov=vfov, aspect=cam.resolution[0] / cam.resolution[1],
+            scale=max(2.0, FRUSTUM_SIZE * float(max(self.state.site.scene.size))), color=colour, wxyz=frustum_wxyz(cam), position=tuple(cam.position))
+        frustum.on_click(lambda event, name=cam.name: self.select(name))
+        self._frustums[cam.name] = frustum
+        segs = footprint_segments(cam, self._ground_z[cam.name], self.state.site.rho_min)
+        if len(segs):
+            self._footprints[cam.name] = scene.add_line_segments(f"/cameras/{cam.name}/footprint", segs, colors=colour, thickness=3.0, thickness_units="screen")
+        elif cam.name in self._footprints:
+            self._footprints.pop(cam.name).remove()
+
+    def redraw(self, names: list[str] | None = None) -> None:
+        """Redraw the sample colours, the named cameras (default all), the metrics and the view."""
+        with self._draw_lock:
+            self._samples.colors = sample_colours(self.state.coverage().counts)
+            for cam in self.state.cameras:
+                if names is None or cam.name in names:
+                    self._draw_camera(cam)
+            self._metrics.content = metrics_markdown(self.state)
+            self._show_selected()
+        self._render_view()
+
+    # ------------------------------------------------------------------
+    # the panel
+    # ------------------------------------------------------------------
+
+    def _build_panel(self) -> None:
+        gui = self.server.gui
+        names = list(self.state.names)
+        self._camera = gui.add_dropdown("Camera", options=names or ["(none)"], initial_value=self.state.selected or "(none)")
+        self._pan = gui.add_slider("Pan (deg)", min=0.0, max=360.0, step=0.5, initial_value=0.0)
+        self._tilt = gui.add_slider("Tilt (deg)", min=-90.0, max=90.0, step=0.5, initial_value=0.0)
+        self._zoom = gui.add_slider("Zoom", min=1.0, max=20.0, step=0.1, initial_value=1.0)
+        self._metrics = gui.add_markdown("")
+        self._view = gui.add_image(np.zeros((PREVIEW_WIDTH * 3 // 4, PREVIEW_WIDTH, 3), dtype=np.uint8), label="Camera view")
+        reset, undo, save = gui.add_button("Reset"), gui.add_button("Undo"), gui.add_button("Save")
+        self._status = gui.add_markdown("")
+
+        self._camera.on_update(lambda _: self.select(self._camera.value))
+        for key, slider in (("pan", self._pan), ("tilt", self._tilt), ("zoom", self._zoom)):
+            slider.on_update(lambda _, key=key, slider=slider: self.move(**{key: float(slider.value)}))
+        reset.on_click(lambda _: self._whole(self.state.reset))
+        undo.on_click(lambda _: self._whole(self.state.undo))
+        save.on_click(lambda _: self.save())
+
+    def _show_selected(self) -> None:
+        """Set the sliders' limits and values to the selected camera (their updates then change nothing)."""
+        if self.state.selected is None:
+            return
+        cam = self.state.camera(self.state.selected)
+        lim = self.state.limits(cam.name)
+        self._syncing = True
+        try:
+            self._tilt.min, self._tilt.max = lim["tilt"]
+            self._zoom.min, self._zoom.max = lim["zoom"]
+            self._pan.value = round(math.degrees(cam.pan) % 360.0, 3)
+            self._tilt.value = round(math.degrees(cam.tilt), 3)
+            self._zoom.value = round(float(cam.zoom), 3)
+            if self._camera.value != cam.name:
+                self._camera.value = cam.name
+        finally:
+            self._syncing = False
+
+    # ------------------------------------------------------------------
+    # actions (the panel's handlers; also what the tests call)
+    # ------------------------------------------------------------------
+
+    def select(self, name: str) -> None:
+        before = self.state.selected
+        self.state.select(name)
+        self.redraw([n for n in (before, name) if n is not None])
+
+    def move(self, pan: float | None = None, tilt: float | None = None, zoom: float | None = None) -> None:
+        if getattr(self, "_syncing", False) or self.state.selected is None:
+            return
+        before = self.state.camera(self.state.selected)
+        if self.state.move(self.state.selected, pan=pan, tilt=tilt, zoom=zoom) != before:
+            self.redraw([self.state.selected])
+
+    def _whole(self, action) -> None:
+        action()
+        self.redraw()
+
+    def save(self) -> tuple[Path, Path]:
+        paths = self.state.save(self.out)
+        self._status.content = f"saved {paths[0]} and {paths[1].name}"
+        return paths
+
+    def _render_view(self) -> None:
+        """Render the selected camera's view at the preview size, in the render thread, and show it."""
+        if self.state.selected is None:
+            return
+        cam = self.state.camera(self.state.selected)
+        w = PREVIEW_WIDTH
+        small = dataclasses.replace(cam, resolution=(w, max(1, round(w * cam.resolution[1] / cam.resolution[0]))))
+        self._renderer.submit(self._render_and_show, small)
+
+    def _render_and_show(self, cam: PTZCamera) -> None:
+        from ptz3d.render import render_views
+
+        site = self.state.site
+        try:
+            view = render_views(site.scene, [cam], site.mesh, grid=site.grid)[0]
+        except Exception as err:  # no GL here: the page says so instead of a view
+            self._status.content = f"no camera view: {err}"
+            return
+        if self.state.selected == cam.name:
+            self._view.image = view.color

@@ -1,0 +1,127 @@
+"""``ptz3d serve`` without a browser: the page's handlers, what it serves, and its refusals before it starts."""
+
+from __future__ import annotations
+
+import socket
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ptz3d.cli import main
+from ptz3d.cli.serve import is_loopback
+from ptz3d.files.scene_file import read_scene
+from ptz3d.metrics import evaluate
+from ptz3d.serve.app import RED, YELLOW, ServeApp, metrics_markdown, sample_colours
+from ptz3d.serve.state import ServeState
+from ptz3d.site import Site
+
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    site = Site.from_scene(read_scene(ASSETS / "intersection.toml"))
+    app = ServeApp(ServeState(site), tmp_path_factory.mktemp("serve") / "out", port=free_port())
+    yield app
+    app.close()
+
+
+def test_sample_colours_follow_the_coverage_map():
+    # Never, once, twice, three times: grey, green, orange, orange (viz.COVERAGE_COLOURS).
+    assert sample_colours(np.array([0, 1, 2, 3])).tolist() == [[233, 233, 233], [76, 175, 80], [255, 143, 0], [255, 143, 0]]
+
+
+def test_a_slider_move_updates_the_metrics_the_samples_and_that_camera_alone(app):
+    app.state.reset()
+    app.select("C1")
+    before_text, before = app._metrics.content, app.state.recomputed
+    app.move(pan=120.0)
+    assert app.state.recomputed == before + 1
+    assert app._metrics.content != before_text and app._metrics.content == metrics_markdown(app.state)
+    assert np.array_equal(app._samples.colors, sample_colours(app.state.coverage().counts))
+    ev = evaluate(app.state.site.scene.with_cameras(app.state.cameras), app.state.site)
+    assert f"**coverage** {100 * ev.coverage:.2f} %" in app._metrics.content
+
+
+def test_the_selected_camera_is_red_and_the_others_yellow(app):
+    app.select("C3")
+    colours = {name: tuple(int(v) for v in np.ravel(h.color)[:3]) for name, h in app._frustums.items()}
+    assert colours == {"C1": YELLOW, "C2": YELLOW, "C3": RED, "C4": YELLOW}
+    assert app._pan.value == pytest.approx(np.degrees(app.state.camera("C3").pan) % 360.0, abs=1e-3)
+
+
+def test_save_writes_the_numbers_shown(app):
+    app.select("C2")
+    app.move(tilt=30.0)
+    scene_path, result_path = app.save()
+    assert evaluate(read_scene(scene_path)).to_dict() == app.state.evaluation().to_dict()
+    assert str(app.out) in app._status.content
+
+
+def test_only_its_own_client_files_are_served(app):
+    with urllib.request.urlopen(app.url, timeout=10) as r:
+        assert r.status == 200 and b"<html" in r.read().lower()
+    secret = (ASSETS.parent / "pyproject.toml").read_bytes()
+    for path in ("/../../../../pyproject.toml", "/%2e%2e/%2e%2e/%2e%2e/%2e%2e/pyproject.toml", "/..%2f..%2f..%2fpyproject.toml"):
+        try:
+            with urllib.request.urlopen(app.url.rstrip("/") + path, timeout=10) as r:
+                body = r.read()
+        except urllib.error.HTTPError as err:
+            body = err.read()
+        assert secret not in body and b"[project]" not in body, path
+
+
+def test_loopback_addresses():
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost") and is_loopback("127.1.2.3")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.5") and not is_loopback("example.org")
+
+
+def test_a_non_loopback_host_prints_a_warning(monkeypatch, capsys):
+    """Started on 0.0.0.0 (here not really: the server and the wait are stubbed), it warns in one line."""
+    import threading
+
+    import ptz3d.serve.app
+
+    class Stub:
+        def __init__(self, state, out, host, port):
+            self.url = f"http://{host}:{port}/"
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(ptz3d.serve.app, "ServeApp", Stub)
+    monkeypatch.setattr(threading.Event, "wait", lambda self, timeout=None: True)
+    assert main(["serve", str(ASSETS / "sample_plaza.toml"), "--host", "0.0.0.0", "--port", str(free_port())]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.strip() == "ptz3d: warning: listening on 0.0.0.0: anyone on that network can change the cameras"
+    assert "http://0.0.0.0:" in captured.out
+
+
+def test_a_port_in_use_is_one_line_before_anything_starts(capsys):
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        assert main(["serve", str(ASSETS / "sample_plaza.toml"), "--port", str(port)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ptz3d: error: --port: cannot listen on 127.0.0.1:{port}")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["serve", "missing.toml"], "no such file"),
+    (["serve", str(ASSETS / "sample_plaza.toml"), "--port", "70000"], "is not a port"),
+    (["serve", str(ASSETS / "sample_plaza.toml"), "--result", "missing.json"], "--result"),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, words):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
