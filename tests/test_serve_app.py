@@ -14,25 +14,15 @@ from ptz3d.cli import main
 from ptz3d.cli.serve import is_loopback
 from ptz3d.files.scene_file import read_scene
 from ptz3d.metrics import evaluate
-from ptz3d.serve.app import RED, YELLOW, ServeApp, metrics_markdown, sample_colours
-from ptz3d.serve.state import ServeState
-from ptz3d.site import Site
+from ptz3d.serve.app import RED, YELLOW, metrics_markdown, sample_colours
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def app(tmp_path_factory):
-    site = Site.from_scene(read_scene(ASSETS / "intersection.toml"))
-    app = ServeApp(ServeState(site), tmp_path_factory.mktemp("serve") / "out", port=free_port())
-    yield app
-    app.close()
+@pytest.fixture
+def app(serve_app):
+    """The sample intersection's page (tests/conftest.py), shared by this module's tests."""
+    return serve_app
 
 
 def test_sample_colours_follow_the_coverage_map():
@@ -85,7 +75,7 @@ def test_loopback_addresses():
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.5") and not is_loopback("example.org")
 
 
-def test_a_non_loopback_host_prints_a_warning(monkeypatch, capsys):
+def test_a_non_loopback_host_prints_a_warning(monkeypatch, capsys, free_port):
     """Started on 0.0.0.0 (here not really: the server and the wait are stubbed), it warns in one line."""
     import threading
 
@@ -100,7 +90,7 @@ def test_a_non_loopback_host_prints_a_warning(monkeypatch, capsys):
 
     monkeypatch.setattr(ptz3d.serve.app, "ServeApp", Stub)
     monkeypatch.setattr(threading.Event, "wait", lambda self, timeout=None: True)
-    assert main(["serve", str(ASSETS / "sample_plaza.toml"), "--host", "0.0.0.0", "--port", str(free_port())]) == 0
+    assert main(["serve", str(ASSETS / "sample_plaza.toml"), "--host", "0.0.0.0", "--port", str(free_port)]) == 0
     captured = capsys.readouterr()
     assert captured.err.strip() == "ptz3d: warning: listening on 0.0.0.0: anyone on that network can change the cameras"
     assert "http://0.0.0.0:" in captured.out

@@ -10,20 +10,14 @@ from __future__ import annotations
 import io
 import re
 import shutil
-import socket
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ptz3d.files.scene_file import read_scene
 from ptz3d.metrics import evaluate
-from ptz3d.serve.app import ServeApp
-from ptz3d.serve.state import ServeState
-from ptz3d.site import Site
 
-ASSETS = Path(__file__).resolve().parents[1] / "assets"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # Software WebGL: no GPU here.
 CHROMIUM_ARGS = ["--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
@@ -35,26 +29,17 @@ pytestmark = [
 ]
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
-def page(tmp_path_factory):
-    site = Site.from_scene(read_scene(ASSETS / "intersection.toml"))
-    app = ServeApp(ServeState(site), tmp_path_factory.mktemp("serve") / "out", port=free_port())
+def page(serve_app):
     with playwright.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(app.url)
+        page.goto(serve_app.url)
         page.wait_for_selector("canvas", timeout=60_000)
         page.get_by_text("coverage").first.wait_for(timeout=60_000)
-        page.app = app
+        page.app = serve_app
         yield page
         browser.close()
-    app.close()
 
 
 def metrics_text(page) -> str:
