@@ -76,7 +76,8 @@ def test_compare_gives_each_panel_its_own_numbers(problem):
 def test_solve_progress_reports_every_iteration(problem):
     from ptz3d.control import solve
 
-    seen = []
-    result = solve(problem, "pq-vpf", progress=seen.append, iterations=5, seed=0)
+    seen, poses = [], []
+    result = solve(problem, "pq-vpf", progress=lambda k, cams: (seen.append(k), poses.append(cams)), iterations=5, seed=0)
     assert seen and max(seen) <= 5 and seen == sorted(seen)
+    assert all(len(p) == len(problem.cameras) for p in poses) and poses[-1] == tuple(result.cameras)
     assert {1, 2, 3, 4} <= set(seen) or result.iterations < 5

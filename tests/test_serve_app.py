@@ -115,3 +115,31 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, words):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_solve_runs_from_the_current_pointing_and_its_history_can_be_stepped(app):
+    """The page's Solve equals ``solve(..., init="current")`` from the same cameras; step 0 is where it began."""
+    from ptz3d.control import Problem, solve
+
+    app.state.reset()
+    start = app.state.evaluation().to_dict()
+    ref = solve(Problem(app.state.site, app.state.cameras), "pq-vpf", iterations=10, init="current")
+    app.start_solve("pq-vpf", 10).join(timeout=120)
+    assert app.state.cameras == tuple(ref.cameras)
+    assert app.state.evaluation().coverage == ref.evaluation.coverage
+    assert app._progress.value == 100.0 and "pq-vpf: coverage" in app._status.content
+    app.step_history(0)
+    assert app.state.evaluation().to_dict() == start
+    app.step_history(int(app._history.max))
+    assert app.state.cameras == tuple(ref.cameras)
+    assert app.state.undo() and app.state.evaluation().to_dict() == start  # the solve was one undo step
+
+
+def test_cancel_ends_a_solve_and_leaves_the_cameras(app):
+    app.state.reset()
+    before = app.state.cameras
+    thread = app.start_solve("pq-vpf", 100_000)
+    assert app.start_solve("pq-vpf", 10) is None  # one solve at a time
+    app.cancel_solve()
+    thread.join(timeout=60)
+    assert not thread.is_alive() and app.state.cameras == before and "cancelled" in app._status.content

@@ -85,6 +85,15 @@ def test_a_slider_entry_changes_the_metrics(page):
     assert shown_coverage(page) == pytest.approx(100 * app.state.evaluation().coverage, abs=0.005)
 
 
+def test_solve_from_the_page_moves_the_cameras_and_updates_the_metrics(page):
+    app = page.app
+    before = app.state.cameras
+    page.get_by_role("button", name="Solve").click()
+    wait_for(lambda: "pq-vpf: coverage" in page.content(), timeout=60.0)
+    assert app.state.cameras != before
+    wait_for(lambda: abs(shown_coverage(page) - 100 * app.state.evaluation().coverage) < 0.005)
+
+
 def test_save_writes_files_that_evaluate_to_the_numbers_shown(page):
     app = page.app
     page.get_by_role("button", name="Save").click()

@@ -30,7 +30,7 @@ def _solve(site, method: str, options: dict, status: str | None = None):
 
     with progress_bar(status or f"solving with {method}", options.get("iterations")) as update:
         problem = Problem(site)
-        return problem, solve(problem, method, progress=update, **options)
+        return problem, solve(problem, method, progress=lambda k, cameras: update(k), **options)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:

@@ -99,10 +99,11 @@ def _value_problem(value: Any, hint: Any) -> str | None:
     return None
 
 
-def solve(problem: Problem, method: str, progress: Callable[[int], None] | None = None, **options: Any) -> Result:
+def solve(problem: Problem, method: str, progress: Callable[[int, tuple], None] | None = None, **options: Any) -> Result:
     """Run the controller ``method`` on ``problem`` with ``options`` over its defaults.
 
-    ``progress(iteration)``, optional, hears each iteration as it is recorded.
+    ``progress(iteration, cameras)``, optional, hears each iteration and its
+    cameras as it is recorded.
     """
     return get_controller(method).solve(problem, options_for(method, **options), progress)
 

@@ -199,7 +199,7 @@ class Problem:
 # The progress callback of the run in progress (:meth:`Controller.solve`); every
 # controller records each iteration with history_entry, which reports it here,
 # so no controller carries the callback itself.
-_PROGRESS: contextvars.ContextVar[Callable[[int], None] | None] = contextvars.ContextVar("progress", default=None)
+_PROGRESS: contextvars.ContextVar[Callable[[int, tuple], None] | None] = contextvars.ContextVar("progress", default=None)
 
 
 def history_entry(problem: Problem, iteration: int, cameras, max_force: float = float("nan"),
@@ -208,11 +208,11 @@ def history_entry(problem: Problem, iteration: int, cameras, max_force: float = 
 
     Only the metrics of rho are computed (not the per-camera effectiveness), so
     that recording every iteration stays cheap; pass ``cov`` when it is known.
-    The run's progress callback, if any, hears the iteration.
+    The run's progress callback, if any, hears the iteration and its cameras.
     """
     report = _PROGRESS.get()
     if report is not None:
-        report(int(iteration))
+        report(int(iteration), tuple(cameras))
     cov = problem.coverage(cameras) if cov is None else cov
     c, o = coverage_rate(cov), overlap_rate(cov)
     t = target_coverage(cov, problem.target_sets)
@@ -309,12 +309,13 @@ class Controller:
     name: ClassVar[str]
     Options: ClassVar[type]
 
-    def solve(self, problem: Problem, options: Any, progress: Callable[[int], None] | None = None) -> Result:
+    def solve(self, problem: Problem, options: Any, progress: Callable[[int, tuple], None] | None = None) -> Result:
         """Run the controller and build its :class:`Result`.
 
-        ``progress(iteration)`` is called as each iteration is recorded (at
-        most ``options.iterations`` for most controllers; a last stage may
-        repeat the final number).
+        ``progress(iteration, cameras)`` is called as each iteration is
+        recorded, with that iteration's cameras (at most ``options.iterations``
+        for most controllers; a last stage may repeat the final number). An
+        exception it raises ends the run there (how ``ptz3d serve`` cancels).
         """
         started = time.perf_counter()
         token = _PROGRESS.set(progress)

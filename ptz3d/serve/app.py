@@ -9,7 +9,11 @@ to all connected browsers, so two clients see one state. The page shows:
   its name: yellow, the selected one red (the 2026 paper's Figure 10);
 * a panel: the camera list, pan / tilt / zoom sliders within the camera's
   limits, the metrics of ``ptz3d evaluate``, the selected camera's view
-  (rendered offscreen at a preview size), Reset, Undo and Save.
+  (rendered offscreen at a preview size), Reset, Undo and Save;
+* Solve: a method, its iterations, a progress bar and Cancel. The solve runs
+  in a worker thread from the current pointing, on its own line-of-sight
+  cache (the page's stays the page's), so the page stays responsive; at the
+  end the cameras take the result, and a slider steps through its history.
 
 A slider move recomputes the moved camera only (:meth:`ServeState.move`) and
 redraws its frustum and footprint and the sample colours. Offscreen rendering
@@ -40,6 +44,10 @@ RED = (220, 30, 30)              # the selected camera's
 PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the panel
 FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum, as a fraction of the ROI's larger side (at least 2 m)
 SAMPLE_LIFT = 0.05               # metres above the ground at which samples are drawn (over the mesh's ground)
+
+
+class _Cancelled(Exception):
+    """Raised by the solve's progress callback when Cancel was pressed: it ends the run there."""
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
@@ -191,6 +199,17 @@ class ServeApp:
         self._view = gui.add_image(np.zeros((PREVIEW_WIDTH * 3 // 4, PREVIEW_WIDTH, 3), dtype=np.uint8), label="Camera view")
         reset, undo, save = gui.add_button("Reset"), gui.add_button("Undo"), gui.add_button("Save")
         self._status = gui.add_markdown("")
+        from ptz3d.control import CONTROLLERS
+
+        with gui.add_folder("Solve"):
+            self._method = gui.add_dropdown("Method", options=list(CONTROLLERS), initial_value="pq-vpf")
+            self._iterations = gui.add_number("Iterations", initial_value=50, min=1, max=10_000, step=1)
+            solve, cancel = gui.add_button("Solve"), gui.add_button("Cancel")
+            self._progress = gui.add_progress_bar(0.0)
+            self._history = gui.add_slider("History step", min=0, max=1, step=1, initial_value=0, disabled=True)
+        solve.on_click(lambda _: self.start_solve(self._method.value, int(self._iterations.value)))
+        cancel.on_click(lambda _: self.cancel_solve())
+        self._history.on_update(lambda _: self.step_history(int(self._history.value)))
 
         self._camera.on_update(lambda _: self.select(self._camera.value))
         for key, slider in (("pan", self._pan), ("tilt", self._tilt), ("zoom", self._zoom)):
@@ -232,6 +251,74 @@ class ServeApp:
         before = self.state.camera(self.state.selected)
         if self.state.move(self.state.selected, pan=pan, tilt=tilt, zoom=zoom) != before:
             self.redraw([self.state.selected])
+
+    # ------------------------------------------------------------------
+    # solving, in a worker thread
+    # ------------------------------------------------------------------
+
+    def start_solve(self, method: str, iterations: int) -> threading.Thread | None:
+        """Solve from the current pointing in a worker thread; None when a solve is already running."""
+        with self._draw_lock:
+            if getattr(self, "_solving", None) is not None and self._solving.is_alive():
+                return None
+            self._cancel = threading.Event()
+            self._solving = threading.Thread(target=self._solve, args=(method, iterations, self._cancel),
+                                             name="ptz3d-solve", daemon=True)
+            self._solving.start()
+            return self._solving
+
+    def cancel_solve(self) -> None:
+        if getattr(self, "_cancel", None) is not None:
+            self._cancel.set()
+
+    def _solve(self, method: str, iterations: int, cancel: threading.Event) -> None:
+        from ptz3d.control import Problem, options_for, solve
+        from ptz3d.visibility import Visibility
+
+        site = self.state.site
+        # Its own line-of-sight cache: the page's moves use theirs meanwhile (the raycaster is shared; it only reads).
+        solo = dataclasses.replace(site, visibility=Visibility(site.grid, site.raycaster, site.rho_min))
+        problem = Problem(solo, self.state.cameras)
+        options = {"iterations": iterations}
+        if "init" in {f.name for f in dataclasses.fields(options_for(method))}:
+            options["init"] = "current"  # from the pointing on the page, not the papers' random start
+        poses = [self.state.cameras]
+
+        def progress(k: int, cameras: tuple) -> None:
+            if cancel.is_set():
+                raise _Cancelled
+            poses.append(cameras)
+            self._progress.value = min(100.0, 100.0 * k / max(1, iterations))
+
+        self._status.content = f"solving with {method}..."
+        try:
+            result = solve(problem, method, progress=progress, **options)
+        except _Cancelled:
+            self._status.content = f"{method} cancelled; the cameras are as they were"
+            self._progress.value = 0.0
+            return
+        except Exception as err:  # a controller that cannot run on this scene: say so on the page
+            self._status.content = f"{method} failed: {type(err).__name__}: {err}"
+            return
+        poses.append(tuple(result.cameras))
+        self._poses = poses
+        self.state.apply(result.cameras)
+        self._progress.value = 100.0
+        self._history.max = len(poses) - 1
+        self._history.value = len(poses) - 1
+        self._history.disabled = False
+        ev = result.evaluation
+        self._status.content = (f"{method}: coverage {100 * ev.coverage:.2f} %, overlap {100 * ev.overlap:.2f} % "
+                                f"in {result.time_s:.2f} s ({result.iterations} iterations)")
+        self.redraw()
+
+    def step_history(self, k: int) -> None:
+        """Show step ``k`` of the last solve's history (0 its start, the last its result)."""
+        poses = getattr(self, "_poses", None)
+        if not poses or not 0 <= k < len(poses) or poses[k] == self.state.cameras:
+            return
+        self.state.apply(poses[k], remember=False)
+        self.redraw()
 
     def _whole(self, action) -> None:
         action()

@@ -119,13 +119,15 @@ class ServeState:
             self._replace(i, moved)
             return moved
 
-    def apply(self, cameras: tuple[PTZCamera, ...] | list[PTZCamera]) -> None:
-        """Point every camera at once (a solve's result, or a step of its history); one undo step."""
+    def apply(self, cameras: tuple[PTZCamera, ...] | list[PTZCamera], remember: bool = True) -> None:
+        """Point every camera at once (a solve's result); one undo step, unless ``remember`` is False
+        (stepping through a solve's history, whose start was remembered once)."""
         cameras = tuple(cameras)
         if tuple(c.name for c in cameras) != self.names:
             raise UsageError("the cameras to apply are not this scene's (names differ)")
         with self._lock:
-            self._push_undo()
+            if remember:
+                self._push_undo()
             self._set_all(cameras)
 
     def reset(self) -> None:
