@@ -19,6 +19,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     if args.render:
         return _bench_render(args)
+    if args.serve:
+        return _bench_serve(args)
     if args.scale:
         return _bench_scale(args)
     if args.acquisition:
@@ -122,6 +124,29 @@ def _bench_scale(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_serve(args: argparse.Namespace) -> int:
+    from ptz3d.bench_serve import run_serve_benchmark
+
+    con = console()
+    try:
+        with con.status("timing the web tool's slider moves and views...") if not args.json else contextlib.nullcontext():
+            res = run_serve_benchmark(repeat=min(args.repeat, 30), seed=args.seed)
+    except RenderError as err:
+        raise UsageError(f"--serve: {err}") from None
+    if args.json:
+        print_json(res)
+        return 0
+    for label, r in res["scenes"].items():
+        con.print(f"{label}: {r['samples']} samples, {r['cameras']} cameras, medians of {r['repeat']} runs")
+        con.print(f"  slider move (one camera's coverage, the metrics, its footprint)  {r['move_ms']:8.2f} ms   "
+                  f"(goal <= {res['move_goal_ms']:g} ms)")
+        con.print(f"  one full evaluation of the same pointing                          {r['full_evaluation_ms']:8.2f} ms   "
+                  f"ratio {r['ratio']:.1f}x")
+        con.print(f"  preview camera view                                               {r['view_ms']:8.1f} ms   "
+                  f"(goal <= {res['view_goal_ms']:g} ms)")
+    return 0
+
+
 def _bench_render(args: argparse.Namespace) -> int:
     from ptz3d.bench_render import run_render_benchmark
 
@@ -161,6 +186,7 @@ def add_parser(sub) -> None:
     be.add_argument("--interval", type=positive_float, default=1.0)
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
+    be.add_argument("--serve", action="store_true", help="instead: ptz3d serve's slider moves and preview views, against a full evaluation")
     be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
     be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
     be.add_argument("--scale", action="store_true",
