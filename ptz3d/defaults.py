@@ -46,6 +46,7 @@ K_PV = 10.0                        # steepness of Q_pv (eq. 22)
 D_0 = 0.8                          # centre distance / half diagonal at Q_pv's midpoint (eq. 22)
 ALPHA_PR = 0.5                     # weight of Q_pr in Q_p (eq. 23); the paper gives none
 ALPHA_PV = 0.5                     # weight of Q_pv in Q_p (eq. 23)
+EPS_P = 0.6                        # Q_p above which a pedestrian is well seen: its camera holds (Algorithm 2's eps_p)
 
 # --- metrics -----------------------------------------------------------------
 TARGET_SUCCESS = 0.9               # a target succeeds when >= 90 % of its disk is covered

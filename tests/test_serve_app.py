@@ -153,3 +153,36 @@ def test_the_serve_benchmark_times_a_move_against_a_full_evaluation():
     r = serve_timings(protocol_scene("buildings", 0, n_cameras=4, size=30.0), repeat=3, render=False)
     assert r["cameras"] == 4 and r["move_ms"] > 0 and r["full_evaluation_ms"] > 0
     assert r["ratio"] == pytest.approx(r["full_evaluation_ms"] / r["move_ms"])
+
+
+def test_outlines_are_drawn_around_seen_pedestrians_only():
+    from ptz3d.serve.app import outline_pedestrians
+
+    image = np.zeros((60, 80, 3), dtype=np.uint8)
+    boxes = np.array([[10.0, 10.0, 10.0, 20.0], [50.0, 10.0, 10.0, 20.0], [30.0, 40.0, 5.0, 5.0]])
+    out = outline_pedestrians(image, boxes, np.array([0.5, 0.8, 0.0]))
+    assert tuple(out[10, 15]) == (255, 170, 0)   # Q_p 0.5, at or below eps_p 0.6: amber, top edge
+    assert tuple(out[20, 10]) == (255, 170, 0)   # left edge
+    assert tuple(out[30, 55]) == (40, 200, 60)   # Q_p 0.8: green, bottom edge (y = 10 + 20)
+    assert not out[38:47, 28:37].any()           # Q_p 0: not seen, not drawn
+    assert not out[15:25, 13:18].any()           # the box's inside is left as it was
+    assert image.sum() == 0                      # the input is not drawn on
+
+
+def test_the_view_from_the_panorama_is_the_cut_view(app):
+    """The toggle shows the camera's view cut from its panorama, as ``ptz3d views`` cuts it (at the preview size)."""
+    import dataclasses
+
+    from ptz3d.files.images import read_panorama
+    from ptz3d.render.panorama import extract_view, pinhole_of
+    from ptz3d.serve.app import PREVIEW_WIDTH
+
+    app.state.reset()
+    cam = app.state.camera("C1")
+    small = dataclasses.replace(cam, resolution=(PREVIEW_WIDTH, PREVIEW_WIDTH * 3 // 4))
+    expected = extract_view(read_panorama(cam.panorama), pinhole_of(small), yaw_offset=cam.pano_yaw_offset)
+    assert np.array_equal(app.view_image(small, from_panorama=True), expected)
+    rendered = app._renderer.submit(app.view_image, small).result()  # OpenGL: in the page's render thread
+    assert rendered.shape == expected.shape
+    # A render of the mesh and the panorama (itself a render) agree broadly: same sky, ground and buildings.
+    assert np.abs(rendered.astype(float) - expected).mean() < 25.0

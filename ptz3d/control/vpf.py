@@ -162,7 +162,7 @@ class VPFOptions(CommonOptions):
     alpha_p: float = 1.0
     k_p: float = 5000.0
     gain_p: float = 1.0
-    eps_p: float = 0.6
+    eps_p: float = defaults.EPS_P
     selection: tuple[tuple[str, str], ...] = ()
     hold: tuple[str, ...] = ()
     follow_margin: float = 0.85

@@ -9,7 +9,9 @@ to all connected browsers, so two clients see one state. The page shows:
   its name: yellow, the selected one red (the 2026 paper's Figure 10);
 * a panel: the camera list, pan / tilt / zoom sliders within the camera's
   limits, the metrics of ``ptz3d evaluate``, the selected camera's view
-  (rendered offscreen at a preview size), Reset, Undo and Save;
+  (rendered offscreen at a preview size, or cut from its panorama when the
+  scene names one) with the pedestrians it sees outlined with their Q_p and
+  counted, Reset, Undo and Save;
 * Solve: a method, its iterations, a progress bar and Cancel. The solve runs
   in a worker thread from the current pointing, on its own line-of-sight
   cache (the page's stays the page's), so the page stays responsive; at the
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ptz3d import defaults
 from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.serve.state import ServeState
 from ptz3d.viz import COVERAGE_COLOURS
@@ -79,6 +82,26 @@ def footprint_segments(cam: PTZCamera, ground_z: float, rho_min: float) -> np.nd
     return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
+def outline_pedestrians(image: np.ndarray, boxes: np.ndarray, quality: np.ndarray) -> np.ndarray:
+    """A copy of ``image`` with each seen pedestrian's box (x, y, w, h pixels) outlined and labelled with its Q_p.
+
+    A pedestrian is drawn when its quality is above 0 (the coverage model sees
+    its feet and the box is in the image): green above
+    :data:`~ptz3d.defaults.EPS_P` (well seen), amber at or below.
+    """
+    from PIL import Image, ImageDraw
+
+    out = Image.fromarray(image).convert("RGB")
+    draw = ImageDraw.Draw(out)
+    for (x, y, w, h), q in zip(boxes, quality):
+        if not q > 0:
+            continue
+        colour = (40, 200, 60) if q > defaults.EPS_P else (255, 170, 0)
+        draw.rectangle([x, y, x + w, y + h], outline=colour, width=2)
+        draw.text((x + 2, max(0.0, y - 11)), f"Q_p {q:.2f}", fill=colour)
+    return np.asarray(out)
+
+
 def metrics_markdown(state: ServeState) -> str:
     """The metrics panel: what ``ptz3d evaluate`` prints, as Markdown."""
     ev = state.evaluation()
@@ -107,6 +130,7 @@ class ServeApp:
         self._renderer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ptz3d-render")
         self._draw_lock = threading.RLock()
         self._frustums: dict[str, object] = {}
+        self._panoramas: dict[str, np.ndarray] = {}  # read once each (the render thread alone uses them)
         self._footprints: dict[str, object] = {}
         grid = state.site.grid
         self._ground_z = {c.name: float(grid.ground_height(np.array([c.position[:2]]))[0]) for c in state.cameras}
@@ -197,6 +221,11 @@ class ServeApp:
         self._zoom = gui.add_slider("Zoom", min=1.0, max=20.0, step=0.1, initial_value=1.0)
         self._metrics = gui.add_markdown("")
         self._view = gui.add_image(np.zeros((PREVIEW_WIDTH * 3 // 4, PREVIEW_WIDTH, 3), dtype=np.uint8), label="Camera view")
+        self._from_panorama = gui.add_checkbox("View from the panorama", initial_value=False,
+                                               disabled=not any(c.panorama for c in self.state.cameras),
+                                               hint="cut the view from the camera's panorama (scene key panorama) instead of rendering it")
+        self._in_view = gui.add_markdown("")
+        self._from_panorama.on_update(lambda _: self._render_view())
         reset, undo, save = gui.add_button("Reset"), gui.add_button("Undo"), gui.add_button("Save")
         self._status = gui.add_markdown("")
         from ptz3d.control import CONTROLLERS
@@ -339,13 +368,33 @@ class ServeApp:
         self._renderer.submit(self._render_and_show, small)
 
     def _render_and_show(self, cam: PTZCamera) -> None:
-        from ptz3d.render import render_views
-
         site = self.state.site
         try:
-            view = render_views(site.scene, [cam], site.mesh, grid=site.grid)[0]
-        except Exception as err:  # no GL here: the page says so instead of a view
+            image = self.view_image(cam, from_panorama=bool(self._from_panorama.value) and cam.panorama is not None)
+        except Exception as err:  # no GL here, or an unreadable panorama: the page says so instead of a view
             self._status.content = f"no camera view: {err}"
             return
+        boxes, quality = self.state.pedestrians_in_view(cam.name)  # in the camera's own pixels, not the preview's
+        image = outline_pedestrians(image, boxes * (image.shape[1] / self.state.camera(cam.name).resolution[0]), quality)
         if self.state.selected == cam.name:
-            self._view.image = view.color
+            self._view.image = image
+            n = int(np.count_nonzero(quality > 0))
+            self._in_view.content = f"**pedestrians in view** {n} of {len(site.scene.pedestrians)}" if site.scene.pedestrians else ""
+
+    def view_image(self, cam: PTZCamera, from_panorama: bool = False) -> np.ndarray:
+        """(h, w, 3) uint8: the camera's view at ``cam``'s resolution (the preview's), rendered or cut from its panorama.
+
+        A render must run in the render thread (``self._renderer``): its
+        OpenGL context belongs to the thread that made it.
+        """
+        site = self.state.site
+        if from_panorama:
+            from ptz3d.files.images import read_panorama
+            from ptz3d.render.panorama import extract_view, pinhole_of
+
+            if cam.panorama not in self._panoramas:
+                self._panoramas[cam.panorama] = read_panorama(cam.panorama)
+            return extract_view(self._panoramas[cam.panorama], pinhole_of(cam), yaw_offset=cam.pano_yaw_offset)
+        from ptz3d.render import render_views
+
+        return render_views(site.scene, [cam], site.mesh, grid=site.grid)[0].color

@@ -81,6 +81,16 @@ class ServeState:
         with self._lock:
             return self._problem.evaluate(self.cameras, Coverage(tuple(self._indices), self._counts))
 
+    def pedestrians_in_view(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Each pedestrian's box in the camera's image (n_ped, 4: x, y, w, h pixels) and its Q_p there (0: not seen).
+
+        The rule of :meth:`~ptz3d.control.base.Problem.pedestrian_views`: the
+        coverage model at the pedestrian's feet, and the analytic box.
+        """
+        with self._lock:
+            views = self._problem.pedestrian_views([self.camera(name)])
+        return views.boxes[0], views.quality[0]
+
     def limits(self, name: str) -> dict[str, tuple[float, float]]:
         """Pan, tilt (degrees) and zoom ranges of a camera, as the page's sliders offer them."""
         cam = self.camera(name)
