@@ -186,3 +186,21 @@ def test_the_view_from_the_panorama_is_the_cut_view(app):
     assert rendered.shape == expected.shape
     # A render of the mesh and the panorama (itself a render) agree broadly: same sky, ground and buildings.
     assert np.abs(rendered.astype(float) - expected).mean() < 25.0
+
+
+def test_play_walks_the_pedestrian_bodies(free_port, tmp_path):
+    from ptz3d.pedestrians import at_time
+    from ptz3d.serve.app import ServeApp
+    from ptz3d.serve.state import ServeState
+    from ptz3d.site import Site
+
+    site = Site.from_scene(read_scene(ASSETS / "street_line.toml"))
+    app = ServeApp(ServeState(site), tmp_path / "out", port=free_port)
+    try:
+        p = site.scene.pedestrians[0]
+        app.walk(3.0)
+        x, y = at_time(p, 3.0).position
+        assert np.allclose(app._pedestrians[p.name].position[:2], (x, y)) and x == pytest.approx(p.position[0] + 1.5)
+        assert app._clock.content == "t = 3.0 s"
+    finally:
+        app.close()

@@ -29,17 +29,26 @@ pytestmark = [
 ]
 
 
+def open_page(browser, app):
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.goto(app.url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    page.get_by_text("coverage").first.wait_for(timeout=60_000)
+    page.app = app
+    return page
+
+
 @pytest.fixture(scope="module")
-def page(serve_app):
+def browser():
     with playwright.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(serve_app.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("coverage").first.wait_for(timeout=60_000)
-        page.app = serve_app
-        yield page
+        yield browser
         browser.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser, serve_app):
+    return open_page(browser, serve_app)
 
 
 def metrics_text(page) -> str:
@@ -100,3 +109,18 @@ def test_save_writes_files_that_evaluate_to_the_numbers_shown(page):
     wait_for(lambda: (app.out / "result.json").is_file() and (app.out / "scene.toml").is_file())
     saved = evaluate(read_scene(app.out / "scene.toml"))
     assert 100 * saved.coverage == pytest.approx(shown_coverage(page), abs=0.005)
+
+
+def test_two_clients_see_one_state(browser, page):
+    """A second browser page shows what the first changed, and a change on it reaches the first."""
+    other = open_page(browser, page.app)
+    try:
+        assert shown_coverage(other) == shown_coverage(page)
+        before = metrics_text(page)
+        box = number_input(other, 0)  # pan, on the second page
+        box.fill("300")
+        box.press("Enter")
+        wait_for(lambda: metrics_text(page) != before)
+        assert shown_coverage(page) == shown_coverage(other) == pytest.approx(100 * page.app.state.evaluation().coverage, abs=0.005)
+    finally:
+        other.close()

@@ -138,3 +138,18 @@ def test_moves_from_several_threads_leave_a_consistent_state(site):
     for name, plan in zip(state.names, plans):
         assert math.isclose(state.camera(name).pan, math.radians(plan[-1][1] % 360.0))
     assert_same_coverage(state)
+
+
+def test_the_pedestrians_walk_their_paths_with_time():
+    """street_line: one pedestrian from x = 0.5 m at 0.5 m/s along +x; at 4 s it stands at x = 2.5 m."""
+    site = Site.from_scene(read_scene(ASSETS / "street_line.toml"))
+    state = ServeState(site)
+    start = state.pedestrians_now()[0].position
+    assert start == site.scene.pedestrians[0].position
+    state.set_time(4.0)
+    x, y = state.pedestrians_now()[0].position
+    assert x == pytest.approx(start[0] + 0.5 * 4.0) and y == pytest.approx(start[1])
+    assert state.evaluation().to_dict() == evaluate(site.scene, site).to_dict()  # the metrics stay the file's
+    for bad in (float("nan"), -1.0, "4"):
+        with pytest.raises(UsageError, match="time"):
+            state.set_time(bad)

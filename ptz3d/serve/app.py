@@ -4,7 +4,8 @@ viser serves its own built web client (no network) and pushes every change
 to all connected browsers, so two clients see one state. The page shows:
 
 * the scene mesh, and the ground samples coloured as ``map.png`` colours them
-  (grey never covered, green once, orange twice or more);
+  (grey never covered, green once, orange twice or more); targets, and the
+  pedestrians, which walk their paths while Play is on;
 * each camera as a frustum with its ground footprint (before occlusion) and
   its name: yellow, the selected one red (the 2026 paper's Figure 10);
 * a panel: the camera list, pan / tilt / zoom sliders within the camera's
@@ -45,6 +46,7 @@ from ptz3d.viz import COVERAGE_COLOURS
 YELLOW = (255, 210, 0)           # a camera's frustum and footprint (Figure 10)
 RED = (220, 30, 30)              # the selected camera's
 PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the panel
+WALK_STEP = 0.5                  # seconds of walking per step of Play (two steps a second: real time)
 FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum, as a fraction of the ROI's larger side (at least 2 m)
 SAMPLE_LIFT = 0.05               # metres above the ground at which samples are drawn (over the mesh's ground)
 
@@ -143,6 +145,7 @@ class ServeApp:
         return f"http://{self.server.get_host()}:{self.server.get_port()}/"
 
     def close(self) -> None:
+        self._closing.set()
         self._renderer.shutdown(wait=True)
         self.server.stop()
 
@@ -174,12 +177,30 @@ class ServeApp:
             pts = np.column_stack([t.position[0] + t.radius * np.cos(ring), t.position[1] + t.radius * np.sin(ring), np.full(49, z)])
             scene.add_line_segments(f"/site/targets/{t_i}", np.stack([pts[:-1], pts[1:]], axis=1), colors=(200, 30, 30),
                                     thickness=2.0, thickness_units="screen")
+        self._pedestrians = {}
         for p in site.scene.pedestrians:
-            z = float(grid.ground_height(np.array([p.position]))[0])
-            scene.add_box(f"/site/pedestrians/{p.name}", dimensions=(p.width, p.width, p.height), color=(40, 90, 200),
-                          position=(p.position[0], p.position[1], z + p.height / 2))
+            self._pedestrians[p.name] = scene.add_box(f"/site/pedestrians/{p.name}", dimensions=(p.width, p.width, p.height),
+                                                      color=(40, 90, 200), position=self._body_centre(p))
         for cam in self.state.cameras:
             scene.add_label(f"/cameras/{cam.name}/label", cam.name, position=tuple(np.asarray(cam.position) + (0.0, 0.0, 1.0)))
+
+    def _body_centre(self, p) -> tuple[float, float, float]:
+        z = float(self.state.site.grid.ground_height(np.array([p.position]))[0])
+        return (float(p.position[0]), float(p.position[1]), z + p.height / 2)
+
+    def walk(self, dt: float) -> None:
+        """Walk the pedestrians ``dt`` seconds on: their bodies move, and the camera view shows them there."""
+        self.state.set_time(self.state.time + dt)
+        for p in self.state.pedestrians_now():
+            self._pedestrians[p.name].position = self._body_centre(p)
+        self._clock.content = f"t = {self.state.time:.1f} s"
+        self._render_view()
+
+    def _play(self, playing: threading.Event) -> None:
+        """The play thread: two steps of WALK_STEP seconds a second while Play is on."""
+        while not self._closing.is_set():
+            if playing.wait(timeout=0.5) and not self._closing.wait(WALK_STEP):
+                self.walk(WALK_STEP)
 
     def _draw_camera(self, cam: PTZCamera) -> None:
         """(Re)draw one camera's frustum and footprint, in red when it is selected."""
@@ -226,6 +247,13 @@ class ServeApp:
                                                hint="cut the view from the camera's panorama (scene key panorama) instead of rendering it")
         self._in_view = gui.add_markdown("")
         self._from_panorama.on_update(lambda _: self._render_view())
+        walking = any(p.path and p.speed > 0 for p in self.state.site.scene.pedestrians)
+        self._playing = threading.Event()
+        play = gui.add_checkbox("Play (walk the pedestrians)", initial_value=False, disabled=not walking)
+        self._clock = gui.add_markdown("t = 0.0 s" if walking else "")
+        play.on_update(lambda _: self._playing.set() if play.value else self._playing.clear())
+        self._closing = threading.Event()
+        threading.Thread(target=self._play, args=(self._playing,), name="ptz3d-play", daemon=True).start()
         reset, undo, save = gui.add_button("Reset"), gui.add_button("Undo"), gui.add_button("Save")
         self._status = gui.add_markdown("")
         from ptz3d.control import CONTROLLERS

@@ -51,6 +51,7 @@ class ServeState:
         self._undo: list[tuple[PTZCamera, ...]] = []
         self._problem = Problem(site)
         self.recomputed = 0  # cameras whose coverage was computed, for tests and the benchmark
+        self.time = 0.0  # seconds: where the walking pedestrians are (set_time)
         self.cameras: tuple[PTZCamera, ...] = ()
         self._indices: list[np.ndarray] = []
         self._set_all(tuple(self.installed if cameras is None else cameras))
@@ -81,14 +82,29 @@ class ServeState:
         with self._lock:
             return self._problem.evaluate(self.cameras, Coverage(tuple(self._indices), self._counts))
 
+    def pedestrians_now(self):
+        """The scene's pedestrians where they walk to at :attr:`time` seconds (:func:`ptz3d.pedestrians.pedestrians_at`)."""
+        from ptz3d.pedestrians import pedestrians_at
+
+        return pedestrians_at(self.site.scene.pedestrians, self.time)
+
+    def set_time(self, t: float) -> None:
+        """Walk the pedestrians to ``t`` seconds. The metrics stay those of the scene file (time 0, as Save writes it);
+        the camera view shows and counts them where they are now."""
+        if not (isinstance(t, (int, float)) and math.isfinite(t) and t >= 0):
+            raise UsageError(f"time: {t!r} is not a finite number of seconds >= 0")
+        with self._lock:
+            self.time = float(t)
+
     def pedestrians_in_view(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Each pedestrian's box in the camera's image (n_ped, 4: x, y, w, h pixels) and its Q_p there (0: not seen).
+        """Each pedestrian's box in the camera's image (n_ped, 4: x, y, w, h pixels) and its Q_p there (0: not seen), now.
 
         The rule of :meth:`~ptz3d.control.base.Problem.pedestrian_views`: the
         coverage model at the pedestrian's feet, and the analytic box.
         """
         with self._lock:
-            views = self._problem.pedestrian_views([self.camera(name)])
+            problem = Problem(self.site, self.cameras, self.pedestrians_now()) if self.time else self._problem
+            views = problem.pedestrian_views([self.camera(name)])
         return views.boxes[0], views.quality[0]
 
     def limits(self, name: str) -> dict[str, tuple[float, float]]:
