@@ -30,7 +30,9 @@ ptz3d's camera frame, so a frustum's orientation is the camera's rotation.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
+import io
 import math
 import threading
 from pathlib import Path
@@ -128,7 +130,8 @@ class ServeApp:
 
         self.state = state
         self.out = Path(out)
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: ptz3d serve prints its own line with the URL
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._renderer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ptz3d-render")
         self._draw_lock = threading.RLock()
         self._frustums: dict[str, object] = {}
