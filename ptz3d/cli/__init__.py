@@ -101,25 +101,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     debug = _wants_debug(argv)
     with interrupt.handlers() as stops:
-        before = 0
         stops.debug = debug
         try:
-            before = stops.committed_before = len(_committed())
+            stops.committed_before = len(interrupt.committed())
             code = _run(argv, stops)
             if stops.signum is None:
                 return code
             # A signal whose exception some library swallowed: the run went on, but committed nothing after it.
-            return _interrupted(debug, stops, stops.signum, _committed()[before:])
+            return _interrupted(debug, stops, stops.signum)
         except KeyboardInterrupt as err:  # SIGINT, or SIGTERM (ptz3d.cli.interrupt)
             signum = stops.signum or getattr(err, "signum", None) or signal.SIGINT  # the first signal
-            return _interrupted(debug, stops, signum, _committed()[before:])
+            return _interrupted(debug, stops, signum)
         except MemoryError as err:
             detail = f" ({err})" if str(err) else ""
             return _report(debug, f"error: out of memory{detail}; make the job smaller (a coarser interval, a smaller "
                                   "ROI or image) or lower --max-memory to what this machine can hold", 2)
         except Exception as err:
             if stops.signum is not None:  # e.g. ImportError("initialization failed"): an import the signal cut
-                return _interrupted(debug, stops, stops.signum, _committed()[before:])
+                return _interrupted(debug, stops, stops.signum)
             return _report(debug, f"error: {type(err).__name__}: {err}; run with --debug for the traceback", 1)
 
 
@@ -138,19 +137,12 @@ def run() -> None:
     os._exit(code)
 
 
-def _interrupted(debug: bool, stops: interrupt.Stops, signum: int, done: tuple) -> int:
+def _interrupted(debug: bool, stops: interrupt.Stops, signum: int) -> int:
     if stops.watched and stops.signum is not None:
         # The watcher thread, woken by the same signal, prints the line and ends the process within
         # milliseconds (ptz3d.cli.interrupt); printing here too would say it twice.
         time.sleep(10.0)
-    what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
-    return _report(debug, f"interrupted; {what}", interrupt.exit_code(signum))
-
-
-def _committed() -> tuple:
-    """The output folders committed so far (none when the output module is not even imported yet)."""
-    module = sys.modules.get("ptz3d.files.output_set")
-    return module.committed() if module is not None else ()
+    return _report(debug, interrupt.interrupted_text(stops.done()), interrupt.exit_code(signum))
 
 
 def _run(argv: list[str], stops: interrupt.Stops) -> int:

@@ -69,6 +69,10 @@ class Stops:
             _output_sets().request_stop(signum)
             raise Interrupted(signum)
 
+    def done(self) -> tuple:
+        """The output folders this command committed (those before it in the process left out)."""
+        return committed()[self.committed_before:]
+
     def arm(self) -> None:
         """Start-up is over: raise a signal that came during it, and raise each later one at once."""
         _output_sets()  # imported now, so that the handler never imports
@@ -84,9 +88,16 @@ def _output_sets():
     return output_set
 
 
-def _committed() -> tuple:
+def committed() -> tuple:
+    """The output folders committed so far in this process (none while the output module is not even imported)."""
     module = sys.modules.get("ptz3d.files.output_set")
     return module.committed() if module is not None else ()
+
+
+def interrupted_text(done: tuple) -> str:
+    """The one line's text: ``interrupted; nothing written``, or which output sets were complete before the signal."""
+    what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
+    return f"interrupted; {what}"
 
 
 def _end(stops: Stops, signum: int) -> None:
@@ -96,15 +107,14 @@ def _end(stops: Stops, signum: int) -> None:
         if "multiprocessing" in sys.modules:  # the experiments' workers (ptz3d.experiments.workers)
             for child in sys.modules["multiprocessing"].active_children():
                 child.terminate()
-        done = _committed()[stops.committed_before:]
+        done = stops.done()
         if stops.debug:
             frame = sys._current_frames().get(threading.main_thread().ident)
             if frame is not None:
                 traceback.print_stack(frame, file=sys.stderr)
         if sys.stderr.isatty():
             sys.stderr.write("\r\x1b[K\x1b[?25h")  # clear a progress line, show the cursor rich hid
-        what = f"{', '.join(map(str, done))} already complete" if done else "nothing written"
-        sys.stderr.write(f"ptz3d: interrupted; {what}\n")
+        sys.stderr.write(f"ptz3d: {interrupted_text(done)}\n")
         sys.stderr.flush()
         sys.stdout.flush()
         os._exit(exit_code(signum))
