@@ -196,12 +196,17 @@ def positive_float(text: str) -> float:
     return v
 
 
-def non_negative_int(text: str) -> int:
-    """An argparse type: a whole number, 0 or more (seeds, counts)."""
+def whole_number(text: str) -> int:
+    """An argparse type: a whole number (the base of the bounded ones below)."""
     try:
-        v = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: a whole number, 0 or more (seeds, counts)."""
+    v = whole_number(text)
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text!r} is negative; give 0 or more")
     return v
@@ -209,10 +214,7 @@ def non_negative_int(text: str) -> int:
 
 def positive_int(text: str) -> int:
     """An argparse type: a whole number, 1 or more (repeats, workers, frame intervals)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    v = whole_number(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"{text!r} is below 1; give 1 or more")
     return v

@@ -10,7 +10,7 @@ import threading
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, output_folder, result_cameras
+from ptz3d.cli.common import load, load_site, output_folder, result_cameras, whole_number
 from ptz3d.errors import UsageError
 
 DEFAULT_OUT = "out/serve"
@@ -39,10 +39,7 @@ def check_port(host: str, port: int) -> None:
 
 def port_number(text: str) -> int:
     """An argparse type: a TCP port, 1 to 65535."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    v = whole_number(text)
     if not 1 <= v <= 65535:
         raise argparse.ArgumentTypeError(f"{text!r} is not a port; give 1 to 65535")
     return v
