@@ -1,9 +1,28 @@
-"""Shared fixtures: small protocol-like problems that every controller test can solve fast."""
+"""Shared fixtures and helpers: small protocol-like problems that every controller test can solve fast, the CLI run
+in-process, the web tool's page."""
 
 import pytest
 
 from ptz3d.control import Problem
 from ptz3d.experiments.protocol import protocol_scene
+
+
+def run_main(capsys, *argv) -> tuple[int, str, str]:
+    """Run ``ptz3d ARGV`` in-process: its exit code, stdout and stderr (what was printed before is dropped)."""
+    from ptz3d.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_bad_input(rc: int, err: str, *words: str) -> None:
+    """Exit code 2 and exactly one ``ptz3d: error:`` line on stderr, holding every word."""
+    assert rc == 2
+    assert err.startswith("ptz3d: error:") and err.count("\n") == 1, err
+    for w in words:
+        assert w in err, err
 
 
 def small_problem(kind: str = "empty", seed: int = 0, cameras: int = 6, size: float = 40.0, interval: float = 1.0) -> Problem:

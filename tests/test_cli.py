@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import run_main
 from ptz3d.cli import main
 from ptz3d.experiments.protocol import KINDS
 from ptz3d.grid import make_grid
@@ -23,13 +24,6 @@ EVALUATE_KEYS = {"coverage", "overlap", "target_coverage", "target_successes", "
                  "pedestrian_coverage", "rho", "samples", "cameras"}
 CAMERA_KEYS = {"name", "pan", "tilt", "zoom", "covered"}
 FRACTIONS = ("coverage", "overlap", "target_coverage", "pedestrian_coverage")
-
-
-def run_main(capsys, *argv: str) -> tuple[int, str, str]:
-    capsys.readouterr()  # drop anything printed before
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def assert_one_error_line(err: str) -> None:

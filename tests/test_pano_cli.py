@@ -10,24 +10,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ptz3d.cli import main
+from conftest import run_main, assert_bad_input
 from ptz3d.render.panorama import extract_view, pinhole
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-
-
-def run_main(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def assert_bad_input(rc: int, err: str, *words: str) -> None:
-    assert rc == 2
-    assert err.startswith("ptz3d: error:") and err.count("\n") == 1, err
-    for w in words:
-        assert w in err, err
 
 
 def smooth_pano(path: Path, width: int = 256) -> np.ndarray:

@@ -5,29 +5,15 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image
 
-from ptz3d.cli import main
+from conftest import run_main, assert_bad_input
 from ptz3d.files.images import PANORAMA_MIN, read_panorama, to_rgb8
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def assert_one_line_error(rc: int, err: str, *words: str) -> None:
-    assert rc == 2
-    assert err.startswith("ptz3d: error:") and err.count("\n") == 1, err
-    for w in words:
-        assert w in err, err
 
 
 def test_a_16_bit_png_at_half_scale_gives_128_in_the_cut_view(tmp_path, capsys):
     # 65535 * 0.5 = 32767.5, stored as 32768; / 257 = 127.5: 128 after rounding.
     Image.fromarray(np.full((64, 128), 32768, dtype=np.uint16)).save(tmp_path / "p16.png")
     assert Image.open(tmp_path / "p16.png").mode.startswith("I;16")
-    rc, _, err = run(capsys, "pano", "extract", tmp_path / "p16.png", "--pan", 0, "--tilt", 0, "--size", "32x24",
+    rc, _, err = run_main(capsys, "pano", "extract", tmp_path / "p16.png", "--pan", 0, "--tilt", 0, "--size", "32x24",
                      "-o", tmp_path / "v.png")
     assert rc == 0, err
     view = np.asarray(Image.open(tmp_path / "v.png"))
@@ -53,8 +39,8 @@ def test_to_rgb8_hand_values():
 
 def test_a_1x1_panorama_is_refused_naming_the_file(tmp_path, capsys):
     Image.fromarray(np.zeros((1, 2, 3), np.uint8)).save(tmp_path / "tiny.png")
-    rc, _, err = run(capsys, "pano", "extract", tmp_path / "tiny.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
-    assert_one_line_error(rc, err, "tiny.png", "too small", f"{PANORAMA_MIN[0]}x{PANORAMA_MIN[1]}")
+    rc, _, err = run_main(capsys, "pano", "extract", tmp_path / "tiny.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
+    assert_bad_input(rc, err, "tiny.png", "too small", f"{PANORAMA_MIN[0]}x{PANORAMA_MIN[1]}")
     assert not (tmp_path / "v.png").exists()
 
 
@@ -64,12 +50,12 @@ def test_a_panorama_just_at_the_minimum_is_read(tmp_path):
 
 
 def test_a_missing_panorama_says_no_such_file(tmp_path, capsys):
-    rc, _, err = run(capsys, "pano", "extract", tmp_path / "gone.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
-    assert_one_line_error(rc, err, "gone.png", "no such file")
+    rc, _, err = run_main(capsys, "pano", "extract", tmp_path / "gone.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
+    assert_bad_input(rc, err, "gone.png", "no such file")
     assert "PNG or JPEG" not in err
 
 
 def test_an_unreadable_panorama_names_the_formats(tmp_path, capsys):
     (tmp_path / "junk.png").write_bytes(b"\x89PNG not really")
-    rc, _, err = run(capsys, "pano", "extract", tmp_path / "junk.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
-    assert_one_line_error(rc, err, "junk.png", "PNG or JPEG")
+    rc, _, err = run_main(capsys, "pano", "extract", tmp_path / "junk.png", "--pan", 0, "--tilt", 0, "-o", tmp_path / "v.png")
+    assert_bad_input(rc, err, "junk.png", "PNG or JPEG")

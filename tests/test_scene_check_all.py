@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import run_main
 from ptz3d import defaults
-from ptz3d.cli import main
 from ptz3d.errors import SceneError, SceneErrors
 from ptz3d.files.scene_file import read_scene
 
@@ -54,13 +54,6 @@ position = [3.0, 8.0, 6.0]
 """
 SIX_FIELDS = ["scene.colour", "buildings[0].size", "targets[0].position", "cameras[0].tilt",
               "cameras[1].zoom_range", "cameras[2].name"]
-
-
-def run_main(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def error_fields(err: str, path: Path) -> list[str]:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from conftest import run_main, assert_bad_input
 from ptz3d import defaults
 from ptz3d.budget import memory_budget
-from ptz3d.cli import main
 from ptz3d.draft import guess_units, guess_up
 from ptz3d.files.scene_file import read_scene
 from ptz3d.mesh import Y_UP_TO_Z_UP
@@ -37,23 +37,9 @@ def town(size=TOWN_SIZE, block=True) -> trimesh.Trimesh:
     return trimesh.util.concatenate(parts)
 
 
-def run(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def assert_one_line_error(rc: int, err: str, *words: str) -> None:
-    assert rc == 2
-    assert err.startswith("ptz3d: error:") and err.count("\n") == 1, err
-    for w in words:
-        assert w in err, err
-
-
 def test_a_metre_z_up_town_gets_its_min_corner_as_origin_and_passes_scene_check(tmp_path, capsys):
     town().export(tmp_path / "town.ply")
-    rc, out, err = run(capsys, "scene", "init", tmp_path / "town.ply", "-o", tmp_path / "town.toml")
+    rc, out, err = run_main(capsys, "scene", "init", tmp_path / "town.ply", "-o", tmp_path / "town.toml")
     assert rc == 0, err
     text = (tmp_path / "town.toml").read_text()
     assert "# GUESS" in text  # the guesses are said in comments
@@ -65,7 +51,7 @@ def test_a_metre_z_up_town_gets_its_min_corner_as_origin_and_passes_scene_check(
     assert head["size"] == pytest.approx(TOWN_SIZE, abs=0.01)
     # 60 m x 40 m fits the finest draft step, 0.5 m: 120 x 80 cells.
     assert head["interval"] == 0.5
-    rc, out, err = run(capsys, "scene", "check", tmp_path / "town.toml")
+    rc, out, err = run_main(capsys, "scene", "check", tmp_path / "town.toml")
     assert rc == 0 and "valid scene" in out, err
     # Mounts: on poles 6 m above the flat ground (z = 5 in the file is scene z = 0), outside the block,
     # at least POLE_CLEARANCE from it and from the ROI border.
@@ -90,7 +76,7 @@ def test_a_centimetre_y_up_mesh_is_guessed_as_such(tmp_path, capsys):
     mesh.apply_transform(np.linalg.inv(Y_UP_TO_Z_UP))  # z-up metres to y-up, as glTF is
     mesh.apply_scale(100.0)  # centimetres: 6000 x 4000 units
     mesh.export(tmp_path / "cm.glb")
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "cm.glb")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "cm.glb")
     assert rc == 0, err
     text = (tmp_path / "cm.toml").read_text()  # the default -o: beside the mesh
     head = tomllib.loads(text)["scene"]
@@ -99,14 +85,14 @@ def test_a_centimetre_y_up_mesh_is_guessed_as_such(tmp_path, capsys):
     assert head["size"] == pytest.approx(TOWN_SIZE, abs=0.02)
     scene = read_scene(tmp_path / "cm.toml")  # the checked scene file
     assert scene.units == 0.01 and scene.up == "y"
-    rc, _, err = run(capsys, "scene", "check", tmp_path / "cm.toml")
+    rc, _, err = run_main(capsys, "scene", "check", tmp_path / "cm.toml")
     assert rc == 0, err
 
 
 def test_a_large_mesh_gets_an_interval_whose_samples_fit_the_draft_target_and_the_budget(tmp_path, capsys):
     # 3000 m x 2000 m: 5 m gives 600 x 400 = 240,000 cells (over 200,000); 10 m gives 60,000.
     town(size=(3000.0, 2000.0), block=False).export(tmp_path / "big.ply")
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "big.ply", "--cameras", "2")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "big.ply", "--cameras", "2")
     assert rc == 0, err
     scene = read_scene(tmp_path / "big.toml")
     assert scene.interval == 10.0
@@ -119,10 +105,10 @@ def test_a_large_mesh_gets_an_interval_whose_samples_fit_the_draft_target_and_th
 def test_an_existing_file_is_kept_unless_forced(tmp_path, capsys):
     town().export(tmp_path / "town.ply")
     (tmp_path / "town.toml").write_text("mine\n")
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "town.ply")
-    assert_one_line_error(rc, err, "town.toml", "exists", "--force")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "town.ply")
+    assert_bad_input(rc, err, "town.toml", "exists", "--force")
     assert (tmp_path / "town.toml").read_text() == "mine\n"
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "town.ply", "--force")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "town.ply", "--force")
     assert rc == 0, err
     assert (tmp_path / "town.toml").read_text().startswith("# Draft scene")
 
@@ -131,20 +117,20 @@ def test_a_mesh_outside_the_output_folder_is_refused(tmp_path, capsys):
     (tmp_path / "meshes").mkdir()
     (tmp_path / "scenes").mkdir()
     town().export(tmp_path / "meshes" / "town.ply")
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "meshes" / "town.ply", "-o", tmp_path / "scenes" / "s.toml")
-    assert_one_line_error(rc, err, "town.ply", "outside the folder", "s.toml")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "meshes" / "town.ply", "-o", tmp_path / "scenes" / "s.toml")
+    assert_bad_input(rc, err, "town.ply", "outside the folder", "s.toml")
     assert not (tmp_path / "scenes" / "s.toml").exists()
 
 
 def test_a_missing_mesh_says_no_such_file(tmp_path, capsys):
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "nothing.glb")
-    assert_one_line_error(rc, err, "nothing.glb", "no such file")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "nothing.glb")
+    assert_bad_input(rc, err, "nothing.glb", "no such file")
 
 
 def test_a_file_that_is_not_a_mesh_is_one_line(tmp_path, capsys):
     (tmp_path / "junk.ply").write_bytes(b"ply\nthis is not a mesh\x00\xff")
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "junk.ply")
-    assert_one_line_error(rc, err, "junk.ply")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "junk.ply")
+    assert_bad_input(rc, err, "junk.ply")
     assert not (tmp_path / "junk.toml").exists()
 
 
@@ -163,11 +149,11 @@ def test_guess_up_and_units_on_hand_made_cases():
 def test_the_bundled_intersection_drafts_a_scene_that_checks(tmp_path, capsys):
     assets = Path(__file__).resolve().parents[1] / "assets"
     (tmp_path / "intersection.glb").write_bytes((assets / "intersection.glb").read_bytes())
-    rc, _, err = run(capsys, "scene", "init", tmp_path / "intersection.glb")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "intersection.glb")
     assert rc == 0, err
     scene = read_scene(tmp_path / "intersection.toml")
     assert scene.up == "y" and scene.size == pytest.approx((70.0, 70.0), abs=0.01) and scene.cameras
-    rc, _, err = run(capsys, "scene", "check", tmp_path / "intersection.toml")
+    rc, _, err = run_main(capsys, "scene", "check", tmp_path / "intersection.toml")
     assert rc == 0, err
 
 
@@ -181,7 +167,7 @@ def test_no_pole_stands_where_the_mesh_has_no_ground(tmp_path, capsys):
         parts.append(trimesh.Trimesh([[x0 + ax, y0 + ay, z0], [x0 + bx, y0 + ay, z0], [x0 + bx, y0 + by, z0], [x0 + ax, y0 + by, z0]],
                                      [[0, 1, 2], [0, 2, 3]]))
     trimesh.util.concatenate(parts).export(tmp_path / "l.ply")
-    rc, out, err = run(capsys, "scene", "init", tmp_path / "l.ply", "-o", tmp_path / "l.toml", "--cameras", "8")
+    rc, out, err = run_main(capsys, "scene", "init", tmp_path / "l.ply", "-o", tmp_path / "l.toml", "--cameras", "8")
     assert rc == 0, err
     cams = tomllib.loads((tmp_path / "l.toml").read_text())["cameras"]
     assert len(cams) >= 2
@@ -197,7 +183,7 @@ def test_poles_on_open_ground_spread_out(tmp_path, capsys):
     sampling from there reaches the corners' 2 m clearance, over 20 m away.)
     """
     town(block=False).export(tmp_path / "open.ply")
-    rc, out, err = run(capsys, "scene", "init", tmp_path / "open.ply", "-o", tmp_path / "open.toml", "--cameras", "4")
+    rc, out, err = run_main(capsys, "scene", "init", tmp_path / "open.ply", "-o", tmp_path / "open.toml", "--cameras", "4")
     assert rc == 0, err
     xy = np.array([c["position"][:2] for c in tomllib.loads((tmp_path / "open.toml").read_text())["cameras"]])
     assert len(xy) == 4

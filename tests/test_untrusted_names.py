@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import run_main
 from ptz3d import defaults
-from ptz3d.cli import main
 from ptz3d.files.names import check_file_name, first_case_clash
 
 SCENE = (
@@ -24,13 +24,6 @@ SCENE = (
     '[[cameras]]\nname = {c1}\nposition = [2.0, 2.0, 6.0]\n'
     '[[cameras]]\nname = {c2}\nposition = [18.0, 8.0, 6.0]\n'
 )
-
-
-def run_main(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def files_under(folder: Path) -> list[str]:

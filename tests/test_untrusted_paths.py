@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import run_main
 from ptz3d.cli import main
 from ptz3d.files.scene_file import read_scene
 from ptz3d.files.scene_writer import write_scene
@@ -27,13 +28,6 @@ HEAD = 'version = 1\n[scene]\nname = "p"\nsize = [20.0, 20.0]\ninterval = 1.0\n'
 
 def camera(panorama: str) -> str:
     return f'[[cameras]]\nname = "C1"\nposition = [5.0, 5.0, 3.0]\nresolution = [16, 12]\npanorama = "{panorama}"\n'
-
-
-def run_main(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def write_pano(path: Path) -> Path:
