@@ -31,6 +31,7 @@ pytestmark = [
 
 def open_page(browser, app):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(60_000)  # software WebGL on a loaded 2-core machine: the page's waits get the load's minute
     page.goto(app.url)
     page.wait_for_selector("canvas", timeout=60_000)
     page.get_by_text("coverage").first.wait_for(timeout=60_000)
