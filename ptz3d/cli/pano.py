@@ -109,20 +109,6 @@ def header_pixels(path: str) -> int:
         return 0
 
 
-def read_image(path: str, what: str = "image") -> np.ndarray:
-    """An image file as (H, W, 3) uint8 RGB, 16-bit and float images scaled (:func:`ptz3d.files.images.read_rgb8`)."""
-    from ptz3d.files.images import read_rgb8
-
-    return read_rgb8(path, what)
-
-
-def read_panorama(path: str) -> np.ndarray:
-    """An equirectangular panorama, checked (:func:`ptz3d.files.images.read_panorama`): 2:1, at least 64 x 32."""
-    from ptz3d.files.images import read_panorama as read
-
-    return read(path)
-
-
 def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -163,6 +149,7 @@ def cmd_pano_render(args: argparse.Namespace) -> int:
 
 
 def cmd_pano_extract(args: argparse.Namespace) -> int:
+    from ptz3d.files.images import read_panorama
     from ptz3d.render.panorama import extract_views
 
     if args.poses is None and (args.pan is None or args.tilt is None):
@@ -175,13 +162,12 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
     if problem:
         raise UsageError(f"-o: {problem}")
     # The views are held until written: refused before the panorama is even decoded.
-    sizes = [p.size for p in read_poses(args.poses)] if args.poses is not None else [args.size]
-    budget.check_extract(sizes, "--poses" if args.poses is not None else "--size", header_pixels(args.pano))
-    pano = read_panorama(args.pano)
     if args.poses is not None:
         poses = read_poses(args.poses)
     else:
         poses = [make_pose("command line", Path(args.output).stem, args.pan, args.tilt, args.zoom, args.hfov, args.size)]
+    budget.check_extract([p.size for p in poses], "--poses" if args.poses is not None else "--size", header_pixels(args.pano))
+    pano = read_panorama(args.pano)
     yaw = math.radians(args.yaw_offset)
     with console().status(f"extracting {len(poses)} view(s)..."):
         images = extract_views(pano, [p.pinhole() for p in poses], yaw_offset=yaw)
@@ -200,6 +186,7 @@ def cmd_pano_extract(args: argparse.Namespace) -> int:
 
 
 def cmd_pano_stitch(args: argparse.Namespace) -> int:
+    from ptz3d.files.images import read_rgb8
     from ptz3d.render.panorama import stitch
 
     poses = {p.name: p for p in read_poses(args.poses)}
@@ -208,7 +195,7 @@ def cmd_pano_stitch(args: argparse.Namespace) -> int:
         stem = Path(path).stem
         if stem not in poses:
             raise UsageError(f"--poses: {args.poses}: no view named {stem!r} for image {path}; add its pan, tilt and zoom")
-        image = read_image(path)
+        image = read_rgb8(path)
         pose = poses[stem]
         if (image.shape[1], image.shape[0]) != pose.size:
             raise UsageError(f"{path}: {image.shape[1]}x{image.shape[0]} does not match size {list(pose.size)} in {args.poses}; fix the size there")
@@ -229,6 +216,7 @@ def cmd_pano_stitch(args: argparse.Namespace) -> int:
 
 
 def cmd_views(args: argparse.Namespace) -> int:
+    from ptz3d.files.images import read_panorama
     from ptz3d.render.panorama import extract_view, pinhole_of
 
     scene = load(args.file)
