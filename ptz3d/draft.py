@@ -39,7 +39,7 @@ from ptz3d.budget import memory_budget
 from ptz3d.errors import MeshError, SceneError, UsageError
 from ptz3d.files.scene_file import scene_from_dict
 from ptz3d.files.scene_writer import toml_dumps
-from ptz3d.mesh import MESH_EXTENT, Y_UP_TO_Z_UP, load_mesh
+from ptz3d.mesh import MESH_EXTENT, READABLE, Y_UP_TO_Z_UP, load_mesh, read_mesh_file
 from ptz3d.raycast import first_hits
 from ptz3d.scene import Scene
 from ptz3d.site import Site, estimate_bytes
@@ -242,11 +242,9 @@ def draft_scene(mesh_path: str | Path, output: str | Path, cameras: int | None =
     SceneError
         When the mesh cannot be read, or the draft fails the scene file's own checks.
     """
-    import trimesh
-
     mesh_path, output = Path(mesh_path), Path(output)
     if not mesh_path.is_file():
-        raise UsageError(f"{mesh_path}: no such file; give the path of a mesh file (glb, gltf, obj, ply, stl, off)")
+        raise UsageError(f"{mesh_path}: no such file; give the path of a mesh file ({READABLE})")
     folder = output.resolve().parent
     real = mesh_path.resolve()
     if not real.is_relative_to(folder):
@@ -255,20 +253,13 @@ def draft_scene(mesh_path: str | Path, output: str | Path, cameras: int | None =
                          "only files in its folder or below; write the draft into the mesh's folder or a folder above it "
                          "(or copy the mesh beside it)")
     try:
-        raw = trimesh.load(str(real), force="mesh")
-    except Exception as err:  # trimesh raises many types, by format
-        raise SceneError(mesh_path, "", f"cannot read the mesh ({type(err).__name__}: {err}); "
-                         "give a mesh trimesh reads (glb, gltf, obj, ply, stl, off)") from None
-    if not isinstance(raw, trimesh.Trimesh):
-        raw = trimesh.util.concatenate(list(getattr(raw, "geometry", {}).values()))
-    if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
-        raise SceneError(mesh_path, "", "holds no triangles; give a mesh of the scene's ground and buildings")
+        raw = read_mesh_file(real)  # its resources only from its folder, as any scene's mesh
+    except MeshError as err:
+        raise SceneError(mesh_path, "", str(err)) from None
     vertices = np.asarray(raw.vertices, dtype=float)
     up, up_why = guess_up(vertices, np.asarray(raw.faces))
-    finite = vertices[np.isfinite(vertices).all(axis=1)]
-    if up == "y":
-        finite = finite @ Y_UP_TO_Z_UP[:3, :3].T
-    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    z_up = vertices @ Y_UP_TO_Z_UP[:3, :3].T if up == "y" else vertices  # every vertex is finite (read_mesh_file)
+    lo, hi = z_up.min(axis=0), z_up.max(axis=0)
     units, units_why = guess_units(float(np.max(hi[:2] - lo[:2])), float(hi[2] - lo[2]))
     lo_m, hi_m = lo * units, hi * units
     origin = tuple(_floor(v) for v in lo_m)
@@ -277,7 +268,7 @@ def draft_scene(mesh_path: str | Path, output: str | Path, cameras: int | None =
         raise SceneError(mesh_path, "", f"spans {np.round(hi_m - lo_m, 3).tolist()} m at units = {units:g}; "
                          "a scene mesh needs an extent along x and y; check the mesh")
     try:
-        mesh = load_mesh(real, up, units, origin)
+        mesh = load_mesh(real, up, units, origin, raw=raw)  # the file read once
     except MeshError as err:
         raise SceneError(mesh_path, "", f"{err}") from None
     budget = memory_budget() if budget is None else budget

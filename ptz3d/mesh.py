@@ -130,6 +130,9 @@ def mesh_resources(path: str | Path) -> list[Path]:
     path = Path(path)
     if path.suffix.lower() in SELF_CONTAINED:
         return []
+    known = _RESOURCES_READ.get(_file_key(path))
+    if known is not None:  # load_mesh read this very file in this process: no second load
+        return list(known)
     resolver = ContainedResolver(path)
     try:
         trimesh.load(str(path), force="mesh", resolver=resolver, process=False)
@@ -140,17 +143,28 @@ def mesh_resources(path: str | Path) -> list[Path]:
     return list(dict.fromkeys(resolver.read))
 
 
-def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:
-    """Load a mesh file into the world frame; multi-part scenes are flattened with their transforms.
+# What load_mesh read beside each mesh file it loaded, by (resolved path, size, mtime): a
+# solve loads the mesh for its site, then writes the scene with its files (mesh_resources).
+_RESOURCES_READ: dict[tuple, tuple[Path, ...]] = {}
 
-    Resources the file refers to are read only from its folder (:class:`ContainedResolver`).
+
+def _file_key(path: Path) -> tuple:
+    st = path.stat()
+    return (path.resolve(), st.st_size, st.st_mtime_ns)
+
+
+def read_mesh_file(path: str | Path) -> trimesh.Trimesh:
+    """The triangles of a mesh file as the file has them (its own units and axes), parts flattened.
+
+    Resources the file refers to are read only from its folder
+    (:class:`ContainedResolver`). Nothing is merged or moved: ``load_mesh``
+    places the mesh in the world, ``ptz3d scene init`` guesses how to.
 
     Raises
     ------
     MeshError
         When trimesh cannot read the file, it holds no triangles, a resource
-        is a URL or lies outside the mesh's folder, a vertex is not finite,
-        or its size or place is implausible for a scene.
+        is a URL or lies outside the mesh's folder, or a vertex is not finite.
     """
     path = Path(path)
     resolver = ContainedResolver(path)
@@ -165,6 +179,7 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
         raise MeshError(f"cannot read {path.name} ({type(err).__name__}: {err}); give a mesh trimesh reads ({READABLE})") from None
     if resolver.refused:
         raise resolver.refused[0]
+    _RESOURCES_READ[_file_key(path)] = tuple(dict.fromkeys(resolver.read))
     mesh = loaded if isinstance(loaded, trimesh.Trimesh) else trimesh.util.concatenate(list(getattr(loaded, "geometry", {}).values()))
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise MeshError(f"{path.name} holds no triangles; give a mesh of triangles ({READABLE})")
@@ -172,6 +187,23 @@ def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple
     if bad:
         raise MeshError(f"{path.name} has {bad} of {len(mesh.vertices)} vertices that are not finite numbers (NaN or inf); "
                         "remove or fix them in the mesh (or re-export it)")
+    return mesh
+
+
+def load_mesh(path: str | Path, up: str = "z", units: float = 1.0, origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+              raw: trimesh.Trimesh | None = None) -> trimesh.Trimesh:
+    """Load a mesh file into the world frame; multi-part scenes are flattened with their transforms.
+
+    :func:`read_mesh_file` reads it, unless ``raw`` is what it already read
+    (it is not changed).
+
+    Raises
+    ------
+    MeshError
+        What :func:`read_mesh_file` raises, and a size or place implausible for a scene.
+    """
+    path = Path(path)
+    mesh = read_mesh_file(path) if raw is None else raw
     mesh = mesh.copy()
     mesh.process()  # what trimesh.load does by default: merge duplicate vertices
     if up == "y":

@@ -245,6 +245,15 @@ def test_a_gltf_written_elsewhere_brings_its_buffers(tmp_path):
     from ptz3d.mesh import load_mesh
 
     assert load_mesh(back.mesh).volume == pytest.approx(64.0)  # the buffers were found: 4 m cube
+    # The mesh just loaded: its resources are known without a second load.
+    import ptz3d.mesh
+
+    def no_second_load(*args, **kwargs):
+        raise AssertionError("the mesh was loaded again")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ptz3d.mesh.trimesh, "load", no_second_load)
+        assert sorted(p.name for p in ptz3d.mesh.mesh_resources(back.mesh)) == sorted(buffers)
 
 
 def test_write_is_atomic_no_temp_files(tmp_path):

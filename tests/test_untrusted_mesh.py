@@ -16,16 +16,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from ptz3d.cli import main
+from conftest import run_main
 from ptz3d.errors import MeshError
 from ptz3d.mesh import load_mesh, units_hint
-
-
-def run_main(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def box_gltf(folder: Path, name: str = "box.gltf") -> tuple[Path, dict]:
@@ -176,3 +169,14 @@ def test_the_units_hint_rule():
     assert units_hint(1.215) == "; is the mesh in centimetres? set scene.units = 0.01"
     assert units_hint(12.15) == "; is the mesh in millimetres? set scene.units = 0.001"
     assert units_hint(2.0, units=0.5) == "; is the mesh in centimetres? set scene.units = 0.005"
+
+
+def test_scene_init_reads_a_mesh_by_the_same_rule(tmp_path, capsys):
+    """``scene init`` must not read a URL buffer's local namesake either: it reads meshes as scenes do."""
+    mesh, doc = box_gltf(tmp_path)
+    local = doc["buffers"][0]["uri"]
+    doc["buffers"][0]["uri"] = f"http://example.org/{local}"  # the local file of that name stays beside it
+    mesh.write_text(json.dumps(doc), encoding="utf-8")
+    rc, out, err = run_main(capsys, "scene", "init", mesh, "-o", tmp_path / "draft.toml")
+    assert rc == 2 and err.count("\n") == 1 and "is a URL" in err, err
+    assert not (tmp_path / "draft.toml").exists()
