@@ -26,7 +26,7 @@ from ptz3d import budget, defaults
 from ptz3d.cli.common import (ALPHA_SUFFIXES, IMAGE_FORMATS, console, finite_float, load, load_site, output_file,
                               output_folder, place_problem, result_cameras, save_image, suffix_problem)
 from ptz3d.errors import RenderError, UsageError
-from ptz3d.files.names import name_problem
+from ptz3d.files.names import first_case_clash, name_problem
 
 
 class Pose(NamedTuple):
@@ -72,7 +72,7 @@ def read_poses(path: str) -> list[Pose]:
         raise UsageError(f"--poses: {path}: not JSON ({err}); give a list of {{name, pan, tilt, zoom}} objects") from None
     if not isinstance(doc, list) or not doc:
         raise UsageError(f"--poses: {path}: not a non-empty list; give a list of {{name, pan, tilt, zoom}} objects")
-    poses, names = [], set()
+    poses = []
     known = {"name", "pan", "tilt", "zoom", "hfov", "size"}
     for i, item in enumerate(doc):
         where = f"{path}: [{i}]"
@@ -88,13 +88,14 @@ def read_poses(path: str) -> list[Pose]:
         problem = name_problem(name)  # the name becomes <name>.png: the one rule of ptz3d.files.names
         if problem is not None:
             raise UsageError(f"{where}: name: {problem}")
-        if name.casefold() in names:
-            raise UsageError(f"{where}: name: {name!r} is used twice (names are compared ignoring case, as some disks do); "
-                             "give each view its own name")
-        names.add(name.casefold())
         size = item.get("size", list(defaults.RESOLUTION))
         poses.append(make_pose(where, name, item["pan"], item["tilt"], item.get("zoom", 1.0),
                                item.get("hfov", defaults.HFOV_DEG), tuple(size) if isinstance(size, list) else size))
+    clash = first_case_clash([p.name for p in poses])
+    if clash is not None:
+        j = clash[1]
+        raise UsageError(f"{path}: [{j}]: name: {poses[j].name!r} is used twice (names are compared ignoring case, "
+                         "as some disks do); give each view its own name")
     return poses
 
 
