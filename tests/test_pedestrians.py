@@ -252,11 +252,19 @@ def test_pedestrian_experiment_reduced_writes_every_output(tmp_path, capsys):
     rc = main(["experiment", "pedestrians", "--reduced", "-o", str(tmp_path)])
     assert rc == 0
     for rel in ("static/static.md", "static/static.csv", "static/figure8.png", "static/maps.png",
-                "static/cameras.json", "static/hog.md", "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
+                "static/cameras.json", "static/hog.md", "static/boxes.md", "static/boxes.csv",
+                "tracking/line-render/summary.json", "tracking/circle-hog/steps.jsonl", "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
                 "tracking/line/steps.jsonl", "tracking/circle/summary.json", "tracking/circle/animation.gif"):
         assert (tmp_path / rel).stat().st_size > 0, rel
     rows = (tmp_path / "static" / "static.csv").read_text().splitlines()
     assert len(rows) == 5  # header + four methods
+    boxes = (tmp_path / "static" / "boxes.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in boxes[1:]] == ["analytic", "render", "hog"]
+    # The analytic source is the pedestrian stage of the static table: the same mean Q_p.
+    static = {r.split(",")[0]: r for r in rows[1:]}
+    assert boxes[1].split(",")[-4] == static["pq-vpf + pedestrians"].split(",")[-1]
+    hog = json.loads((tmp_path / "tracking" / "circle-hog" / "summary.json").read_text())
+    assert hog["boxes"] == "hog" and set(hog["detector"]) >= {"recall", "precision", "images"}
 
 
 def test_experiment_refuses_an_unknown_part(tmp_path, capsys):

@@ -53,6 +53,24 @@ def test_save_writes_the_numbers_shown(app):
     assert str(app.out) in app._status.content
 
 
+def test_the_pedestrian_table_shows_the_numbers_of_evaluate_json(app, capsys):
+    """Each pedestrian's camera and Q_pr, Q_pv, Q_p in the panel are evaluate --json's pedestrian_details."""
+    import json
+
+    app.state.reset()
+    app.select("C1")
+    app.move(tilt=25.0)
+    scene_path, _ = app.save()
+    capsys.readouterr()
+    assert main(["evaluate", str(scene_path), "--json"]) == 0
+    details = json.loads(capsys.readouterr().out)["pedestrian_details"]
+    assert len(details) == len(app.state.site.scene.pedestrians) > 0
+    assert any(p["covered"] for p in details)
+    for p in details:
+        row = f"| {p['name']} | {p['camera'] or '-'} | {p['q_pr']:.3f} | {p['q_pv']:.3f} | {p['q_p']:.3f} |"
+        assert row in app._metrics.content
+
+
 def test_only_its_own_client_files_are_served(app):
     with urllib.request.urlopen(app.url, timeout=10) as r:
         assert r.status == 200 and b"<html" in r.read().lower()

@@ -53,6 +53,25 @@ def result_cameras(scene, path: str):
         raise UsageError(f"--result: {err}") from None
 
 
+def box_source(kind: str, site, backend: str = "egl"):
+    """The ``--boxes`` source on the site (None for analytic); a detector that is not installed is a usage error."""
+    from ptz3d.render.sources import make_box_source
+
+    try:
+        return make_box_source(kind, site, backend=backend)
+    except ImportError as err:
+        raise UsageError(f"--boxes {kind}: {err}") from None
+
+
+def add_boxes_argument(parser) -> None:
+    """``--boxes analytic|render|hog``: where the pedestrian stage reads the pedestrians' boxes."""
+    from ptz3d.render.sources import BOX_SOURCES
+
+    parser.add_argument("--boxes", choices=BOX_SOURCES, default="analytic",
+                        help="pedestrian boxes the pedestrian stage decides on: projected bodies (analytic, default), "
+                             "rendered visible pixels (render) or OpenCV's HOG people detector on the rendered view (hog)")
+
+
 def print_json(obj) -> None:
     """Print one indented JSON document; numpy values become plain numbers."""
     from ptz3d.files.results import to_jsonable

@@ -55,6 +55,8 @@ def _add_pedestrians(esub) -> None:
                          description="Run the pedestrian experiments and write their tables, figures and tracking logs.")
     pe.add_argument("--parts", default=",".join(pedestrians.PARTS), help=f"comma-separated parts (default {','.join(pedestrians.PARTS)})")
     pe.add_argument("--reduced", action="store_true", help="small sizes and few iterations (what the tests run)")
+    pe.add_argument("--boxes", default=",".join(pedestrians.BOX_KINDS),
+                    help=f"comma-separated box sources of the static and tracking parts (default {','.join(pedestrians.BOX_KINDS)})")
     pe.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for static/, crowds/ and tracking/")
     pe.set_defaults(func=cmd_experiment_pedestrians)
 
@@ -185,14 +187,24 @@ def cmd_experiment_pedestrians(args: argparse.Namespace) -> int:
     bad = [p for p in parts if p not in pedestrians.PARTS]
     if bad or not parts:
         raise UsageError(f"--parts: unknown part {bad[0] if bad else '(none)'!r}; use some of: {', '.join(pedestrians.PARTS)}")
+    boxes = [b.strip() for b in args.boxes.split(",") if b.strip()]
+    bad = [b for b in boxes if b not in pedestrians.BOX_KINDS]
+    if bad or not boxes:
+        raise UsageError(f"--boxes: unknown box source {bad[0] if bad else '(none)'!r}; use some of: {', '.join(pedestrians.BOX_KINDS)}")
+    import importlib.util
+
+    if "hog" in boxes and importlib.util.find_spec("cv2") is None:
+        raise UsageError("--boxes hog: the HOG detector needs OpenCV: pip install 'ptz3d[detect]', or leave hog out of --boxes")
     from ptz3d.files.output_set import output_set
 
     out = Path(args.output)
     with output_set(out, "experiment-pedestrians") as stage:  # every part's files, or none
-        report = pedestrians.run(stage, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True))
+        report = pedestrians.run(stage, parts, reduced=args.reduced, progress=lambda msg: print(msg, flush=True),
+                                 boxes=tuple(boxes))
     if "static" in report:
         names = [k[:-3] for k in report["static"][0] if k.endswith("_qp") and k != "mean_qp"]
         print(pedestrians.static_table(report["static"], names))
+        print(pedestrians.static_boxes_table(report["static_boxes"], names))
     if "crowds" in report:
         print(pedestrians.crowd_table(report["crowds"]))
     if "tracking" in report:

@@ -6,7 +6,10 @@ import argparse
 import json
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, non_negative_int, output_folder, parse_options, positive_float, result_document
+from ptz3d.cli.common import (
+    add_boxes_argument, box_source, console, load, load_site, non_negative_int, output_folder, parse_options, positive_float,
+    result_document,
+)
 from ptz3d.errors import UsageError
 
 
@@ -22,13 +25,13 @@ def check_method(method: str, options: dict) -> None:
         raise UsageError(f"--set: {err}") from None
 
 
-def _solve(site, method: str, options: dict, status: str | None = None):
+def _solve(site, method: str, options: dict, status: str | None = None, box_source=None):
     """Run one controller on the site's installed cameras, with a bar of its iterations."""
     from ptz3d.cli.common import progress_bar
     from ptz3d.control import Problem, solve
 
     with progress_bar(status or f"solving with {method}", options.get("iterations")) as update:
-        problem = Problem(site)
+        problem = Problem(site, box_source=box_source)
         return problem, solve(problem, method, progress=lambda k, cameras: update(k), **options)
 
 
@@ -41,8 +44,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
     scene = load(args.file)
     options = parse_options(args.set) | {"iterations": args.iterations, "seed": args.seed}
     check_method(args.method, options)
-    problem, result = _solve(load_site(scene, args.rho_min), args.method, options)
+    if args.boxes != "analytic" and args.method != "pq-vpf":
+        raise UsageError(f"--boxes {args.boxes}: only pq-vpf's pedestrian stage reads measured boxes; "
+                         "use --method pq-vpf or drop --boxes")
+    site = load_site(scene, args.rho_min)
+    source = box_source(args.boxes, site)
+    problem, result = _solve(site, args.method, options, box_source=source)
     doc = to_jsonable(result_document(result.to_dict(), problem.site, result.cameras, result.coverage, args.file))
+    if args.boxes != "analytic":
+        from ptz3d.render.sources import source_tally
+
+        doc["boxes"] = args.boxes
+        if source_tally(source) is not None:
+            doc["detector"] = to_jsonable(source_tally(source))
     if args.output:
         solved = scene.with_cameras(result.cameras)
         with output_set(args.output, "solve") as out:  # all three files (and the scene's own), or none
@@ -123,6 +137,7 @@ def add_parser(sub) -> None:
     so.add_argument("--iterations", type=non_negative_int, default=50, help="iteration limit (default 50)")
     so.add_argument("--seed", type=non_negative_int, default=0, help="seed of the method's randomness, 0 or more (default 0)")
     so.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a method option, for example --set alpha_g=2 (repeatable)")
+    add_boxes_argument(so)
     so.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and map.png")
     so.add_argument("--json", action="store_true", help="print the result as one JSON object")
     so.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")

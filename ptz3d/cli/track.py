@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, output_folder, positive_float, positive_int
+from ptz3d.cli.common import add_boxes_argument, box_source, console, load, load_site, output_folder, positive_float, positive_int
 from ptz3d.errors import UsageError
 
 
@@ -40,9 +40,11 @@ def cmd_track(args: argparse.Namespace) -> int:
     with Progress(transient=True) as bar:
         task = bar.add_task(f"tracking {len(scene.pedestrians)} pedestrians", total=None)
         site = load_site(scene, defaults.RHO_MIN)
+        source = box_source(args.boxes, site)
         with output_set(Path(args.output), "track") as stage:  # steps, summary and animation, or none
             summary = write_track(site, options, stage, animation=not args.no_animation, every=args.every,
-                                  progress=lambda k, n: bar.update(task, completed=k, total=n))
+                                  progress=lambda k, n: bar.update(task, completed=k, total=n), box_source=source,
+                                  boxes=args.boxes)
     con = console()
     con.print(f"[bold]{scene.name}[/bold]: {summary['steps']} steps of {args.dt:g} s, mean scene coverage "
               f"{100 * summary['mean_scene_coverage']:.1f} % (scene only {100 * summary['scene_only_coverage']:.1f} %), "
@@ -51,6 +53,12 @@ def cmd_track(args: argparse.Namespace) -> int:
         con.print(f"  {p['name']}: covered {100 * p['covered_fraction']:.1f} % of the time "
                   f"({100 * p['covered_when_visible']:.1f} % when some camera could see it), {p['handoffs']} hand-offs, "
                   f"Q_p mean {p['mean_qp']:.3f} min {p['min_qp']:.3f}")
+    if summary.get("detector"):
+        d = summary["detector"]
+        recall = "-" if d["recall"] is None else f"{d['recall']:.3f}"
+        precision = "-" if d["precision"] is None else f"{d['precision']:.3f}"
+        con.print(f"  detector: {d['found']} of {d['in_image']} pedestrians in view found (recall {recall}), "
+                  f"precision {precision} over {d['images']} images")
     con.print(f"  wrote {args.output}/steps.jsonl, summary.json" + ("" if args.no_animation else ", animation.gif"))
     return 0
 
@@ -64,6 +72,7 @@ def add_parser(sub) -> None:
     tr.add_argument("--alpha", default="1,1,5", help="alpha_g,alpha_q,alpha_p (default 1,1,5 as in the paper's Appendix E)")
     tr.add_argument("--init", choices=["camera", "current"], default="camera",
                     help="first step's scene coverage: the papers' random start (default) or the cameras as the file sets them")
+    add_boxes_argument(tr)
     tr.add_argument("--every", type=positive_int, default=1, help="animation frame every N steps (default 1)")
     tr.add_argument("--no-animation", action="store_true", help="skip animation.gif")
     tr.add_argument("-o", "--output", required=True, type=output_folder, help="folder for steps.jsonl, summary.json and animation.gif")

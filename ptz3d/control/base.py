@@ -29,7 +29,7 @@ from ptz3d.metrics import (
     Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
     target_coverage, target_sets,
 )
-from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
+from ptz3d.pedestrians import BoxSource, analytic_boxes, camera_pedestrian_quality
 from ptz3d.scene import Scene
 from ptz3d.site import Site, check_mounts
 
@@ -84,10 +84,15 @@ class Problem:
         Default: the scene's (a tracker passes where they are at its step).
     weights : (float, float, float)
         alpha_1..3 of rho (2026 eq. 5).
+    box_source : BoxSource, optional
+        Where :meth:`measured_views` takes the pedestrians' boxes from: the
+        camera images (:class:`ptz3d.render.boxes.RenderBoxSource`, or a
+        detector, :class:`ptz3d.render.detectors.HOGBoxSource`). None: the
+        analytic boxes, which :meth:`pedestrian_views` always uses.
     """
 
     def __init__(self, site: Site, cameras=None, pedestrians=None,
-                 weights: tuple[float, float, float] = defaults.RHO_WEIGHTS):
+                 weights: tuple[float, float, float] = defaults.RHO_WEIGHTS, box_source: BoxSource | None = None):
         self.site = site
         self.cameras = site.scene.cameras if cameras is None else tuple(cameras)
         # The site checked its own mounts; cameras standing elsewhere are checked here.
@@ -95,6 +100,7 @@ class Problem:
             check_mounts(self.cameras, site.grid, site.scene.source)
         self.pedestrians = site.scene.pedestrians if pedestrians is None else tuple(pedestrians)
         self.weights = weights
+        self.box_source = box_source
 
     @classmethod
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
@@ -104,7 +110,7 @@ class Problem:
 
     def with_cameras(self, cameras) -> "Problem":
         """The same site and pedestrians with other cameras (for example a controller's result)."""
-        return Problem(self.site, cameras, self.pedestrians, self.weights)
+        return Problem(self.site, cameras, self.pedestrians, self.weights, self.box_source)
 
     # What the site owns, under the names every controller uses.
     grid = property(lambda self: self.site.grid, doc="The site's ground grid.")
@@ -179,6 +185,29 @@ class Problem:
         boxes = analytic_boxes(cameras, peds, self.pedestrian_ground)
         seen &= ~np.isnan(boxes[..., 0])
         quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0) if len(cameras) else np.zeros((0, len(peds)))
+        return PedestrianViews(boxes, quality, seen)
+
+    def measured_views(self, cameras) -> PedestrianViews:
+        """What the cameras' images show of the pedestrians: :meth:`pedestrian_views` with the box source's boxes.
+
+        The decisions of the pedestrian stage (who follows whom, whose Q_p is
+        at or below eps_p, the Q_p reported) read these; its iterations in
+        between predict with the analytic boxes. A camera sees a pedestrian
+        when the coverage model holds (:meth:`pedestrian_views`) and the source
+        gives a box (visible pixels, or a matched detection); Q_p is computed
+        from that box. Only the cameras whose model sees someone are asked
+        (rendered), the others see no one. Without a box source this is
+        :meth:`pedestrian_views`.
+        """
+        views = self.pedestrian_views(cameras)
+        if self.box_source is None or not len(cameras) or not len(self.pedestrians):
+            return views
+        boxes = np.full(views.boxes.shape, np.nan)
+        ask = np.flatnonzero(views.seen.any(axis=1))
+        if len(ask):
+            boxes[ask] = self.box_source([cameras[i] for i in ask], self.pedestrians, self.pedestrian_ground)
+        seen = views.seen & ~np.isnan(boxes[..., 0])
+        quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0)
         return PedestrianViews(boxes, quality, seen)
 
     def pedestrian_details(self, cameras) -> list[dict[str, Any]]:

@@ -35,6 +35,8 @@ from ptz3d.pedestrians import best_cameras
 from ptz3d.site import Site
 
 PARTS = ("static", "crowds", "tracking")
+# The box sources of the static and tracking parts (ptz3d.render.sources), the first with the tracking animations.
+BOX_KINDS = ("analytic", "render", "hog")
 # The methods of the static table, in order: the scene-only start, then the pedestrian methods from it.
 STATIC_METHODS = ("scene only (pq-vpf)", "pq-vpf + pedestrians", "vsntmt", "csdvsn")
 CROWD_ITERATIONS = (0, 20, 50, 100)
@@ -87,6 +89,57 @@ def run_static(scene_iterations: int = 150, pedestrian_iterations: int = 50, see
         row["mean_qp"] = float(qp.mean())
         rows.append(row)
     return {"scene": scene, "problem": problem, "rows": rows, "cameras": {k: v[0] for k, v in results.items()}}
+
+
+def run_static_boxes(st: dict[str, Any], sources=BOX_KINDS, pedestrian_iterations: int = 50
+                     ) -> list[dict[str, Any]]:
+    """pq-vpf's pedestrian stage from the static start, reading each box source (:func:`run_static`'s ``st``).
+
+    Each row: the pedestrians' Q_p in their best camera as that source
+    measures it (what the stage decided on) and as the analytic boxes give it,
+    scene coverage, time, and for a detector its recall and precision over
+    every image the run looked at.
+    """
+    from ptz3d.render.sources import make_box_source, source_tally
+
+    problem = st["problem"]
+    start = st["cameras"][STATIC_METHODS[0]]
+    rows = []
+    for kind in sources:
+        source = make_box_source(kind, problem.site)
+        measured = Problem(problem.site, start, problem.pedestrians, problem.weights, source)
+        t0 = time.perf_counter()
+        r = solve(measured, "pq-vpf", init="current", iterations=0, pedestrian_iterations=pedestrian_iterations,
+                  recover_restarts=4)
+        seconds = time.perf_counter() - t0
+        best_m, qp_m = best_cameras(measured.measured_views(r.cameras).quality)
+        _, qp_a = _best(problem, r.cameras)
+        row: dict[str, Any] = {"boxes": kind, "coverage": r.evaluation.coverage, "time_s": seconds}
+        for j, p in enumerate(problem.pedestrians):
+            row[f"{p.name}_qp"] = float(qp_m[j])
+            row[f"{p.name}_camera"] = r.cameras[best_m[j]].name if best_m[j] >= 0 else ""
+        row["mean_qp"] = float(qp_m.mean())
+        row["mean_qp_analytic"] = float(qp_a.mean())
+        tally = source_tally(source) or {}
+        row["recall"] = tally.get("recall")
+        row["precision"] = tally.get("precision")
+        rows.append(row)
+    return rows
+
+
+def _share(value) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+def static_boxes_table(rows: list[dict], names: list[str]) -> str:
+    head = ("| boxes | " + " | ".join(f"Q_p {n}" for n in names)
+            + " | mean Q_p (measured) | mean Q_p (analytic) | scene coverage | detector recall | detector precision | time (s) |")
+    lines = [head, "|" + "---|" * (len(names) + 7)]
+    for r in rows:
+        cells = [f"{r[f'{n}_qp']:.3f} ({r[f'{n}_camera'] or '-'})" for n in names]
+        lines.append(f"| {r['boxes']} | " + " | ".join(cells) + f" | {r['mean_qp']:.3f} | {r['mean_qp_analytic']:.3f} | "
+                     f"{100 * r['coverage']:.1f} % | {_share(r['recall'])} | {_share(r['precision'])} | {r['time_s']:.2f} |")
+    return "\n".join(lines)
 
 
 def static_table(rows: list[dict], names: list[str]) -> str:
@@ -217,15 +270,22 @@ def figure9(rows: list[dict]):
 # --------------------------------------------------------------------------
 
 def write_track(site: Site, options, out: Path, animation: bool = True, every: int = 2,
-                progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Run :func:`ptz3d.sim.tracking.track` on a site and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``)."""
+                progress: Callable[[int, int], None] | None = None, box_source=None,
+                boxes: str = "analytic") -> dict[str, Any]:
+    """Run :func:`ptz3d.sim.tracking.track` on a site and write ``steps.jsonl``, ``summary.json`` (and ``animation.gif``).
+
+    ``box_source`` (named ``boxes`` in the summary) is what the pedestrian
+    stage reads (:func:`ptz3d.render.sources.make_box_source`); a detector's
+    recall and precision over the run go into the summary's ``detector``.
+    """
     from ptz3d.files.results import to_jsonable
+    from ptz3d.render.sources import source_tally
     from ptz3d.sim.tracking import track
 
     t0 = time.perf_counter()
-    result = track(site, options, progress=progress)
+    result = track(site, options, progress=progress, box_source=box_source)
     summary = dict(result.summary, time_s=time.perf_counter() - t0, dt=options.dt, duration=options.duration,
-                   alpha=list(options.alpha))
+                   alpha=list(options.alpha), boxes=boxes, detector=source_tally(box_source))
     atomic_write_text(out / "steps.jsonl", "".join(json.dumps(to_jsonable(s)) + "\n" for s in result.steps))
     atomic_write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
     if animation:
@@ -236,13 +296,16 @@ def write_track(site: Site, options, out: Path, animation: bool = True, every: i
 
 
 def tracking_table(summaries: dict[str, dict]) -> str:
-    lines = ["| run | pedestrian | covered | covered when visible | hand-offs | mean Q_p | min Q_p | mean scene coverage | scene only | time (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| run | boxes | pedestrian | covered | covered when visible | hand-offs | mean Q_p | min Q_p | mean scene coverage "
+             "| scene only | detector recall | detector precision | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for run, s in summaries.items():
+        det = s.get("detector") or {}
         for p in s["pedestrians"]:
-            lines.append(f"| {run} | {p['name']} | {100 * p['covered_fraction']:.1f} % | {100 * p['covered_when_visible']:.1f} % | "
-                         f"{p['handoffs']} | {p['mean_qp']:.3f} | {p['min_qp']:.3f} | {100 * s['mean_scene_coverage']:.1f} % | "
-                         f"{100 * s['scene_only_coverage']:.1f} % | {s['time_s']:.1f} |")
+            lines.append(f"| {run} | {s.get('boxes', 'analytic')} | {p['name']} | {100 * p['covered_fraction']:.1f} % | "
+                         f"{100 * p['covered_when_visible']:.1f} % | {p['handoffs']} | {p['mean_qp']:.3f} | {p['min_qp']:.3f} | "
+                         f"{100 * s['mean_scene_coverage']:.1f} % | {100 * s['scene_only_coverage']:.1f} % | "
+                         f"{_share(det.get('recall'))} | {_share(det.get('precision'))} | {s['time_s']:.1f} |")
     return "\n".join(lines)
 
 
@@ -250,8 +313,13 @@ def tracking_table(summaries: dict[str, dict]) -> str:
 # every part
 # --------------------------------------------------------------------------
 
-def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[str, Any]:
-    """Run the chosen parts into ``out``; ``reduced`` shrinks every part for tests."""
+def run(out: Path, parts=PARTS, reduced: bool = False, progress=print, boxes=BOX_KINDS) -> dict[str, Any]:
+    """Run the chosen parts into ``out``; ``reduced`` shrinks every part for tests.
+
+    ``boxes``: the box sources the static and tracking parts run pq-vpf's
+    pedestrian stage with, each into its own rows (``static/boxes.md``, the
+    tracking table); the first one's tracking runs also get an animation.
+    """
     from ptz3d.viz import save_figure
 
     report: dict[str, Any] = {}
@@ -275,7 +343,13 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
                         st["problem"].site.mesh, st["problem"].grid)
         if hog:
             atomic_write_text(out / "static" / "hog.md", "# OpenCV HOG on the rendered proxies\n\n" + hog + "\n")
+        progress(f"static pedestrians, per box source ({', '.join(boxes)})...")
+        box_rows = run_static_boxes(st, boxes, pedestrian_iterations=10 if reduced else 50)
+        atomic_write_text(out / "static" / "boxes.md", "# Static pedestrians: pq-vpf's pedestrian stage per box source\n\n"
+                          + static_boxes_table(box_rows, names) + "\n")
+        atomic_write_text(out / "static" / "boxes.csv", _csv(box_rows))
         report["static"] = st["rows"]
+        report["static_boxes"] = box_rows
     if "crowds" in parts:
         progress("crowds...")
         rows = run_crowds(sizes=(20,) if reduced else (50, 100), iterations=(0, 5) if reduced else CROWD_ITERATIONS)
@@ -287,12 +361,19 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print) -> dict[s
     if "tracking" in parts:
         from ptz3d.sim.tracking import TrackOptions
 
+        from ptz3d.render.sources import make_box_source
+
         summaries = {}
         for trajectory, duration in (("line", 118.0), ("circle", 120.0)):
-            progress(f"tracking, {trajectory}...")
-            summaries[trajectory] = write_track(Site.from_scene(street_scene(trajectory)),
-                                                TrackOptions(duration=8.0 if reduced else duration),
-                                                out / "tracking" / trajectory, animation=True, every=4 if reduced else 2)
+            site = Site.from_scene(street_scene(trajectory))
+            for n, kind in enumerate(boxes):
+                run_name = trajectory if n == 0 else f"{trajectory}-{kind}"
+                progress(f"tracking, {trajectory}, {kind} boxes...")
+                # Reduced: the rendering sources on a few steps only (each step renders the following cameras).
+                seconds = (8.0 if n == 0 else 3.0) if reduced else duration
+                summaries[run_name] = write_track(site, TrackOptions(duration=seconds), out / "tracking" / run_name,
+                                                  animation=n == 0, every=4 if reduced else 2,
+                                                  box_source=make_box_source(kind, site), boxes=kind)
         atomic_write_text(out / "tracking" / "tracking.md", "# Tracking with hand-off (2026 Appendix E)\n\n"
                           + tracking_table(summaries) + "\n")
         report["tracking"] = summaries

@@ -53,6 +53,7 @@ PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the p
 WALK_STEP = 0.5                  # seconds of walking per step of Play (two steps a second: real time)
 FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum: this fraction of the ROI's larger side, at least 2 m,
 FRUSTUM_SPACING = 1 / 4          # and at most this fraction of the median distance from a camera to its nearest neighbour
+PEDESTRIAN_ROWS = 40             # rows of the pedestrians' table; a crowd's others are counted
 LABELS_MAX = 40                  # with more cameras than this, only the selected one is labelled (a city's names would hide it)
 FRUSTUM_LINE = 3.0               # screen pixels, the width of a frustum's and a footprint's lines
 FOOTPRINT_OPACITY = 0.3          # a footprint is filled in its camera's colour, see-through to the coverage below
@@ -138,6 +139,13 @@ def metrics_markdown(state: ServeState) -> str:
     lines.append("|---|---|---|---|---|")
     for c in ev.cameras:
         lines.append(f"| {c['name']} | {c['pan']:.1f} | {c['tilt']:.1f} | {c['zoom']:.2f} | {c['covered']} |")
+    if ev.pedestrians:
+        details = state.pedestrian_details()
+        lines += ["", "| pedestrian | camera | Q_pr | Q_pv | Q_p |", "|---|---|---|---|---|"]
+        for p in details[:PEDESTRIAN_ROWS]:
+            lines.append(f"| {p['name']} | {p['camera'] or '-'} | {p['q_pr']:.3f} | {p['q_pv']:.3f} | {p['q_p']:.3f} |")
+        if len(details) > PEDESTRIAN_ROWS:
+            lines.append(f"| ... {len(details) - PEDESTRIAN_ROWS} more | | | | |")
     return "\n".join(lines)
 
 

@@ -83,6 +83,12 @@ class ServeState:
         with self._lock:
             return self._problem.evaluate(self.cameras, Coverage(tuple(self._indices), self._counts))
 
+    def pedestrian_details(self) -> list[dict]:
+        """Each pedestrian's best camera, box and Q_pr, Q_pv, Q_p now: ``evaluate --json``'s ``pedestrian_details``
+        (:meth:`~ptz3d.control.base.Problem.pedestrian_details`), at time 0 as the metrics are."""
+        with self._lock:
+            return self._problem.pedestrian_details(self.cameras)
+
     def pedestrians_now(self):
         """The scene's pedestrians where they walk to at :attr:`time` seconds (:func:`ptz3d.pedestrians.pedestrians_at`)."""
         from ptz3d.pedestrians import pedestrians_at

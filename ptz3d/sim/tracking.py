@@ -29,7 +29,7 @@ import numpy as np
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem, solve
 from ptz3d.control.base import Follow
-from ptz3d.pedestrians import pedestrians_at
+from ptz3d.pedestrians import BoxSource, pedestrians_at
 from ptz3d.site import Site
 
 
@@ -101,10 +101,14 @@ class TrackState:
         return tuple(sorted({f.camera for f in self.following if f.camera is not None}))
 
 
-def track(site: Site, options: TrackOptions, progress: Callable[[int, int], None] | None = None) -> TrackResult:
+def track(site: Site, options: TrackOptions, progress: Callable[[int, int], None] | None = None,
+          box_source: BoxSource | None = None) -> TrackResult:
     """Run the tracking simulation on a site (its scene's cameras and walking pedestrians).
 
-    ``progress(step, n_steps)`` is called after each step.
+    ``progress(step, n_steps)`` is called after each step. ``box_source``
+    gives the boxes the pedestrian stage decides on and reports Q_p from (the
+    images the cameras send at each step, :meth:`Problem.measured_views`);
+    None: the analytic boxes.
     """
     if not options.dt > 0 or not options.duration >= 0:
         raise ValueError(f"dt must be > 0 and duration >= 0 (got dt={options.dt}, duration={options.duration})")
@@ -119,7 +123,7 @@ def track(site: Site, options: TrackOptions, progress: Callable[[int, int], None
     for k in range(n_steps):
         t = k * options.dt
         peds = pedestrians_at(scene.pedestrians, t)
-        problem = Problem(site, state.cameras, peds)
+        problem = Problem(site, state.cameras, peds, box_source=box_source)
         result = solve(problem, "pq-vpf", init="current", iterations=0 if k == 0 else options.scene_iterations,
                        pedestrian_iterations=options.pedestrian_iterations, alpha_g=a_g, alpha_q=a_q, alpha_p=a_p,
                        selection=state.selection, hold=state.held)
