@@ -18,6 +18,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.coverage import Coverage, covered_samples
 from ptz3d.grid import GroundGrid
+from ptz3d.occlusion import pedestrian_visibility
 from ptz3d.scene import Scene
 from ptz3d.site import Site
 
@@ -157,4 +158,5 @@ def evaluate_coverage(scene: Scene, grid: GroundGrid, cov: Coverage,
 def evaluate(scene: Scene, site=None, weights: tuple[float, float, float] = defaults.RHO_WEIGHTS) -> Evaluation:
     """Metrics for the cameras as the scene sets them, on ``site`` (built from the scene when not given)."""
     site = Site.from_scene(scene) if site is None else site
-    return evaluate_coverage(scene, site.grid, covered_samples(scene.cameras, site.grid, site.visibility), weights)
+    visibility = pedestrian_visibility(site.visibility, scene.pedestrians, scene.pedestrians_occlude)
+    return evaluate_coverage(scene, site.grid, covered_samples(scene.cameras, site.grid, visibility), weights)

@@ -97,6 +97,10 @@ class Scene:
         orientation as a heightmap); None: every ground cell.
     source : Path or None
         The file this scene was read from, for error messages and relative paths.
+    pedestrians_occlude : bool
+        The pedestrians' bodies hide the ground samples and the other
+        pedestrians behind them in the coverage model (:mod:`ptz3d.occlusion`);
+        off for the papers' static tables, whose model has no such occlusion.
     """
 
     name: str
@@ -114,6 +118,7 @@ class Scene:
     heightmap: Path | None = None
     height_scale: float = 1.0
     roi_mask: Path | None = None
+    pedestrians_occlude: bool = True
 
     def __post_init__(self) -> None:
         if self.heightmap is not None and self.mesh is not None:

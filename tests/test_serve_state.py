@@ -27,8 +27,10 @@ def site() -> Site:
 
 
 def full(state: ServeState):
-    """The coverage of the state's cameras computed from scratch, every camera."""
-    return covered_samples(state.cameras, state.site.grid, state.site.visibility, state.site.rho_min)
+    """The coverage of the state's cameras computed from scratch, every camera (the pedestrians' shadows included)."""
+    from ptz3d.control import Problem
+
+    return covered_samples(state.cameras, state.site.grid, Problem(state.site).visibility, state.site.rho_min)
 
 
 def assert_same_coverage(state: ServeState) -> None:

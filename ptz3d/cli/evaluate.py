@@ -10,18 +10,18 @@ from ptz3d.cli.common import console, load, load_site, positive_float, print_jso
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ptz3d.control import Problem
-    from ptz3d.coverage import covered_samples
     from ptz3d.metrics import evaluate_coverage
     from ptz3d.reachable import reachable_share
 
     scene = load(args.file)
     site = load_site(scene, args.rho_min)
-    cov = covered_samples(scene.cameras, site.grid, site.visibility)
+    problem = Problem(site)  # its line of sight: the mesh's, less the pedestrians' shadows where the scene says so
+    cov = problem.coverage(scene.cameras)
     ev = evaluate_coverage(scene, site.grid, cov)
     reach = reachable_share(site, scene.cameras, cov)  # a per-site constant, so here and not in Evaluation
     doc = ev.to_dict() | reach.to_dict()
     # Each pedestrian in its best camera: box, Q_pr, Q_pv, Q_p (the numbers behind the pedestrian metrics).
-    doc["pedestrian_details"] = Problem(site).pedestrian_details(scene.cameras)
+    doc["pedestrian_details"] = problem.pedestrian_details(scene.cameras)
     if scene.roi_mask is not None:
         # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
         in_roi = site.roi_samples

@@ -21,7 +21,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
         if args.camera is not None and args.camera not in names:
             raise UsageError(f"--camera: no camera named {args.camera!r} in {args.file}; use one of: {', '.join(names)}")
     site = load_site(scene, args.rho_min)
-    grid, vis = site.grid, site.visibility
+    from ptz3d.control import Problem
+
+    grid, vis = site.grid, Problem(site).visibility  # the pedestrians' shadows too, where the scene says so
     cov = covered_samples(scene.cameras, grid, vis)
     if args.layer == "coverage":
         fig = viz.coverage_figure(scene, grid, cov)

@@ -29,9 +29,11 @@ from ptz3d.metrics import (
     Evaluation, coverage_rate, evaluate_coverage, objective, overlap_rate, pedestrian_coverage, pedestrian_samples,
     target_coverage, target_sets,
 )
+from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
 from ptz3d.pedestrians import BoxSource, analytic_boxes, camera_pedestrian_quality
 from ptz3d.scene import Scene
 from ptz3d.site import Site, check_mounts
+from ptz3d.visibility import Visibility
 
 
 class Follow(NamedTuple):
@@ -114,8 +116,19 @@ class Problem:
 
     # What the site owns, under the names every controller uses.
     grid = property(lambda self: self.site.grid, doc="The site's ground grid.")
-    visibility = property(lambda self: self.site.visibility, doc="The site's line-of-sight cache.")
     rho_min = property(lambda self: self.site.rho_min, doc="Minimum pixel density, px/m.")
+
+    @functools.cached_property
+    def visibility(self) -> Visibility | OccludedVisibility:
+        """The line of sight of the coverage model: the site's cache, less the pedestrians' shadows.
+
+        With pedestrians and the scene's ``pedestrians_occlude`` on, an
+        :class:`~ptz3d.occlusion.OccludedVisibility` over the site's cache for
+        where these pedestrians stand (built once per problem); otherwise the
+        site's :class:`~ptz3d.visibility.Visibility` itself.
+        """
+        return pedestrian_visibility(self.site.visibility, self.pedestrians, self.site.scene.pedestrians_occlude,
+                                     self.pedestrian_ground)
 
     @functools.cached_property
     def scene(self) -> Scene:
@@ -156,14 +169,24 @@ class Problem:
 
     def pedestrian_reachable(self, cameras) -> np.ndarray:
         """(n_cam, n_ped) bool: the line of sight from the camera to the pedestrian's cell is
-        clear within its range at full zoom, so that some pan, tilt and zoom could show it."""
+        clear within its range at full zoom, so that some pan, tilt and zoom could show it.
+
+        When pedestrians occlude (:attr:`visibility`), the mesh decides for the
+        cell and no other pedestrian's body may stand across the line of sight
+        to the middle of this one's (:func:`ptz3d.occlusion.pedestrians_hidden`);
+        the shadows on the ground do not hide a pedestrian whose body is seen.
+        """
         peds = self.pedestrians
         out = np.zeros((len(cameras), len(peds)), dtype=bool)
         if not len(peds):
             return out
         r, c = self.grid.cell_of(np.array([p.position for p in peds], dtype=float))
+        vis = self.visibility
+        occluded = isinstance(vis, OccludedVisibility)
         for i, cam in enumerate(cameras):
-            out[i] = self.visibility.visible_cells(cam, r, c)
+            out[i] = (vis.base if occluded else vis).visible_cells(cam, r, c)
+        if occluded and len(cameras):
+            out &= ~vis.hidden_pedestrians(cameras)
         return out
 
     def pedestrian_views(self, cameras, covered: tuple[np.ndarray, ...] | None = None) -> PedestrianViews:

@@ -48,14 +48,16 @@ experiments report, maximising coverage - overlap (docs/controllers.md).
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
-from ptz3d.control.base import CommonOptions, Controller, Follow, Problem, Run, history_entry
+from ptz3d.camera import PTZCamera, focal_px, in_view, to_camera_frame
+from ptz3d.control.base import CommonOptions, Controller, Follow, PedestrianViews, Problem, Run, history_entry
+from ptz3d.control.groups import Groups, followers, greedy_cover, group_anchors
 from ptz3d.coverage import Coverage, covered_in_frames
+from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
 from ptz3d.quality import CameraPotentials, camera_quality, distance_to_zero_set, mean_camera_quality, scene_quality
 
 Potential = Literal["spm", "pq"]
@@ -111,28 +113,36 @@ class VPFOptions(CommonOptions):
         particles oscillate around their equilibrium, and the last iterate is
         often not the best.
     pedestrian_iterations : int
-        Iterations of the pedestrian stage (2026 Algorithm 2) after the scene
-        stage; 0 (the scene-coverage default) skips it, and so does a scene
-        without pedestrians. ``pq-vpf`` with pedestrians sets it (see
-        :class:`PedestrianVPFOptions`).
-    alpha_p : float
-        Weight of the pedestrian attraction F_p (Algorithm 2).
-    k_p : float
-        Constant of F_p = k_p Q_p / d^2 (eq. 31), m^2 (empirical in the paper: large
-        enough to move a camera whose coverage centroid is 30 m from its pedestrian).
-    gain_p : float
-        Metres moved per unit of F_p.
+        Turns on the pedestrian stage (2026 Algorithm 2, :func:`pedestrian_stage`)
+        after the scene stage; 0 (the scene-coverage default) skips it, and so
+        does a scene without pedestrians. The stage plans its moves in closed
+        form, so this only bounds its rounds (plan, move, measure), at most 2.
+    alpha_p, k_p, gain_p : float
+        Algorithm 2's pedestrian attraction F_p = k_p Q_p / d^2 (eq. 31, k_p in
+        m^2), its weight and its metres per unit. The group stage aims each
+        following camera where F_p and eq. 32 settle (its group's centroid)
+        instead of stepping toward it, so these do not change its result; they
+        are kept so that existing option sets still run.
     eps_p : float
-        Q_p threshold: a selected camera whose pedestrian has Q_p > eps_p stays
-        put; at or below, it is attracted and zooms (eq. 32). The paper gives
-        no value; 0.6 needs a centred pedestrian (Q_pv near 1) to fill at
-        least a third of the image (Q_pr > 0.2).
+        Q_p threshold: a camera whose pedestrians all have Q_p > eps_p has
+        nothing to gain and stays put; a pedestrian at or below it is worth a
+        better view (eq. 32). The paper gives no value; 0.6 needs a centred
+        pedestrian (Q_pv near 1) to fill at least a third of the image
+        (Q_pr > 0.2).
     selection : tuple of (pedestrian, camera) names
         Cameras already following pedestrians (a tracker's previous step):
-        kept while they still cover their pedestrian.
+        each pedestrian keeps its camera while that camera sees it, and the
+        camera may re-aim to keep it.
     follow_margin : float
-        A following camera zooms no further than keeps its pedestrians' boxes
+        A following camera zooms no further than keeps its group's boxes
         within this fraction of the half image (room for the next step).
+    group_radii : tuple of float
+        The groups a camera may hold: the pedestrians within each radius
+        (metres) of an anchor pedestrian; 0 is the anchor alone
+        (:func:`ptz3d.control.groups.group_anchors`).
+    group_cameras : int
+        How many of each pedestrian's nearest cameras that can reach it propose
+        groups around it (besides the cameras that see it now and its previous one).
     recover_restarts : int
         After the pedestrian stage, re-run the scene stage this many times
         from seeded random starts with the following cameras held, keeping the
@@ -172,6 +182,8 @@ class VPFOptions(CommonOptions):
     follow_margin: float = 0.85
     recover_restarts: int = 0
     recover_iterations: int = 50
+    group_radii: tuple[float, ...] = (0.0, 3.0, 6.0)
+    group_cameras: int = 3
 
 
 # --------------------------------------------------------------------------
@@ -435,7 +447,8 @@ class VPFEngine(Controller):
                 best = (history[-1]["objective"], aims.copy(), t)
         if options.keep_best and best is not None:
             aims = best[1]
-        cams = _aimed_all(problem, cams0, aims, force_zoom)
+        # Held cameras keep their pose exactly (re-aiming at their aim point would round it).
+        cams = [c0 if h else c for c0, c, h in zip(cams0, _aimed_all(problem, cams0, aims, force_zoom), held)]
         covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
         cov = Coverage.from_indices(covered, problem.grid.n_samples)
         history.append(history_entry(problem, t, cams, float("nan"), cov,
@@ -447,7 +460,7 @@ class VPFEngine(Controller):
             history.append(history_entry(problem, t, cams, float("nan"), cov, stage="zoom"))
         following: tuple[Follow, ...] = ()
         if options.pedestrian_iterations > 0 and problem.scene.pedestrians and n:
-            cams, aims, following = pedestrian_stage(problem, options, cams, aims, reach, history)
+            cams, aims, following = pedestrian_stage(problem, options, cams, aims, history)
             cov = None
             if options.recover_restarts > 0:
                 cams = self._recover(problem, options, cams, following, history)
@@ -485,8 +498,11 @@ class VPFEngine(Controller):
 # --------------------------------------------------------------------------
 
 def select_cameras(quality: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    """(n_ped,) the camera following each pedestrian, -1 for none.
+    """(n_ped,) the camera following each pedestrian, -1 for none, one pedestrian per camera where it can.
 
+    The selection rule of ptz3d's earlier pedestrian stage, kept for its
+    callers; :func:`pedestrian_stage` now lets one camera hold a group and
+    names the followers with :func:`ptz3d.control.groups.followers`.
     A pedestrian keeps its previous camera while that camera still sees it.
     Otherwise (a hand-off, or a first pick) it takes the camera with the best
     Q_p among those that see it, preferring one that follows nobody yet, so
@@ -519,109 +535,179 @@ def follow_zoom(cam: PTZCamera, boxes: np.ndarray, margin: float = 1.0) -> float
     scales offsets from the image centre, and eq. 32 assumes a centred
     pedestrian; a margin below 1 leaves room for the pedestrian's next step).
     """
-    from ptz3d.pedestrians import zoom_for_box
-
     W, H = cam.resolution
-    zoom = cam.zoom_range[1]
-    for b in boxes:
-        zoom = min(zoom, zoom_for_box(b, (W, H), cam.zoom, cam.zoom_range))
+    lo, hi = cam.zoom_range
+    b = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    zoom = hi
+    ok = ~np.isnan(b[:, 0]) & (b[:, 2] > 0) & (b[:, 3] > 0)
+    if not ok.all():
+        zoom = min(zoom, cam.zoom)   # eq. 32 keeps the current zoom for a missing box (zoom_for_box)
+    b = b[ok]
+    if len(b):
+        # Eq. 32 (ptz3d.pedestrians.zoom_for_box) for every box at once.
+        zoom = min(zoom, float(np.clip(np.floor(np.minimum(W / b[:, 2], H / b[:, 3]) * cam.zoom), lo, hi).min()))
         # Furthest box edge from the centre, as a fraction of the half image.
-        reach = max(abs(b[0] - W / 2), abs(b[0] + b[2] - W / 2)) / (W / 2), max(abs(b[1] - H / 2), abs(b[1] + b[3] - H / 2)) / (H / 2)
-        edge = max(reach)
-        if edge > 0:
-            zoom = min(zoom, margin * cam.zoom / edge)
-    return float(np.clip(np.floor(zoom * 1e6) / 1e6, *cam.zoom_range))
+        edge = np.maximum(np.maximum(np.abs(b[:, 0] - W / 2), np.abs(b[:, 0] + b[:, 2] - W / 2)) / (W / 2),
+                          np.maximum(np.abs(b[:, 1] - H / 2), np.abs(b[:, 1] + b[:, 3] - H / 2)) / (H / 2))
+        edge = edge[edge > 0]
+        if len(edge):
+            zoom = min(zoom, margin * cam.zoom / float(edge.max()))
+    return float(np.clip(np.floor(zoom * 1e6) / 1e6, lo, hi))
 
 
-def reacquire(problem: Problem, cams: list[PTZCamera], aims: np.ndarray, sel: np.ndarray):
-    """Give every pedestrian that no camera sees, but some free camera could, to the nearest such camera.
+class GroupViews(NamedTuple):
+    """The views of :func:`group_views`, one per candidate group that its camera can show.
 
-    The paper: "If the target position for the subsequent adjustment exceeds
-    the FoV range of the PTZ camera, a new camera must be selected". The
-    chosen camera (one following nobody, with a clear line of sight within
-    its full-zoom range) is aimed at the pedestrian's feet at zoom 1; the
-    stage's iterations then refine it. One pedestrian per camera here.
+    cameras : list of PTZCamera
+    rows : (k,) int
+        The candidate group (row of :class:`~ptz3d.control.groups.Groups`) of each view.
+    aims : (k, 2) float
+        Each view's particle: where its optical axis meets the ground, world metres.
+    members : (k, n_ped) bool
+        The group's members the view holds.
+    seen, quality : (k, n_ped) bool, float
+        What each view would see, and Q_p there (analytic boxes, :meth:`Problem.pedestrian_views`).
     """
-    seen = problem.pedestrian_views(cams)
-    sel = select_cameras(seen.quality, sel)
-    reachable = problem.pedestrian_reachable(cams)
-    busy = set(sel[sel >= 0].tolist())
-    aims = aims.copy()
-    for j in np.flatnonzero(sel < 0):
-        ped = problem.scene.pedestrians[j]
-        free = [i for i in np.flatnonzero(reachable[:, j]) if i not in busy]
-        if not free:
-            continue
-        i = min(free, key=lambda k: float(np.hypot(*(np.asarray(cams[k].position[:2]) - ped.position))))
-        aims[i] = ped.position
-        cams[i] = _aimed_all(problem, [cams[i]], aims[i:i + 1], [cams[i].zoom_range[0]])[0]
-        if problem.pedestrian_views([cams[i]]).seen[0, j]:
-            sel[j] = i
-            busy.add(i)
-    return cams, aims, sel
+
+    cameras: list[PTZCamera]
+    rows: np.ndarray
+    aims: np.ndarray
+    members: np.ndarray
+    seen: np.ndarray
+    quality: np.ndarray
+
+
+def group_views(problem: Problem, cams: list[PTZCamera], groups: Groups, reachable: np.ndarray,
+                uncovered: np.ndarray, margin: float) -> GroupViews:
+    """Up to two views of each candidate group: its camera aimed at the group's centroid at mid-body
+    height at its widest zoom, kept where it shows an ``uncovered`` pedestrian (it covers most of the
+    scene), and that view zoomed in by eq. 32 no further than keeps the members it shows in the image
+    (:func:`follow_zoom` with ``margin``; left out when it cannot zoom in). Groups none of whose
+    members the wide view shows are dropped. ``reachable`` is (n_cam, n_ped)
+    (:meth:`Problem.pedestrian_reachable`), ``uncovered`` (n_ped,) bool.
+
+    Aiming at the centroid and zooming so is where F_p (eq. 31) and eq. 32 settle for a
+    group: the stage takes that pose directly instead of stepping toward it.
+    """
+    peds = problem.pedestrians
+    # Aim at the members' mid-body height, so that eq. 32 can fill the image with a lone pedestrian.
+    size = groups.members.sum(axis=1)
+    middle = np.array([p.height for p in peds]) / 2.0 + problem.pedestrian_ground
+    mid = (groups.members.astype(float) @ middle) / np.maximum(size, 1)
+    # The particle: where the ray through that point meets the ground (the group's centroid when
+    # the camera stands no higher), so that aiming at the particle gives this view again.
+    owner = groups.owner
+    ground = (groups.members.astype(float) @ problem.pedestrian_ground) / np.maximum(size, 1)
+    centre = np.array([cams[i].position for i in owner], dtype=float).reshape(-1, 3)
+    drop = centre[:, 2] - mid
+    scale = np.where(drop > 1e-6, (centre[:, 2] - ground) / np.maximum(drop, 1e-6), 1.0)
+    aims = centre[:, :2] + (groups.aims - centre[:, :2]) * scale[:, None]
+    wide = _aimed_all(problem, [cams[i] for i in owner], aims, [cams[i].zoom_range[0] for i in owner])
+    first = _predicted_views(problem, wide, reachable[owner])
+    inside = groups.members & first.seen
+    rows = np.flatnonzero(inside.any(axis=1))
+    zooms = np.array([follow_zoom(wide[k], first.boxes[k, inside[k]], margin) for k in rows])
+    tight = rows[zooms > np.array([wide[k].zoom for k in rows])]
+    views = [wide[k].with_ptz(zoom=z) for k, z in zip(rows, zooms) if z > wide[k].zoom]
+    final = _predicted_views(problem, views, reachable[owner[tight]])
+    # Both the wide view (more of the scene) and the zoomed one (better Q_p): the cover chooses.
+    far = rows[(first.seen[rows] & uncovered).any(axis=1)]
+    return GroupViews([wide[k] for k in far] + views, np.concatenate([far, tight]), aims[np.concatenate([far, tight])],
+                      np.concatenate([inside[far], inside[tight] & final.seen]),
+                      np.concatenate([first.seen[far], final.seen]), np.concatenate([first.quality[far], final.quality]))
+
+
+def _holds(samples: list[np.ndarray], cells: np.ndarray, n_samples: int) -> np.ndarray:
+    """(len(samples), len(cells)) bool: each pedestrian's sample (-1 off the ground: never) is among each view's samples."""
+    out = np.zeros((len(samples), len(cells)), dtype=bool)
+    on = cells >= 0
+    mark = np.zeros(n_samples, dtype=bool)
+    for k, idx in enumerate(samples):
+        mark[idx] = True
+        out[k, on] = mark[cells[on]]
+        mark[idx] = False
+    return out
+
+
+def _predicted_views(problem: Problem, cams: list[PTZCamera], reachable: np.ndarray) -> PedestrianViews:
+    """:meth:`Problem.pedestrian_views` of cameras whose reachability is known (``(n, n_ped)`` bool).
+
+    Reachability depends on where a camera stands, not where it points: every
+    view proposed for a camera shares that camera's row.
+    """
+    peds = problem.pedestrians
+    n_ped = len(peds)
+    if not len(cams):
+        return PedestrianViews(np.zeros((0, n_ped, 4)), np.zeros((0, n_ped)), np.zeros((0, n_ped), dtype=bool))
+    feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), problem.pedestrian_ground])
+    seen = np.array(reachable, dtype=bool).reshape(len(cams), n_ped)
+    for i, cam in enumerate(cams):
+        seen[i] &= in_view(feet, cam, problem.rho_min)
+    boxes = analytic_boxes(cams, peds, problem.pedestrian_ground)
+    seen &= ~np.isnan(boxes[..., 0])
+    return PedestrianViews(boxes, np.where(seen, camera_pedestrian_quality(cams, boxes), 0.0), seen)
 
 
 def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera], aims: np.ndarray,
-                     reach: np.ndarray, history: list[dict]):
-    """Algorithm 2's pedestrian forces, after the scene stage has placed every camera.
+                     history: list[dict]):
+    """Algorithm 2's pedestrian stage as a cover of the pedestrians by groups, after the scene stage.
 
-    Each pedestrian is followed by one camera (:func:`select_cameras`). A
-    following camera whose pedestrians all have Q_p > eps_p stays put; one
-    with a pedestrian at or below eps_p is pulled toward those pedestrians by
-    F_p (eq. 31: k_p Q_p / d^2, d from its coverage centroid X_cen, applied
-    at the aim point) and zoomed by eq. 32 (:func:`follow_zoom`). Cameras
-    following nobody keep the scene stage's pose and zoom: that stage already
-    kept its best configuration, and moving them on would only lose coverage.
-    (Algorithm 2 adds F_p to the scene forces of every camera; for a following
-    camera the scene forces would pull it off its pedestrian, so we apply F_p
-    alone there. This is an interpretation.)
+    One camera may hold several pedestrians in one view. The stage proposes,
+    for every pedestrian and each of its ``group_cameras`` nearest cameras
+    that can reach it, views of the pedestrians within each of
+    ``group_radii`` of it (:func:`ptz3d.control.groups.group_anchors`,
+    :func:`group_views`), and gives each camera at most one such view by a
+    greedy maximum coverage (:func:`ptz3d.control.groups.greedy_cover`):
+    pedestrians seen first, then pedestrians at Q_p > eps_p. A camera whose
+    pedestrians all have Q_p > eps_p has nothing to gain and stays put, as in
+    Algorithm 2; so does every camera the cover does not need, in the scene
+    stage's pose. The decisions read :meth:`Problem.measured_views` (the box
+    source's boxes): the current views once, and the views after the moves
+    once; when those differ from what the analytic boxes predicted, a second
+    round plans from them (at most three reads). Each pedestrian keeps its
+    camera while that camera sees it (:func:`ptz3d.control.groups.followers`).
+    The interpretation against Algorithm 2: docs/controllers.md
+    ("Pedestrians").
     """
-    peds = problem.scene.pedestrians
-    ped_xy = np.array([p.position for p in peds], dtype=float)
+    peds = problem.pedestrians
+    n_ped = len(peds)
+    ped_xy = np.array([p.position for p in peds], dtype=float).reshape(-1, 2)
+    cam_xy = np.array([c.position[:2] for c in cams], dtype=float).reshape(-1, 2)
     names = {c.name: i for i, c in enumerate(cams)}
     index = {p.name: j for j, p in enumerate(peds)}
-    sel = np.full(len(peds), -1)
+    previous = np.full(n_ped, -1)
     for ped, cam in options.selection:
         if ped in index and cam in names:
-            sel[index[ped]] = names[cam]
-    cams = list(cams)
-    pts = problem.grid.points[:, :2]
-    n = len(cams)
-    for t in range(options.pedestrian_iterations):
-        cams, aims, sel = reacquire(problem, cams, aims, sel)
-        covered = tuple(v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min))
-        seen = problem.pedestrian_views(cams, covered)
-        q_sel = np.where(sel >= 0, seen.quality[np.maximum(sel, 0), np.arange(len(peds))], 0.0)
-        attraction = np.zeros((n, 2))
-        moving = []
-        for i in range(n):
-            under = np.flatnonzero((sel == i) & (q_sel <= options.eps_p))
-            if not len(under):
-                continue
-            moving.append(i)
-            centre = pts[covered[i]].mean(axis=0) if len(covered[i]) else aims[i]
-            d2 = np.maximum(np.sum((ped_xy[under] - centre) ** 2, axis=1), 1e-6)
-            toward = ped_xy[under] - aims[i]
-            unit = toward / np.maximum(np.linalg.norm(toward, axis=1), 1e-12)[:, None]
-            attraction[i] = (options.k_p * q_sel[under] / d2) @ unit
-        cov = Coverage.from_indices(covered, problem.grid.n_samples)
-        history.append(history_entry(problem, t, cams, float(np.linalg.norm(attraction, axis=1).max(initial=0.0)), cov,
-                                     stage="pedestrians", mean_qp=float(q_sel.mean()),
-                                     followed=int((sel >= 0).sum())))
-        if not moving:
+            previous[index[ped]] = names[cam]
+    cams, aims = list(cams), np.array(aims, dtype=float)
+    reachable = problem.pedestrian_reachable(cams)
+    ped_cells = problem.pedestrian_samples
+    members = np.zeros((len(cams), n_ped), dtype=bool)
+    now = problem.measured_views(cams)
+    for t in range(min(options.pedestrian_iterations, 2)):
+        groups = group_anchors(ped_xy, cam_xy, reachable, now.seen, previous, options.group_radii, options.group_cameras)
+        views = group_views(problem, cams, groups, reachable, ~now.seen.any(axis=0), options.follow_margin)
+        owner = groups.owner[views.rows]
+        # Covered, as eq. 4 counts it: seen, and the sample of the pedestrian's cell covered.
+        stay_samples = [v.indices for v in covered_in_frames(cams, problem.grid, problem.visibility, problem.rho_min)]
+        samples = [v.indices for v in covered_in_frames(views.cameras, problem.grid, problem.visibility, problem.rho_min)]
+        n_samples = problem.grid.n_samples
+        choice = greedy_cover(now.seen & _holds(stay_samples, ped_cells, n_samples), now.quality, owner,
+                              views.seen & _holds(samples, ped_cells, n_samples), views.quality, views.members, previous,
+                              options.eps_p, stay_samples, samples, n_samples)
+        moved = np.flatnonzero(choice >= 0)
+        for i in moved:
+            cams[i], aims[i], members[i] = views.cameras[choice[i]], views.aims[choice[i]], views.members[choice[i]]
+        if len(moved):
+            now = problem.measured_views(cams)
+        history.append(history_entry(problem, t, cams, float("nan"), stage="pedestrians", moved=int(len(moved)),
+                                     seen=int(now.seen.any(axis=0).sum()),
+                                     well_seen=int((now.quality > options.eps_p).any(axis=0).sum())))
+        predicted = views.seen[choice[moved]], views.quality[choice[moved]] > options.eps_p
+        if (now.seen[moved] == predicted[0]).all() and ((now.quality[moved] > options.eps_p) == predicted[1]).all():
             break
-        move = options.alpha_p * options.gain_p * attraction
-        length = np.linalg.norm(move, axis=1)
-        move *= np.minimum(1.0, options.max_step / np.maximum(length, 1e-12))[:, None]
-        aims = _clamp_aims(aims + move, problem, reach)
-        for i in moving:
-            cam = _aimed_all(problem, [cams[i]], aims[i:i + 1], [cams[i].zoom])[0]
-            boxes = problem.pedestrian_views([cam]).boxes[0, sel == i]
-            boxes = boxes[~np.isnan(boxes[:, 0])]
-            cams[i] = cam.with_ptz(zoom=follow_zoom(cam, boxes, options.follow_margin)) if len(boxes) else cam
-    seen = problem.pedestrian_views(cams)
-    sel = select_cameras(seen.quality, sel)
-    q = seen.quality
+    sel = followers(now.seen, now.quality, previous, members)
+    q = now.quality
     history.append(history_entry(problem, options.pedestrian_iterations, cams, float("nan"), stage="pedestrians-done"))
     following = tuple(Follow(p.name, cams[sel[j]].name if sel[j] >= 0 else None,
                              float(q[sel[j], j]) if sel[j] >= 0 else 0.0, float(q[:, j].max(initial=0.0)))

@@ -41,7 +41,9 @@ def static_scene() -> Scene:
     The buildings stand in the four quadrants around a crossing of two 20 m
     streets; the cameras stand in the streets at 10 m, aimed by whatever
     controller runs first (the paper starts from its scene coverage solution);
-    the pedestrians stand in the streets facing different ways.
+    the pedestrians stand in the streets facing different ways. Their bodies
+    occlude nothing (``pedestrians_occlude`` off): the paper's static table
+    has no such occlusion.
     """
     buildings = (
         Building((5.0, 5.0), (20.0, 20.0, 20.0)),
@@ -57,7 +59,13 @@ def static_scene() -> Scene:
         Pedestrian("P3", (36.0, 52.0), heading=270.0),
         Pedestrian("P4", (14.0, 33.0), heading=0.0),
     )
-    return Scene("pedestrians-static", (70.0, 70.0), 1.0, buildings=buildings, pedestrians=pedestrians, cameras=cameras)
+    return Scene("pedestrians-static", (70.0, 70.0), 1.0, buildings=buildings, pedestrians=pedestrians, cameras=cameras,
+                 pedestrians_occlude=False)
+
+
+# Least distance between two pedestrians of a crowd, metres: more than the 0.57 m diagonal of two
+# 0.4 m bodies, so that no two bodies overlap whatever their headings.
+CROWD_SPACING = 0.6
 
 
 def crowd_scene(n_pedestrians: int, seed: int = 0, n_cameras: int = 10) -> Scene:
@@ -65,14 +73,24 @@ def crowd_scene(n_pedestrians: int, seed: int = 0, n_cameras: int = 10) -> Scene
 
     The crowd gathers in three groups (Gaussian, sigma 4 m, centres drawn in
     the middle 60 % of the ROI), so that it has dense and empty parts as in
-    the paper's Figure 9; headings are uniform.
+    the paper's Figure 9; headings are uniform. No two stand closer than
+    :data:`CROWD_SPACING` (two bodies cannot share the ground, and one
+    standing inside another would be hidden from every camera): a pedestrian
+    too close to an earlier one is drawn again from its group.
     """
     rng = np.random.default_rng(seed)
     size = 50.0
     cams = tuple(_camera(f"C{i + 1}", *rng.uniform(0.5, size - 0.5, 2), 10.0, WIDE_1960) for i in range(n_cameras))
     centres = rng.uniform(0.2 * size, 0.8 * size, size=(3, 2))
     group = rng.integers(0, 3, n_pedestrians)
-    xy = np.clip(centres[group] + rng.normal(0.0, 4.0, (n_pedestrians, 2)), 0.5, size - 0.5)
+
+    def draw(k):
+        return np.clip(centres[group[k]] + rng.normal(0.0, 4.0, k.shape + (2,)), 0.5, size - 0.5)
+
+    xy = draw(np.arange(n_pedestrians))
+    for k in range(1, n_pedestrians):  # at most 100 pedestrians, each redrawn rarely: not a hot path
+        while np.min(np.hypot(*(xy[:k] - xy[k]).T)) < CROWD_SPACING:
+            xy[k] = draw(np.array(k))
     heading = rng.uniform(0.0, 360.0, n_pedestrians)
     peds = tuple(Pedestrian(f"P{k + 1}", (float(x), float(y)), heading=float(h)) for k, ((x, y), h) in enumerate(zip(xy, heading)))
     return Scene(f"pedestrians-crowd-{n_pedestrians}-{seed}", (size, size), 1.0, pedestrians=peds, cameras=cams)

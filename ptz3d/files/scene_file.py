@@ -2,7 +2,8 @@
 
 The schema is DESIGN.md section 6, plus the heightmap keys of
 :mod:`ptz3d.terrain` (``[scene] heightmap``, ``height_scale``, ``roi_mask``;
-with a heightmap, ``interval`` is its cell side and ``size`` may be left out).
+with a heightmap, ``interval`` is its cell side and ``size`` may be left out),
+and ``[scene] pedestrians_occlude`` (true by default: :mod:`ptz3d.occlusion`).
 Every problem with a file is a
 :class:`SceneError` whose text is one line: the file, the field, what is wrong
 and how to fix it; a file is checked whole, and all its problems (up to
@@ -75,6 +76,8 @@ SCENE_FIELDS = {
     "height_scale": Field("float", default=1.0),
     # Cells of the region of interest (nonzero), any scene.
     "roi_mask": Field("str"),
+    # The pedestrians' bodies hide what stands behind them (ptz3d.occlusion).
+    "pedestrians_occlude": Field("bool", default=True),
 }
 # Keys that only mean something for a mesh file, and for a heightmap.
 MESH_ONLY = ("up", "units", "origin")
@@ -206,7 +209,7 @@ def _convert(value: Any, kind: str) -> Any:
         return value
     if kind == "bool":
         if not isinstance(value, bool):
-            raise wrong()
+            raise _Bad(f"{wrong()}; write true or false, without quotes")
         return value
     if kind == "float":
         if not _is_number(value):
@@ -422,6 +425,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
         targets=tuple(targets), pedestrians=tuple(pedestrians), cameras=tuple(cam for _, cam, _ in cameras),
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
         heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
+        pedestrians_occlude=head["pedestrians_occlude"],
     )
 
 

@@ -73,6 +73,8 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
         head.update(up=scene.up, units=scene.units, origin=list(scene.origin))
     if scene.roi_mask is not None:
         head["roi_mask"] = _file_path(scene.roi_mask, relative_to)
+    if not scene.pedestrians_occlude:  # written only when off, the default being on
+        head["pedestrians_occlude"] = False
     doc: dict[str, Any] = {"version": SCHEMA_VERSION, "scene": head}
     if scene.buildings:
         doc["buildings"] = [{"corner": list(b.corner), "size": list(b.size)} for b in scene.buildings]

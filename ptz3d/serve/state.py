@@ -188,7 +188,7 @@ class ServeState:
         old = dict(zip(self.names, self._indices))
         old_cams = dict(zip(self.names, self.cameras))
         changed = [i for i, c in enumerate(cameras) if old_cams.get(c.name) != c]
-        fresh = covered_in_frames([cameras[i] for i in changed], self.site.grid, self.site.visibility, self.site.rho_min)
+        fresh = covered_in_frames([cameras[i] for i in changed], self.site.grid, self._problem.visibility, self.site.rho_min)
         self.recomputed += len(changed)
         by_index = dict(zip(changed, (f.indices for f in fresh)))
         self._indices = [by_index[i] if i in by_index else old[c.name] for i, c in enumerate(cameras)]
@@ -197,7 +197,7 @@ class ServeState:
 
     def _replace(self, i: int, cam: PTZCamera) -> None:
         """Camera ``i`` becomes ``cam``: its samples leave the counts and its new ones join (no other camera is touched)."""
-        new = covered_in_frame(cam, self.site.grid, self.site.visibility, self.site.rho_min).indices
+        new = covered_in_frame(cam, self.site.grid, self._problem.visibility, self.site.rho_min).indices
         self.recomputed += 1
         # X_ci holds each sample once, so plain fancy indexing counts it once.
         self._counts[self._indices[i]] -= 1
