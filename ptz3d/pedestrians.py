@@ -233,14 +233,17 @@ def best_cameras(quality: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(q > 0.0, best, -1), q
 
 
-def zoom_for_box(box: np.ndarray, image_size, zoom: float, zoom_range: tuple[float, float]) -> float:
+def zoom_for_box(box: np.ndarray, image_size, zoom: float, zoom_range: tuple[float, float]) -> float | np.ndarray:
     """Eq. 32: ``floor(min(W / w, H / h) * L_cur)``, clamped to the zoom range.
 
     The zoom that makes the box fill the image along its tighter side. A
-    missing box keeps the current zoom.
+    missing box keeps the current zoom. One box ``(4,)`` gives a float; boxes
+    ``(..., 4)`` give an array of their zooms.
     """
-    if np.isnan(box[0]) or box[2] <= 0 or box[3] <= 0:
-        return float(zoom)
+    b = np.asarray(box, dtype=float)
     W, H = _image_wh(image_size)
-    best = math.floor(min(float(W) / box[2], float(H) / box[3]) * zoom)
-    return float(np.clip(best, *zoom_range))
+    ok = ~np.isnan(b[..., 0]) & (b[..., 2] > 0) & (b[..., 3] > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        best = np.clip(np.floor(np.minimum(W / b[..., 2], H / b[..., 3]) * zoom), *zoom_range)
+    out = np.where(ok, best, float(zoom))
+    return float(out) if out.ndim == 0 else out

@@ -15,7 +15,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.cli import main
 from ptz3d.site import Site
 from ptz3d.control import Problem, solve
-from ptz3d.control.vpf import follow_zoom, select_cameras
+from ptz3d.control.vpf import follow_zoom
 from ptz3d.files.scene_writer import write_scene
 from ptz3d.pedestrians import (
     analytic_boxes, at_time, body_corners, centre_distance, occupancy, pedestrian_quality, resolution_quality,
@@ -128,18 +128,6 @@ def test_follow_zoom_keeps_an_off_centre_box_in_the_image():
     assert follow_zoom(cam, box[None], margin=1.0) == pytest.approx(640 / 540, rel=1e-5)
     assert follow_zoom(cam, centred(100, 100)[None], margin=1.0) == 9.0  # eq. 32: floor(9.6)
 
-
-def test_select_cameras_keeps_a_camera_while_it_sees_and_prefers_free_ones():
-    q = np.array([[0.9, 0.8], [0.0, 0.7]])
-    assert select_cameras(q, np.array([-1, -1])).tolist() == [0, 1]  # P2 goes to the free camera
-    assert select_cameras(q, np.array([1, 0])).tolist() == [0, 0]  # only camera 0 sees P1: shared
-    assert select_cameras(np.array([[0.5, 0.6], [0.9, 0.1]]), np.array([0, -1])).tolist() == [0, 1]
-    assert select_cameras(np.array([[0.0, 0.6], [0.9, 0.1]]), np.array([0, -1])).tolist() == [1, 0]  # hand-off
-
-
-# --------------------------------------------------------------------------
-# the pq-vpf pedestrian stage
-# --------------------------------------------------------------------------
 
 def edge_scene() -> Scene:
     """One camera 10 m high that sees a pedestrian near the left border of its image."""

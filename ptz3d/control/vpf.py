@@ -57,7 +57,7 @@ from ptz3d.camera import PTZCamera, focal_px, in_view, to_camera_frame
 from ptz3d.control.base import CommonOptions, Controller, Follow, PedestrianViews, Problem, Run, history_entry
 from ptz3d.control.groups import Groups, followers, greedy_cover, group_anchors
 from ptz3d.coverage import Coverage, covered_in_frames
-from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality
+from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality, zoom_for_box
 from ptz3d.quality import CameraPotentials, camera_quality, distance_to_zero_set, mean_camera_quality, scene_quality
 
 Potential = Literal["spm", "pq"]
@@ -497,36 +497,6 @@ class VPFEngine(Controller):
 # the pedestrian stage (2026 Algorithm 2)
 # --------------------------------------------------------------------------
 
-def select_cameras(quality: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    """(n_ped,) the camera following each pedestrian, -1 for none, one pedestrian per camera where it can.
-
-    The selection rule of ptz3d's earlier pedestrian stage, kept for its
-    callers; :func:`pedestrian_stage` now lets one camera hold a group and
-    names the followers with :func:`ptz3d.control.groups.followers`.
-    A pedestrian keeps its previous camera while that camera still sees it.
-    Otherwise (a hand-off, or a first pick) it takes the camera with the best
-    Q_p among those that see it, preferring one that follows nobody yet, so
-    that one camera is not torn between pedestrians when another could serve.
-    Pedestrians pick in order of their best Q_p, highest first.
-    """
-    n_cam, n_ped = quality.shape
-    sel = np.full(n_ped, -1)
-    if n_cam == 0:
-        return sel
-    cols = np.arange(n_ped)
-    keep = (previous >= 0) & (quality[np.maximum(previous, 0), cols] > 0.0)
-    sel[keep] = previous[keep]
-    busy = np.zeros(n_cam, dtype=bool)
-    busy[sel[keep]] = True
-    for j in sorted(np.flatnonzero(~keep & (quality.max(axis=0) > 0.0)), key=lambda k: -quality[:, k].max()):
-        q = quality[:, j]
-        free = (q > 0.0) & ~busy
-        i = int(np.argmax(np.where(free, q, -1.0))) if free.any() else int(np.argmax(q))
-        sel[j] = i
-        busy[i] = True
-    return sel
-
-
 def follow_zoom(cam: PTZCamera, boxes: np.ndarray, margin: float = 1.0) -> float:
     """The zoom of a camera following pedestrians with these boxes (rows of (u, v, w, h)).
 
@@ -538,14 +508,9 @@ def follow_zoom(cam: PTZCamera, boxes: np.ndarray, margin: float = 1.0) -> float
     W, H = cam.resolution
     lo, hi = cam.zoom_range
     b = np.asarray(boxes, dtype=float).reshape(-1, 4)
-    zoom = hi
-    ok = ~np.isnan(b[:, 0]) & (b[:, 2] > 0) & (b[:, 3] > 0)
-    if not ok.all():
-        zoom = min(zoom, cam.zoom)   # eq. 32 keeps the current zoom for a missing box (zoom_for_box)
-    b = b[ok]
+    zoom = float(np.min(zoom_for_box(b, (W, H), cam.zoom, cam.zoom_range), initial=hi))
+    b = b[~np.isnan(b[:, 0]) & (b[:, 2] > 0) & (b[:, 3] > 0)]
     if len(b):
-        # Eq. 32 (ptz3d.pedestrians.zoom_for_box) for every box at once.
-        zoom = min(zoom, float(np.clip(np.floor(np.minimum(W / b[:, 2], H / b[:, 3]) * cam.zoom), lo, hi).min()))
         # Furthest box edge from the centre, as a fraction of the half image.
         edge = np.maximum(np.maximum(np.abs(b[:, 0] - W / 2), np.abs(b[:, 0] + b[:, 2] - W / 2)) / (W / 2),
                           np.maximum(np.abs(b[:, 1] - H / 2), np.abs(b[:, 1] + b[:, 3] - H / 2)) / (H / 2))
