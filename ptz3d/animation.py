@@ -74,7 +74,9 @@ def frame(problem: Problem, result: TrackResult, k: int, mesh, views: int = 3, v
     if followed:
         from ptz3d.render import render_views
 
-        rendered = render_views(scene, [_thumbnail(by_name[n], view_width) for n in followed], mesh)
+        # The step's positions (peds) and time: walkers swing their limbs from frame to frame.
+        rendered = render_views(scene, [_thumbnail(by_name[n], view_width) for n in followed], mesh,
+                                time=float(step["time"]))
         for r, (name, view) in enumerate(zip(followed, rendered)):
             a = fig.add_subplot(grid[r, 1])
             a.imshow(view.color)

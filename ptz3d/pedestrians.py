@@ -137,11 +137,13 @@ class BoxSource(Protocol):
 
     ``(u, v, w, h)`` per camera and pedestrian, NaN where the camera does not
     see it. The scene supplies the mesh and ground; a detector adapter may
-    render images and detect in them.
+    render images and detect in them. ``time`` (seconds) is the moment shown,
+    which poses the rendered walkers (their gait); the pedestrians passed
+    already stand where they are then.
     """
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
-                 ground_z: float | np.ndarray = 0.0) -> np.ndarray: ...
+                 ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray: ...
 
 
 def analytic_boxes(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],

@@ -57,3 +57,32 @@ def test_clothes_are_seeded_by_name():
     assert len(bodies) == 2 and bodies[1].bounds[0, 2] == pytest.approx(1.0)
     colours = {tuple(c) for c in bodies[0].visual.face_colors[:, :3]}
     assert set(clothing("P1")) <= colours and len(colours) == 3   # shirt, trousers and skin
+
+
+def test_a_body_is_built_once_and_posed_per_call():
+    from ptz3d.render import body as body_module
+
+    ped = Pedestrian("Once", (1.0, 2.0), path=((1.0, 2.0), (9.0, 2.0)), speed=1.0)
+    assert body_module.built(ped.height, ped.width, ped.name) is body_module.built(ped.height, ped.width, ped.name)
+    before = body_module.built.cache_info()
+    first = humanoid_bodies([ped], time=0.0)[0]
+    second = humanoid_bodies([ped], time=0.3)[0]
+    after = body_module.built.cache_info()
+    assert after.misses == before.misses and after.hits == before.hits + 2      # no rebuild on either call
+    # Posing makes new meshes: the cached parts are left as built.
+    rest = body_module.built(ped.height, ped.width, ped.name).posed(0.0, 0.0, (0.0, 0.0, 0.0))
+    assert first is not second and rest.bounds[0, 2] == pytest.approx(0.0)
+
+
+def test_a_walker_moves_its_limbs_with_time_and_a_stander_does_not():
+    from ptz3d.render.views import labelled_parts
+    from ptz3d.scene import Scene
+
+    walker = Pedestrian("W", (5.0, 5.0), path=((5.0, 5.0), (20.0, 5.0)), speed=1.2)
+    standing = Pedestrian("S", (8.0, 5.0))
+    for ped, moves in ((walker, True), (standing, False)):
+        scene = Scene("t", (30.0, 30.0), 1.0, pedestrians=(ped,))
+        a = labelled_parts(scene, None, time=0.0)["pedestrian"].vertices
+        b = labelled_parts(scene, None, time=0.4)["pedestrian"].vertices
+        assert a.shape == b.shape
+        assert (not np.allclose(a, b)) is moves

@@ -237,22 +237,23 @@ def test_track_cli_refuses_a_scene_without_pedestrians(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_pedestrian_experiment_reduced_writes_every_output(tmp_path, capsys):
-    rc = main(["experiment", "pedestrians", "--reduced", "-o", str(tmp_path)])
+    # The HOG source takes seconds a view (tests/test_box_sources.py checks its counts): left out here.
+    rc = main(["experiment", "pedestrians", "--reduced", "--boxes", "analytic,render", "-o", str(tmp_path)])
     assert rc == 0
     for rel in ("static/static.md", "static/static.csv", "static/figure8.png", "static/maps.png",
                 "static/cameras.json", "static/hog.md", "static/boxes.md", "static/boxes.csv",
-                "tracking/line-render/summary.json", "tracking/circle-hog/steps.jsonl", "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
+                "tracking/line-render/summary.json", "tracking/circle-render/steps.jsonl", "crowds/crowds.md", "crowds/crowds.csv", "crowds/figure9.png", "tracking/tracking.md",
                 "tracking/line/steps.jsonl", "tracking/circle/summary.json", "tracking/circle/animation.gif"):
         assert (tmp_path / rel).stat().st_size > 0, rel
     rows = (tmp_path / "static" / "static.csv").read_text().splitlines()
     assert len(rows) == 5  # header + four methods
     boxes = (tmp_path / "static" / "boxes.csv").read_text().splitlines()
-    assert [r.split(",")[0] for r in boxes[1:]] == ["analytic", "render", "hog"]
+    assert [r.split(",")[0] for r in boxes[1:]] == ["analytic", "render"]
     # The analytic source is the pedestrian stage of the static table: the same mean Q_p.
     static = {r.split(",")[0]: r for r in rows[1:]}
     assert boxes[1].split(",")[-4] == static["pq-vpf + pedestrians"].split(",")[-1]
-    hog = json.loads((tmp_path / "tracking" / "circle-hog" / "summary.json").read_text())
-    assert hog["boxes"] == "hog" and set(hog["detector"]) >= {"recall", "precision", "images"}
+    render = json.loads((tmp_path / "tracking" / "circle-render" / "summary.json").read_text())
+    assert render["boxes"] == "render" and render["detector"] is None
 
 
 def test_experiment_refuses_an_unknown_part(tmp_path, capsys):

@@ -91,10 +91,14 @@ class Problem:
         camera images (:class:`ptz3d.render.boxes.RenderBoxSource`, or a
         detector, :class:`ptz3d.render.detectors.HOGBoxSource`). None: the
         analytic boxes, which :meth:`pedestrian_views` always uses.
+    time : float
+        The moment the pedestrians stand for, seconds: a box source renders
+        the walkers' gait then (a tracker passes its step's time).
     """
 
     def __init__(self, site: Site, cameras=None, pedestrians=None,
-                 weights: tuple[float, float, float] = defaults.RHO_WEIGHTS, box_source: BoxSource | None = None):
+                 weights: tuple[float, float, float] = defaults.RHO_WEIGHTS, box_source: BoxSource | None = None,
+                 time: float = 0.0):
         self.site = site
         self.cameras = site.scene.cameras if cameras is None else tuple(cameras)
         # The site checked its own mounts; cameras standing elsewhere are checked here.
@@ -103,6 +107,7 @@ class Problem:
         self.pedestrians = site.scene.pedestrians if pedestrians is None else tuple(pedestrians)
         self.weights = weights
         self.box_source = box_source
+        self.time = float(time)
 
     @classmethod
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
@@ -112,7 +117,7 @@ class Problem:
 
     def with_cameras(self, cameras) -> "Problem":
         """The same site and pedestrians with other cameras (for example a controller's result)."""
-        return Problem(self.site, cameras, self.pedestrians, self.weights, self.box_source)
+        return Problem(self.site, cameras, self.pedestrians, self.weights, self.box_source, self.time)
 
     # What the site owns, under the names every controller uses.
     grid = property(lambda self: self.site.grid, doc="The site's ground grid.")
@@ -228,7 +233,8 @@ class Problem:
         boxes = np.full(views.boxes.shape, np.nan)
         ask = np.flatnonzero(views.seen.any(axis=1))
         if len(ask):
-            boxes[ask] = self.box_source([cameras[i] for i in ask], self.pedestrians, self.pedestrian_ground)
+            boxes[ask] = self.box_source([cameras[i] for i in ask], self.pedestrians, self.pedestrian_ground,
+                                         time=self.time)
         seen = views.seen & ~np.isnan(boxes[..., 0])
         quality = np.where(seen, camera_pedestrian_quality(cameras, boxes), 0.0)
         return PedestrianViews(boxes, quality, seen)

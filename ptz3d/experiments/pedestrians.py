@@ -37,6 +37,9 @@ from ptz3d.site import Site
 PARTS = ("static", "crowds", "tracking")
 # The box sources of the static and tracking parts (ptz3d.render.sources), the first with the tracking animations.
 BOX_KINDS = ("analytic", "render", "hog")
+# Seconds of tracking with the HOG source: it searches each following camera's view at every step,
+# seconds a view (ptz3d.render.detectors.HOG_PARAMS), so the full walks would take an hour.
+HOG_TRACK_SECONDS = 30.0
 # The methods of the static table, in order: the scene-only start, then the pedestrian methods from it.
 STATIC_METHODS = ("scene only (pq-vpf)", "pq-vpf + pedestrians", "vsntmt", "csdvsn")
 CROWD_ITERATIONS = (0, 20, 50, 100)
@@ -296,13 +299,13 @@ def write_track(site: Site, options, out: Path, animation: bool = True, every: i
 
 
 def tracking_table(summaries: dict[str, dict]) -> str:
-    lines = ["| run | boxes | pedestrian | covered | covered when visible | hand-offs | mean Q_p | min Q_p | mean scene coverage "
-             "| scene only | detector recall | detector precision | time (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| run | boxes | steps | pedestrian | covered | covered when visible | hand-offs | mean Q_p | min Q_p "
+             "| mean scene coverage | scene only | detector recall | detector precision | time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for run, s in summaries.items():
         det = s.get("detector") or {}
         for p in s["pedestrians"]:
-            lines.append(f"| {run} | {s.get('boxes', 'analytic')} | {p['name']} | {100 * p['covered_fraction']:.1f} % | "
+            lines.append(f"| {run} | {s.get('boxes', 'analytic')} | {s['steps']} | {p['name']} | {100 * p['covered_fraction']:.1f} % | "
                          f"{100 * p['covered_when_visible']:.1f} % | {p['handoffs']} | {p['mean_qp']:.3f} | {p['min_qp']:.3f} | "
                          f"{100 * s['mean_scene_coverage']:.1f} % | {100 * s['scene_only_coverage']:.1f} % | "
                          f"{_share(det.get('recall'))} | {_share(det.get('precision'))} | {s['time_s']:.1f} |")
@@ -369,8 +372,11 @@ def run(out: Path, parts=PARTS, reduced: bool = False, progress=print, boxes=BOX
             for n, kind in enumerate(boxes):
                 run_name = trajectory if n == 0 else f"{trajectory}-{kind}"
                 progress(f"tracking, {trajectory}, {kind} boxes...")
-                # Reduced: the rendering sources on a few steps only (each step renders the following cameras).
+                # Reduced: the rendering sources on a few steps only (each step renders the following cameras);
+                # the detector (seconds a view) on the first HOG_TRACK_SECONDS.
                 seconds = (8.0 if n == 0 else 3.0) if reduced else duration
+                if kind == "hog":
+                    seconds = min(seconds, HOG_TRACK_SECONDS)
                 summaries[run_name] = write_track(site, TrackOptions(duration=seconds), out / "tracking" / run_name,
                                                   animation=n == 0, every=4 if reduced else 2,
                                                   box_source=make_box_source(kind, site), boxes=kind)

@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from ptz3d.camera import PTZCamera
-from ptz3d.render.views import Backend, render_instances
+from ptz3d.render.views import Backend, Bodies, render_instances
 from ptz3d.scene import Pedestrian, Scene
 
 if TYPE_CHECKING:
@@ -78,7 +78,8 @@ def instance_boxes(instances: np.ndarray, n: int, min_pixels: int = 1) -> np.nda
 
 def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  pedestrians: Sequence[Pedestrian] | None = None, backend: Backend = "egl",
-                 min_pixels: int = 1, fallback: bool = True, grid: "GroundGrid | None" = None) -> np.ndarray:
+                 min_pixels: int = 1, fallback: bool = True, grid: "GroundGrid | None" = None,
+                 time: float = 0.0, bodies: Bodies = "humanoid") -> np.ndarray:
     """Every pedestrian's visible box in every camera, occlusion included: ``(n_cam, n_ped, 4)``.
 
     Parameters
@@ -99,6 +100,10 @@ def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
         A pedestrian seen on fewer pixels gets no box.
     grid : GroundGrid, optional
         The scene's grid (a Site's); made when the scene has terrain and none is given.
+    time : float
+        Seconds: the walkers' gait phase (:func:`ptz3d.render.body.gait_phase`).
+    bodies : "humanoid" or "box"
+        What the pedestrians are drawn as (see :func:`ptz3d.render.render_views`).
 
     Returns
     -------
@@ -112,7 +117,8 @@ def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     out = np.full((len(cameras), n, 4), np.nan)
     if not n or not len(cameras):
         return out
-    for i, inst in enumerate(render_instances(scene, cameras, mesh, backend=backend, fallback=fallback, grid=grid)):
+    for i, inst in enumerate(render_instances(scene, cameras, mesh, backend=backend, fallback=fallback, grid=grid,
+                                              time=time, bodies=bodies)):
         out[i] = instance_boxes(inst, n, min_pixels)
     return out
 
@@ -130,18 +136,21 @@ class RenderBoxSource:
     backend : "egl" or "osmesa"
     min_pixels : int
         See :func:`render_boxes`.
+    bodies : "humanoid" or "box"
+        What the pedestrians are drawn as, see :func:`render_boxes`.
     """
 
     scene: Scene
     mesh: trimesh.Trimesh | None
     backend: Backend = "egl"
     min_pixels: int = 1
+    bodies: Bodies = "humanoid"
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
-                 ground_z: float | np.ndarray = 0.0) -> np.ndarray:
-        """``(n_cam, n_ped, 4)`` boxes, see :func:`render_boxes`.
+                 ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray:
+        """``(n_cam, n_ped, 4)`` boxes at ``time`` seconds (the walkers' gait), see :func:`render_boxes`.
 
-        ``ground_z`` is ignored: the proxies stand on the scene's own terrain.
+        ``ground_z`` is ignored: the bodies stand on the scene's own terrain.
         """
         return render_boxes(self.scene, cameras, self.mesh, pedestrians, backend=self.backend,
-                            min_pixels=self.min_pixels)
+                            min_pixels=self.min_pixels, bodies=self.bodies, time=time)

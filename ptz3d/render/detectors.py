@@ -11,8 +11,10 @@ detector's own.
 
 The detector is trained on photographs of people; the render's pedestrians
 are humanoid figures of primitives (:mod:`ptz3d.render.body`), which it finds
-in part (tools/hog_bodies.py, tools/hog_report.py). :func:`detection_report`
-measures how many.
+in part (tools/hog_recall.py and docs/results/hog/recall.md: recall on the
+bundled scenes' unoccluded pedestrians of 128 px and more; tools/hog_bodies.py,
+tools/hog_report.py). :func:`detection_report` measures how many;
+:func:`camera_detections` is what ``ptz3d render --detect hog`` writes.
 
 OpenCV is an optional dependency (``pip install 'ptz3d[detect]'``), imported
 when a detector is made.
@@ -35,19 +37,31 @@ from ptz3d.scene import Pedestrian, Scene
 if TYPE_CHECKING:
     from ptz3d.grid import GroundGrid
 
-# detectMultiScale settings (OpenCV names). An 8 px stride is the HOG cell
-# size (finer strides cost time for little gain); 16 px of padding lets a
-# window overhang the image border; 1.05 between pyramid levels is OpenCV's
-# own default; groupThreshold 2 merges overlapping windows and drops lone ones.
-# The smallest person found is about 100 px tall (the 128 px window holds a
-# margin); upscale the view (zoom) for smaller ones.
-HOG_PARAMS: dict[str, Any] = {"hitThreshold": 0.0, "winStride": (8, 8), "padding": (16, 16), "scale": 1.05,
-                              "groupThreshold": 2}
+# detectMultiScale settings (OpenCV names), tuned on the bundled scenes' rendered
+# humanoids (tools/hog_recall.py, docs/results/hog/recall.md): a 4 px stride and 1.03
+# between pyramid levels search densely (the figures fire over a narrower range of
+# positions and scales than photographed people); hitThreshold -0.45 accepts weaker
+# SVM scores and groupThreshold 1 keeps a person found by few windows, which together
+# with the person's box inside the window (HOG_MARGIN) raise recall from 0.30 to 0.64
+# (0.83 averaged over scenes) at 0.7 unmatched detections per view. 16 px of padding
+# lets a window overhang the image border.
+HOG_PARAMS: dict[str, Any] = {"hitThreshold": -0.45, "winStride": (4, 4), "padding": (16, 16), "scale": 1.03,
+                              "groupThreshold": 1}
 MIN_IOU = 0.3  # a detection belongs to a pedestrian from this IoU with its analytic box
+# The view is resized by this factor before detection (boxes scaled back). 0.75 puts a
+# body of 128 px (the smallest the recall goal counts) at the 96 px a person fills in the
+# detector's 64 x 128 window, its smallest size, and cuts the time per view by about half;
+# give above 1 to find smaller bodies.
+HOG_UPSCALE = 0.75
+# The person inside a detection window: OpenCV returns the 64 x 128 window, which
+# holds about 16 px of margin around the person on every side (Dalal & Triggs 2005),
+# so the person's box is the window less these fractions of its width (each side) and
+# height (top and bottom): the central 32 x 96 px.
+HOG_MARGIN = (0.25, 0.125)
 
 
-def _cv2():
-    """OpenCV, or an ImportError that says how to install it."""
+def opencv():
+    """OpenCV (``cv2``), or an ImportError whose text says how to install it."""
     try:
         import cv2
     except ImportError as err:
@@ -149,7 +163,8 @@ class HOGBoxSource:
     grid : GroundGrid, optional
         The scene's grid (a Site's), where the proxies stand; made once here when not given.
     **hog_params
-        ``detectMultiScale`` arguments overriding :data:`HOG_PARAMS`.
+        ``detectMultiScale`` arguments overriding :data:`HOG_PARAMS`; ``upscale``
+        overrides :data:`HOG_UPSCALE`.
 
     Raises
     ------
@@ -159,11 +174,12 @@ class HOGBoxSource:
 
     def __init__(self, scene: Scene, mesh: trimesh.Trimesh | None, backend: Backend = "egl",
                  min_iou: float = MIN_IOU, grid: "GroundGrid | None" = None, **hog_params: Any):
-        cv2 = _cv2()
+        cv2 = opencv()
         self.scene = scene
         self.mesh = mesh
         self.backend = backend
         self.min_iou = float(min_iou)
+        self.upscale = float(hog_params.pop("upscale", HOG_UPSCALE))
         self.hog_params = {**HOG_PARAMS, **hog_params}
         self._hog = cv2.HOGDescriptor()
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
@@ -174,17 +190,37 @@ class HOGBoxSource:
             self._grid = make_grid(scene, mesh)  # once: the terrain the proxies stand on
 
     def detect_image(self, color: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """HOG detections in one RGB image ``(h, w, 3)`` uint8: boxes ``(k, 4)`` and scores ``(k,)``."""
-        cv2 = _cv2()
-        rects, weights = self._hog.detectMultiScale(cv2.cvtColor(color, cv2.COLOR_RGB2BGR), **self.hog_params)
-        return (np.asarray(rects, dtype=float).reshape(-1, 4), np.asarray(weights, dtype=float).reshape(-1))
+        """HOG detections in one RGB image ``(h, w, 3)`` uint8: boxes ``(k, 4)`` and scores ``(k,)``.
 
-    def detect(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian] | None = None) -> Detections:
-        """Render every camera, detect, and match the detections to the pedestrians (see :class:`Detections`)."""
+        The image is resized by ``upscale`` (:data:`HOG_UPSCALE`) for the
+        search; each box is the person inside the detector's window
+        (:data:`HOG_MARGIN`), ``(u, v, w, h)`` pixels of the original image.
+        """
+        cv2 = opencv()
+        image = cv2.cvtColor(np.ascontiguousarray(color), cv2.COLOR_RGB2BGR)
+        if self.upscale != 1.0:
+            image = cv2.resize(image, None, fx=self.upscale, fy=self.upscale,
+                               interpolation=cv2.INTER_LINEAR if self.upscale > 1.0 else cv2.INTER_AREA)
+        rects, weights = self._hog.detectMultiScale(image, **self.hog_params)
+        boxes = np.asarray(rects, dtype=float).reshape(-1, 4) / self.upscale
+        mu, mv = HOG_MARGIN
+        boxes = np.column_stack([boxes[:, 0] + mu * boxes[:, 2], boxes[:, 1] + mv * boxes[:, 3],
+                                 (1.0 - 2.0 * mu) * boxes[:, 2], (1.0 - 2.0 * mv) * boxes[:, 3]])
+        return boxes, np.asarray(weights, dtype=float).reshape(-1)
+
+    def detect(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian] | None = None,
+               time: float = 0.0, unoccluded: bool = False) -> Detections:
+        """Render every camera, detect, and match the detections to the pedestrians (see :class:`Detections`).
+
+        ``time`` poses the walkers (:func:`ptz3d.render.body.gait_phase`);
+        ``unoccluded`` also counts each pedestrian's pixels drawn alone
+        (:attr:`ptz3d.render.views.View.unoccluded`, for visible fractions).
+        """
         scene = self.scene if pedestrians is None else dataclasses.replace(self.scene, pedestrians=tuple(pedestrians))
         peds = scene.pedestrians
         analytic = analytic_boxes(cameras, peds, pedestrian_ground(scene, self.mesh, grid=self._grid))
-        views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True, grid=self._grid)
+        views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True, grid=self._grid,
+                             time=time, unoccluded=unoccluded)
         boxes = np.full(analytic.shape, np.nan)
         iou = np.zeros(analytic.shape[:2])
         found, weights, owners = [], [], []
@@ -204,12 +240,12 @@ class HOGBoxSource:
         return Detections(boxes, iou, analytic, found, weights, owners, views)
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
-                 ground_z: float | np.ndarray = 0.0) -> np.ndarray:
-        """``(n_cam, n_ped, 4)`` detector boxes, NaN where no detection matched.
+                 ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray:
+        """``(n_cam, n_ped, 4)`` detector boxes at ``time`` seconds, NaN where no detection matched.
 
-        ``ground_z`` is ignored: the proxies stand on the scene's own terrain.
+        ``ground_z`` is ignored: the bodies stand on the scene's own terrain.
         """
-        return self.detect(cameras, pedestrians).boxes
+        return self.detect(cameras, pedestrians, time=time).boxes
 
 
 class DetectionReport(NamedTuple):
@@ -280,3 +316,113 @@ def detection_report(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.T
         n_in_image=n_in, n_visible=n_vis, n_found=n_found,
         recall=n_found / n_in if n_in else float("nan"), recall_visible=n_found / n_vis if n_vis else float("nan"),
         n_detections=n_det, n_unmatched=n_unmatched)
+
+
+def visible_fractions(view) -> np.ndarray:
+    """``(n_ped,)`` float: each pedestrian's visible pixels over its pixels drawn alone, in one view.
+
+    The numerator is its pixels in the instance pass (where it is the nearest
+    surface); the denominator its pixels in a pass that draws it and nothing
+    else (:attr:`ptz3d.render.views.View.unoccluded`). 1 for a pedestrian
+    nothing stands in front of, 0 for one wholly hidden or outside the image.
+    ``view`` must come from ``render_views(..., unoccluded=True)``.
+    """
+    n = len(view.unoccluded)
+    seen = np.bincount(view.instances.ravel().astype(np.int64), minlength=n + 1)[1:n + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(view.unoccluded > 0, seen / np.maximum(view.unoccluded, 1), 0.0)
+
+
+class CameraDetections(NamedTuple):
+    """One camera's detections, as ``ptz3d render --detect`` writes them.
+
+    record : dict
+        The ``<camera>.detections.json`` document: ``camera``, ``detector``,
+        ``detections`` (``box`` ``[x0, y0, x1, y1]`` pixels, ``score``,
+        ``pedestrian`` (the matched name or None), ``iou``: with the matched
+        pedestrian's analytic box, or the best with any when unmatched) and
+        ``pedestrians`` (``name``, ``box``: the analytic box ``[x0, y0, x1, y1]``
+        or None outside the image, ``visible_fraction``: see :func:`visible_fractions`).
+    image : (height, width, 3) uint8
+        The colour view with the detections drawn (:func:`draw_detections`).
+    """
+
+    record: dict
+    image: np.ndarray
+
+
+def _xyxy(box: np.ndarray) -> list[float] | None:
+    """``[x0, y0, x1, y1]`` of one ``(u, v, w, h)`` box, None for a NaN one."""
+    if np.isnan(box).any():
+        return None
+    u, v, w, h = (float(x) for x in box)
+    return [u, v, u + w, v + h]
+
+
+def camera_detections(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
+                      backend: Backend = "egl", min_iou: float = MIN_IOU, grid: "GroundGrid | None" = None,
+                      time: float = 0.0, **hog_params: Any) -> list[CameraDetections]:
+    """Render, detect and match in every camera; one :class:`CameraDetections` per camera.
+
+    Matching is :func:`assign_detections` (greedy by IoU, one to one, from
+    ``min_iou``) against the analytic boxes. Parameters as :func:`detection_report`;
+    ``time`` poses the walkers.
+
+    Raises
+    ------
+    ImportError
+        Without OpenCV (``pip install 'ptz3d[detect]'``).
+    """
+    source = HOGBoxSource(scene, mesh, backend=backend, min_iou=min_iou, grid=grid, **hog_params)
+    det = source.detect(cameras, time=time, unoccluded=True)
+    names = [p.name for p in scene.pedestrians]
+    out = []
+    for i, view in enumerate(det.views):
+        boxes, scores, owner = det.detections[i], det.weights[i], det.owner[i]
+        overlap = box_iou(boxes, det.analytic[i])            # (k, n_ped)
+        rows = []
+        for j in range(len(boxes)):
+            o = int(owner[j])
+            iou = float(overlap[j, o]) if o >= 0 else float(overlap[j].max(initial=0.0))
+            rows.append({"box": _xyxy(boxes[j]), "score": float(scores[j]) if j < len(scores) else float("nan"),
+                         "pedestrian": names[o] if o >= 0 else None, "iou": iou})
+        fraction = visible_fractions(view)
+        peds = [{"name": name, "box": _xyxy(det.analytic[i, k]), "visible_fraction": float(fraction[k])}
+                for k, name in enumerate(names)]
+        record = {"camera": view.camera, "detector": "hog", "detections": rows, "pedestrians": peds}
+        image = draw_detections(view.color, boxes, [names[o] if o >= 0 else None for o in owner], det.analytic[i])
+        out.append(CameraDetections(record, image))
+    return out
+
+
+# Colours of :func:`draw_detections` (RGB).
+MATCHED_COLOUR = (0, 200, 0)
+UNMATCHED_COLOUR = (230, 0, 0)
+ANALYTIC_COLOUR = (255, 255, 255)
+
+
+def draw_detections(color: np.ndarray, boxes: np.ndarray, owners: Sequence[str | None],
+                    analytic: np.ndarray) -> np.ndarray:
+    """The view ``(h, w, 3)`` uint8 with detections and analytic boxes drawn on a copy.
+
+    Detections ``(k, 4)`` ``(u, v, w, h)``: matched ones (``owners[j]`` a
+    name) in green, 3 px, labelled with the name; unmatched ones in red, 3 px.
+    Analytic boxes ``(n, 4)`` (NaN rows skipped): white, 1 px.
+    """
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(np.ascontiguousarray(color))
+    pen = ImageDraw.Draw(im)
+    for box in np.asarray(analytic, dtype=float).reshape(-1, 4):
+        xyxy = _xyxy(box)
+        if xyxy is not None:
+            pen.rectangle(xyxy, outline=ANALYTIC_COLOUR, width=1)
+    for box, name in zip(np.asarray(boxes, dtype=float).reshape(-1, 4), owners):
+        xyxy = _xyxy(box)
+        if xyxy is None:
+            continue
+        pen.rectangle(xyxy, outline=MATCHED_COLOUR if name is not None else UNMATCHED_COLOUR, width=3)
+        if name is not None:
+            label = name.encode("ascii", "replace").decode("ascii")   # the default bitmap font is Latin only
+            pen.text((xyxy[0] + 4, max(xyxy[1] - 12, 0)), label, fill=MATCHED_COLOUR)
+    return np.asarray(im)

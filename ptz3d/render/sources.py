@@ -50,9 +50,9 @@ class TalliedDetections:
         self.detections = 0
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
-                 ground_z: float | np.ndarray = 0.0) -> np.ndarray:
-        """``(n_cam, n_ped, 4)`` detector boxes, NaN where none matched (see :class:`HOGBoxSource`)."""
-        det = self.source.detect(cameras, pedestrians)
+                 ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray:
+        """``(n_cam, n_ped, 4)`` detector boxes at ``time`` seconds, NaN where none matched (see :class:`HOGBoxSource`)."""
+        det = self.source.detect(cameras, pedestrians, time=time)
         self.images += len(cameras)
         self.in_image += int((~np.isnan(det.analytic[..., 0])).sum())
         self.found += int((~np.isnan(det.boxes[..., 0])).sum())

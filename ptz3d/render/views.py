@@ -19,6 +19,8 @@ if TYPE_CHECKING:
 
 Backend = Literal["egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
+# What a pedestrian is drawn as: the humanoid figure (ptz3d.render.body), or its analytic box (for comparison).
+Bodies = Literal["humanoid", "box"]
 
 # Class colours (RGBA) of a mesh without colours of its own, and of the flat ground and box buildings.
 GROUND_COLOUR = (150, 150, 140, 255)   # grey: the terrain
@@ -44,6 +46,11 @@ class View(NamedTuple):
     instances : (height, width) uint16 or None
         ``k + 1`` where pedestrian ``k`` (its index in ``scene.pedestrians``)
         is the nearest surface, 0 elsewhere.
+    unoccluded : (n_ped,) int64 or None
+        Pixels each pedestrian covers when drawn alone (no ground, buildings
+        or other pedestrians in front of it), 0 for one with no pixel in
+        ``instances`` (wholly hidden or outside the image). Visible pixels over
+        these is its visible fraction.
     """
 
     camera: str
@@ -52,6 +59,7 @@ class View(NamedTuple):
     segmentation: np.ndarray | None
     backend: str
     instances: np.ndarray | None = None
+    unoccluded: np.ndarray | None = None
 
 
 def _import_pyrender(backend: Backend):
@@ -68,6 +76,8 @@ def _import_pyrender(backend: Backend):
 # Labels of the segmentation image (uint8): 0 is nothing (sky).
 LABELS = {"ground": 1, "building": 2, "pedestrian": 3}
 PEDESTRIAN_COLOUR = (40, 90, 200, 255)
+# Pedestrian bodies are shaded smooth (vertex normals): no facet edges inside a limb for a detector to see.
+PEDESTRIAN_SMOOTH = True
 # RGB of each label in a colourised segmentation image (:func:`label_colours`): the class colours.
 LABEL_PALETTE = np.array([SKY_COLOUR, GROUND_COLOUR[:3], WALL_COLOUR[:3], PEDESTRIAN_COLOUR[:3]], dtype=np.uint8)
 
@@ -214,7 +224,8 @@ def shown_mesh(mesh: trimesh.Trimesh, building: np.ndarray) -> trimesh.Trimesh:
     return mesh.copy() if has_own_colours(mesh) else class_coloured(mesh, building)
 
 
-def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> dict[str, list[trimesh.Trimesh]]:
+def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None, time: float = 0.0,
+           bodies: Bodies = "humanoid") -> dict[str, list[trimesh.Trimesh]]:
     """The pieces of :func:`labelled_parts` before joining: one mesh per pedestrian, in scene order."""
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
     if mesh is not None:
@@ -230,11 +241,18 @@ def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None"
         ground = trimesh.Trimesh(vertices=[[0, 0, 0], [sx, 0, 0], [sx, sy, 0], [0, sy, 0]], faces=[[0, 1, 2], [0, 2, 3]])
         parts["ground"].append(_coloured(ground, GROUND_COLOUR))
     # Humanoid bodies, inside their analytic boxes (ptz3d.render.body): a detector can see them, a box it cannot.
-    parts["pedestrian"] = humanoid_bodies(scene.pedestrians, pedestrian_ground(scene, mesh, grid=grid))
+    ground = pedestrian_ground(scene, mesh, grid=grid)
+    if bodies == "box":
+        parts["pedestrian"] = pedestrian_bodies(scene.pedestrians, ground)
+    elif bodies == "humanoid":
+        parts["pedestrian"] = humanoid_bodies(scene.pedestrians, ground, time=time)
+    else:
+        raise ValueError(f"bodies={bodies!r}: give 'humanoid' or 'box'")
     return parts
 
 
-def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> dict[str, trimesh.Trimesh]:
+def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None,
+                   time: float = 0.0) -> dict[str, trimesh.Trimesh]:
     """What is drawn, split by segmentation label: ground, buildings, pedestrian bodies.
 
     A flat scene gets the ROI's ground at z = 0. A mesh's faces are split by
@@ -243,10 +261,11 @@ def labelled_parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid
     building. Pedestrians are humanoid bodies (:mod:`ptz3d.render.body`) inside
     their analytic boxes (:func:`ptz3d.pedestrians.body_corners`: width x width
     x height, turned to their heading), standing on the terrain under them
-    (:func:`pedestrian_ground`). ``grid`` is the
+    (:func:`pedestrian_ground`), walkers posed at ``time`` seconds
+    (:func:`ptz3d.render.body.gait_phase`). ``grid`` is the
     scene's grid (a Site's), made here when not given.
     """
-    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in _parts(scene, mesh, grid).items() if v}
+    return {k: trimesh.util.concatenate(v) if len(v) > 1 else v[0] for k, v in _parts(scene, mesh, grid, time).items() if v}
 
 
 def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None) -> trimesh.Trimesh:
@@ -256,7 +275,8 @@ def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | 
 
 def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  backend: Backend = "egl", depth: bool = False, segmentation: bool = False,
-                 fallback: bool = True, instances: bool = False, grid: "GroundGrid | None" = None) -> list[View]:
+                 fallback: bool = True, instances: bool = False, grid: "GroundGrid | None" = None,
+                 time: float = 0.0, unoccluded: bool = False, bodies: Bodies = "humanoid") -> list[View]:
     """Render every camera's view.
 
     Parameters
@@ -279,24 +299,38 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
     grid : GroundGrid, optional
         The scene's grid (a Site's); on a scene with terrain it splits ground
         from buildings and places the pedestrians, and is made here when not given.
+    time : float
+        Seconds: the walkers' gait phase (:func:`ptz3d.render.body.gait_phase`);
+        the pedestrians' positions are the scene's (move them with
+        :func:`ptz3d.pedestrians.pedestrians_at`).
+    unoccluded : bool
+        Also count each visible pedestrian's pixels drawn alone
+        (:attr:`View.unoccluded`; implies ``instances``; one more flat pass
+        per visible pedestrian).
+    bodies : "humanoid" or "box"
+        The pedestrians' figures (:mod:`ptz3d.render.body`), or their analytic box proxies.
 
     Raises
     ------
     RenderError
         When no platform can render.
     """
-    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation, instances, grid=grid),
+    return _with_fallback(lambda b: _render(scene, cameras, mesh, b, depth, segmentation, instances or unoccluded,
+                                            grid=grid, time=time, with_unoccluded=unoccluded, bodies=bodies),
                           backend, fallback)
 
 
 def render_instances(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
-                     backend: Backend = "egl", fallback: bool = True, grid: "GroundGrid | None" = None) -> list[np.ndarray]:
+                     backend: Backend = "egl", fallback: bool = True, grid: "GroundGrid | None" = None,
+                     time: float = 0.0, bodies: Bodies = "humanoid") -> list[np.ndarray]:
     """Only the instance images of :func:`render_views`: ``(height, width)`` uint16 per camera.
 
     One flat pass per camera and no shaded colour pass, for box extraction
-    (:mod:`ptz3d.render.boxes`) where the colour is not looked at.
+    (:mod:`ptz3d.render.boxes`) where the colour is not looked at. ``time``
+    and ``bodies`` as in :func:`render_views`.
     """
-    views = _with_fallback(lambda b: _render(scene, cameras, mesh, b, False, False, True, with_color=False, grid=grid),
+    views = _with_fallback(lambda b: _render(scene, cameras, mesh, b, False, False, True, with_color=False, grid=grid,
+                                             time=time, bodies=bodies),
                            backend, fallback)
     return [v.instances for v in views]
 
@@ -332,7 +366,8 @@ def decode_instances(seg: np.ndarray) -> np.ndarray:
 MAX_INSTANCES = 0xFFFF - 1  # k + 1 must fit the uint16 instance image
 
 
-def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None):
+def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None,
+           time: float = 0.0, bodies: Bodies = "humanoid"):
     """The pyrender scene (parts, ambient light and a sun) and two SEG colour maps.
 
     Returns ``(world, labels, instances)``: each node's :data:`LABELS` colour,
@@ -342,7 +377,7 @@ def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGr
     """
     world = pyrender.Scene(ambient_light=np.full(3, 0.45), bg_color=np.array([*SKY_COLOUR, 255]) / 255.0)
     seg_colours, instance_colours = {}, {}
-    parts = _parts(scene, mesh, grid)
+    parts = _parts(scene, mesh, grid, time, bodies)
     if len(parts["pedestrian"]) > MAX_INSTANCES:
         raise ValueError(f"{len(parts['pedestrian'])} pedestrians: instance images hold at most {MAX_INSTANCES}")
     for label in ("ground", "building"):
@@ -352,7 +387,8 @@ def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGr
             seg_colours[node] = np.full(3, LABELS[label], dtype=np.uint8)
             instance_colours[node] = np.zeros(3, dtype=np.uint8)
     for k, body in enumerate(parts["pedestrian"]):
-        node = world.add(pyrender.Mesh.from_trimesh(body, smooth=False))
+        smooth = PEDESTRIAN_SMOOTH and body.visual.kind == "vertex"   # a box proxy has face colours: flat
+        node = world.add(pyrender.Mesh.from_trimesh(body, smooth=smooth))
         seg_colours[node] = np.full(3, LABELS["pedestrian"], dtype=np.uint8)
         instance_colours[node] = instance_colour(k)
     sun = np.eye(4)
@@ -372,10 +408,12 @@ def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
 
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
             with_depth: bool, with_segmentation: bool, with_instances: bool = False,
-            with_color: bool = True, grid: "GroundGrid | None" = None) -> list[View]:
+            with_color: bool = True, grid: "GroundGrid | None" = None, time: float = 0.0,
+            with_unoccluded: bool = False, bodies: Bodies = "humanoid") -> list[View]:
     """The views; without ``with_color`` (internal, for :func:`render_instances`) color is None."""
     pyrender = _import_pyrender(backend)
-    world, seg_colours, instance_colours = _world(pyrender, scene, mesh, grid)
+    world, seg_colours, instance_colours = _world(pyrender, scene, mesh, grid, time, bodies)
+    body_nodes = [n for n, c in instance_colours.items() if c.any()]   # pedestrian k's node at index k
     views = []
     if not len(cameras):
         return views
@@ -400,13 +438,21 @@ def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | 
                 # SEG passes draw flat colours without multisampling: exact per pixel, depth-tested.
                 ids, _ = renderer.render(world, flags=pyrender.RenderFlags.SEG, seg_node_map=instance_colours)
                 inst = decode_instances(ids)
+            alone = None
+            if with_unoccluded:
+                # A SEG pass draws only the nodes in its map: one pedestrian alone, nothing in front of it.
+                alone = np.zeros(len(body_nodes), dtype=np.int64)
+                for k in np.unique(inst[inst > 0]).astype(np.int64) - 1:
+                    ids, _ = renderer.render(world, flags=pyrender.RenderFlags.SEG,
+                                             seg_node_map={body_nodes[k]: instance_colour(k)})
+                    alone[k] = np.count_nonzero(ids[..., :2].any(axis=-1))
             world.remove_node(node)
             d = None
             if with_depth:
                 d = depth.astype(np.float32)
                 d[d <= 0] = np.nan
             rgb = np.ascontiguousarray(color[..., :3]) if with_color else None
-            views.append(View(cam.name, rgb, d, seg, backend, inst))
+            views.append(View(cam.name, rgb, d, seg, backend, inst, alone))
     finally:
         renderer.delete()
     return views

@@ -123,7 +123,7 @@ def track(site: Site, options: TrackOptions, progress: Callable[[int, int], None
     for k in range(n_steps):
         t = k * options.dt
         peds = pedestrians_at(scene.pedestrians, t)
-        problem = Problem(site, state.cameras, peds, box_source=box_source)
+        problem = Problem(site, state.cameras, peds, box_source=box_source, time=t)
         result = solve(problem, "pq-vpf", init="current", iterations=0 if k == 0 else options.scene_iterations,
                        pedestrian_iterations=options.pedestrian_iterations, alpha_g=a_g, alpha_q=a_q, alpha_p=a_p,
                        selection=state.selection, hold=state.held)
