@@ -1,5 +1,5 @@
-# The two Quickstart commands. Each runs tools/setup.sh first (idempotent:
-# libusb, .venv, the package), so both work on a fresh machine.
+# The two Quickstart commands. Each runs tools/setup.sh first (idempotent: Chromium
+# if root can install it, .venv, the package), so both work on a fresh machine.
 VENV := .venv
 OUT := out
 

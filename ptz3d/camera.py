@@ -338,6 +338,61 @@ def _clip_half_plane(poly: np.ndarray, normal: np.ndarray, origin: np.ndarray, g
 # --------------------------------------------------------------------------
 
 @dataclasses.dataclass(frozen=True)
+class OnvifMapping:
+    """How a camera's ONVIF generic PTZ space relates to ptz3d's pan, tilt and zoom.
+
+    The scene file's optional ``onvif`` table of a camera (degrees there,
+    radians here); :mod:`ptz3d.export` does the mapping, and
+    ``docs/conventions.md`` ("ONVIF presets") states it and its defaults.
+
+    Attributes
+    ----------
+    pan_zero : float
+        World pan (radians, counter-clockwise from east) of the mechanical pan
+        zero; default north.
+    pan_sense : int
+        +1 when the mechanical pan grows counter-clockwise seen from above
+        (like ptz3d's pan), -1 when it grows clockwise (default, like a compass).
+    pan_range : (float, float)
+        Mechanical pan (radians) mapped to generic x = -1 and +1; default a full turn.
+    tilt_sense : int
+        +1 when the mechanical tilt grows downward (like ptz3d's tilt), -1 when
+        it grows upward (default: an elevation).
+    tilt_range : (float, float) or None
+        Mechanical tilt (radians) mapped to generic y = -1 and +1; None: the
+        camera's own ``tilt_range`` times ``tilt_sense``.
+    zoom_range : (float, float) or None
+        Zoom factors mapped linearly to generic zoom 0 and 1; None: the camera's own.
+    profile : str or None
+        The media profile token of the request; None: the camera's name.
+    """
+
+    pan_zero: float = math.pi / 2.0
+    pan_sense: int = -1
+    pan_range: tuple[float, float] = (-math.pi, math.pi)
+    tilt_sense: int = -1
+    tilt_range: tuple[float, float] | None = None
+    zoom_range: tuple[float, float] | None = None
+    profile: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pan_zero", float(self.pan_zero))
+        for name in ("pan_range", "tilt_range", "zoom_range"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+        for name in ("pan_sense", "tilt_sense"):
+            if getattr(self, name) not in (-1, 1):
+                raise ValueError(f"onvif {name} must be +1 or -1, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, int(getattr(self, name)))
+        for name in ("pan_range", "tilt_range", "zoom_range"):
+            rng = getattr(self, name)
+            if rng is not None and not (len(rng) == 2 and rng[0] < rng[1]):
+                raise ValueError(f"onvif {name} must be [min, max] with min < max, got {rng}")
+        if self.pan_range[1] - self.pan_range[0] > 2.0 * math.pi + 1e-9:
+            raise ValueError(f"onvif pan_range {self.pan_range} spans more than a full turn")
+
+
+@dataclasses.dataclass(frozen=True)
 class PTZCamera:
     """A fixed-position PTZ camera and its current pan, tilt and zoom.
 
@@ -363,6 +418,8 @@ class PTZCamera:
         Absolute path of a panorama taken from this position (not read here).
     pano_yaw_offset : float
         Radians.
+    onvif : OnvifMapping or None
+        The scene file's ``onvif`` table; None when it has none (the defaults apply).
     """
 
     name: str
@@ -376,6 +433,7 @@ class PTZCamera:
     tilt_range: tuple[float, float] = (math.radians(defaults.TILT_RANGE_DEG[0]), math.radians(defaults.TILT_RANGE_DEG[1]))
     panorama: str | None = None      # equirectangular image from this camera's position
     pano_yaw_offset: float = 0.0     # radians, pan of the panorama's centre column
+    onvif: OnvifMapping | None = None  # how ONVIF generic PTZ values map to these angles (ptz3d.export)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))
@@ -387,6 +445,8 @@ class PTZCamera:
         object.__setattr__(self, "tilt_range", tuple(float(v) for v in self.tilt_range))
         if len(self.position) != 3:
             raise ValueError(f"camera {self.name}: position must have 3 values")
+        if self.onvif is not None and not isinstance(self.onvif, OnvifMapping):
+            raise TypeError(f"camera {self.name}: onvif must be an OnvifMapping, got {type(self.onvif).__name__}")
         if not 0.0 < self.hfov < np.pi:
             raise ValueError(f"camera {self.name}: hfov must lie in (0, 180) degrees")
         if not self.zoom_range[0] <= self.zoom <= self.zoom_range[1]:

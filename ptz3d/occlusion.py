@@ -112,7 +112,7 @@ class Bodies(NamedTuple):
     corners: np.ndarray
 
 
-def pedestrian_bodies(pedestrians: Sequence[Pedestrian], ground_z: float | np.ndarray = 0.0) -> Bodies:
+def body_boxes(pedestrians: Sequence[Pedestrian], ground_z: float | np.ndarray = 0.0) -> Bodies:
     """The upright boxes of the pedestrians standing on ``ground_z`` (scalar or (k,), metres)."""
     n = len(pedestrians)
     if n == 0:
@@ -309,7 +309,7 @@ class OccludedVisibility:
     def __init__(self, visibility: Visibility, pedestrians: Sequence[Pedestrian], ground_z: np.ndarray | float = 0.0):
         self.base = visibility
         self.pedestrians = tuple(pedestrians)
-        self.bodies = pedestrian_bodies(self.pedestrians, ground_z)
+        self.bodies = body_boxes(self.pedestrians, ground_z)
         if self.pedestrians:
             self.own = visibility.grid.cell_of(np.array([p.position for p in self.pedestrians], dtype=float))
         else:

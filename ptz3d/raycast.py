@@ -5,19 +5,86 @@ occluders; the heightmap of a mesh scene, the line of sight of the ground
 grid, facades and pedestrians all cast through it. Rays are float32 world
 metres, as Open3D takes them. No call allocates more than ``chunk`` rays at a
 time, however many it is asked for.
+
+This is the one module that imports Open3D (:func:`_open3d`). Open3D's Linux
+x86_64 library links ``libusb-1.0.so.0`` (the aarch64 wheels do not); where the
+system lacks it, the copy in the ``libusb-package`` wheel is loaded first
+(:func:`_preload_libusb`), so ``pip install`` alone is enough.
 """
 
 from __future__ import annotations
+
+import ctypes
+import functools
+import sys
 
 import numpy as np
 import trimesh
 
 from ptz3d import defaults
 
+# The soname Open3D's Linux library is linked against (``readelf -d libOpen3D.so``).
+LIBUSB_SONAME = "libusb-1.0.so.0"
+
+
+@functools.cache
+def _preload_libusb() -> str | None:
+    """Make ``libusb-1.0.so.0`` loadable for ``import open3d``, once per process.
+
+    Does nothing off Linux, or where the system library loads. Otherwise loads
+    the ``libusb-package`` wheel's copy (same soname) with ``RTLD_GLOBAL``, so
+    the dynamic loader finds it already in the process when Open3D asks for it.
+
+    Returns
+    -------
+    str or None
+        ``"system"``, the path of the wheel's library, or None where nothing
+        was loaded (off Linux, or no usable copy: then ``import open3d`` says so).
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        ctypes.CDLL(LIBUSB_SONAME)
+        return "system"
+    except OSError:
+        pass
+    try:
+        import libusb_package
+    except ImportError:
+        return None  # not installed where Open3D needs no libusb (see pyproject.toml)
+    path = libusb_package.get_library_path()  # None where the wheel holds no library
+    if path is None:
+        return None
+    try:
+        ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+    except OSError:  # a copy that does not load: then ``import open3d`` says what is missing
+        return None
+    return str(path)
+
+
+def _open3d():
+    """The ``open3d`` module, imported after :func:`_preload_libusb`.
+
+    Raises
+    ------
+    ImportError
+        Open3D cannot load libusb; the text is one line with the fix.
+    """
+    _preload_libusb()
+    try:
+        import open3d
+    except ImportError as err:
+        if "libusb" not in str(err):
+            raise
+        raise ImportError(f"open3d needs {LIBUSB_SONAME}, which neither the system nor the libusb-package wheel "
+                          f"provides ({err}); run: pip install libusb-package, "
+                          "or: sudo apt-get install -y libusb-1.0-0") from None
+    return open3d
+
 
 def raycasting_scene(mesh: trimesh.Trimesh):
     """An Open3D ``RaycastingScene`` (Embree) of a mesh's triangles, float32 world metres."""
-    import open3d as o3d
+    o3d = _open3d()
 
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
@@ -44,7 +111,7 @@ def first_hits(raycaster, origins: np.ndarray, directions: np.ndarray, chunk: in
     -------
     (m,) float32
     """
-    import open3d as o3d
+    o3d = _open3d()
 
     directions = np.asarray(directions)
     origins = np.asarray(origins)

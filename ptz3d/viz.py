@@ -21,6 +21,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, corner_rays, footprint_polygon
 from ptz3d.coverage import Coverage
+from ptz3d.dori import DORI_LEVELS, dori_coverage
 from ptz3d.grid import GroundGrid
 from ptz3d.metrics import Evaluation, coverage_rate, overlap_rate
 from ptz3d.files.atomic import atomic_path
@@ -33,6 +34,8 @@ COVERAGE_CLASSES = ("uncovered", "covered", "overlap", "building")
 # Above this many cameras the overview marks them without their names, which would hide the map.
 MAX_LABELLED_CAMERAS = 40
 COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
+# DORI layer: not covered, detect, observe, recognise, identify (light to dark), building.
+DORI_COLOURS = ("#e9e9e9", "#fff176", "#81c784", "#26a69a", "#283593", "#37474f")
 
 
 def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
@@ -93,6 +96,19 @@ def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_m
     classes[grid.ground] = np.where(cov.counts > 1, 2, np.where(cov.counts > 0, 1, 0))
     ax.imshow(classes, origin="lower", extent=_extent(grid), cmap=ListedColormap(COVERAGE_COLOURS),
               vmin=-0.5, vmax=3.5, interpolation="nearest")
+    _draw_footprints(ax, scene, rho_min)
+    draw_scene_outline(ax, scene, names=True)
+    labels = ("uncovered", "covered by one camera", "covered by two or more (overlap)")
+    handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=labels[i]) for i in range(3)]
+    handles.append(Patch(fc=COVERAGE_COLOURS[3], ec="none", label="building"))
+    handles += _outline_handles(scene)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
+              title=coverage_numbers(cov, evaluation).replace(", ", "\n") if numbers else None, title_fontsize=8,
+              alignment="left")
+
+
+def _draw_footprints(ax: Axes, scene: Scene, rho_min: float = defaults.RHO_MIN) -> None:
+    """Each camera's ground footprint at ``rho_min`` and the line from it to its aim point."""
     for cam in scene.cameras:
         poly = footprint_polygon(cam, rho_min)
         if not poly.is_empty:
@@ -101,19 +117,48 @@ def plot_coverage(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, rho_m
         aim = cam.aim_point()
         if aim is not None:
             ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], lw=0.6, color="#6a1b9a", alpha=0.7)
-    draw_scene_outline(ax, scene, names=True)
-    labels = ("uncovered", "covered by one camera", "covered by two or more (overlap)")
-    handles = [Patch(fc=COVERAGE_COLOURS[i], ec="none", label=labels[i]) for i in range(3)]
-    handles.append(Patch(fc=COVERAGE_COLOURS[3], ec="none", label="building"))
-    handles.append(Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"))
-    handles.append(Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
+
+
+def _outline_handles(scene: Scene) -> list:
+    """Legend entries of :func:`_draw_footprints` and :func:`draw_scene_outline`."""
+    handles = [Line2D([], [], color="#1b1b1b", lw=0.7, label="footprint"),
+               Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera")]
     if scene.targets:
         handles.append(Patch(fc="none", ec="#d32f2f", ls="--", label="target"))
     if scene.pedestrians:
         handles.append(Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
+    return handles
+
+
+def plot_dori(ax: Axes, scene: Scene, grid: GroundGrid, levels: np.ndarray) -> None:
+    """Top-down DORI map: each ground cell coloured by the best EN 62676-4 level a camera gives it.
+
+    ``levels`` : (N,) int, per ground sample, as :func:`ptz3d.dori.dori_levels`
+    returns (0 not covered ... 4 identify). The legend's title gives the share
+    of ground at each level or better (:func:`ptz3d.dori.dori_coverage`);
+    footprints are outlined at the detection density.
+    """
+    classes = np.full(grid.shape, len(DORI_COLOURS) - 1, dtype=int)
+    classes[grid.ground] = np.asarray(levels)
+    ax.imshow(classes, origin="lower", extent=_extent(grid), cmap=ListedColormap(DORI_COLOURS),
+              vmin=-0.5, vmax=len(DORI_COLOURS) - 0.5, interpolation="nearest")
+    _draw_footprints(ax, scene, DORI_LEVELS["detect"])
+    draw_scene_outline(ax, scene, names=True)
+    labels = ["not covered"] + [f"{name} (>= {rho:g} px/m)" for name, rho in DORI_LEVELS.items()] + ["building"]
+    handles = [Patch(fc=colour, ec="none", label=label) for colour, label in zip(DORI_COLOURS, labels)]
+    handles += _outline_handles(scene)
+    shares = "\n".join(f"{name} or better {100 * v:.2f} %" for name, v in dori_coverage(levels).items())
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
-              title=coverage_numbers(cov, evaluation).replace(", ", "\n") if numbers else None, title_fontsize=8,
-              alignment="left")
+              title=shares, title_fontsize=8, alignment="left")
+
+
+def dori_figure(scene: Scene, grid: GroundGrid, levels: np.ndarray, title: str | None = None) -> Figure:
+    """One DORI map (``ptz3d plot --layer dori``): :func:`plot_dori` on a figure of its own."""
+    fig = Figure(figsize=(8.6, 6.4), layout="constrained")
+    ax = fig.subplots()
+    plot_dori(ax, scene, grid, levels)
+    ax.set_title(title or f"{scene.name}: DORI levels (EN 62676-4)")
+    return fig
 
 
 def overview_figure(scene: Scene, image: np.ndarray, extent: tuple[float, float, float, float],

@@ -34,7 +34,7 @@ from ptz3d.control.base import Problem
 from ptz3d.coverage import covered_samples
 from ptz3d.files.scene_file import read_scene
 from ptz3d.files.scene_writer import write_scene
-from ptz3d.occlusion import (OccludedVisibility, pedestrian_bodies, pedestrians_hidden, segments_hit_boxes,
+from ptz3d.occlusion import (OccludedVisibility, body_boxes, pedestrians_hidden, segments_hit_boxes,
                              shadowed_cells)
 from ptz3d.scene import Pedestrian, Scene
 from ptz3d.site import Site
@@ -164,12 +164,12 @@ def test_a_pedestrian_hides_one_close_behind_it_not_one_beside_or_far_behind():
     camera = np.array([[2.0, 2.0, 10.0]])
     a, b, c, e = (Pedestrian("A", (12.0, 2.0)), Pedestrian("B", (12.8, 2.0)), Pedestrian("C", (12.8, 3.0)),
                   Pedestrian("E", (14.0, 2.0)))
-    assert pedestrians_hidden(camera, pedestrian_bodies((a, b, c), 0.0)).tolist() == [[False, True, False]]
-    assert pedestrians_hidden(camera, pedestrian_bodies((a, e), 0.0)).tolist() == [[False, False]]
+    assert pedestrians_hidden(camera, body_boxes((a, b, c), 0.0)).tolist() == [[False, True, False]]
+    assert pedestrians_hidden(camera, body_boxes((a, e), 0.0)).tolist() == [[False, False]]
     # (B, standing between A and E, hides E: 1.66 m at its far face x = 13.)
-    assert pedestrians_hidden(camera, pedestrian_bodies((a, b, e), 0.0)).tolist() == [[False, True, True]]
+    assert pedestrians_hidden(camera, body_boxes((a, b, e), 0.0)).tolist() == [[False, True, True]]
     # From the far side, B hides A (A's centre ray from x = 22.8 passes B's box low).
-    assert pedestrians_hidden(np.array([[22.8, 2.0, 10.0]]), pedestrian_bodies((a, b), 0.0)).tolist() == [[True, False]]
+    assert pedestrians_hidden(np.array([[22.8, 2.0, 10.0]]), body_boxes((a, b), 0.0)).tolist() == [[True, False]]
 
 
 def test_reachable_needs_no_other_pedestrian_in_the_way():
@@ -299,7 +299,7 @@ def test_shadow_windows_hold_every_shadow_cell():
     grid = make_grid(Scene("g", (20.0, 20.0), 0.25))
     peds = tuple(Pedestrian(f"P{k}", tuple(rng.uniform(2, 18, 2)), heading=float(rng.uniform(0, 360)),
                             height=float(rng.uniform(1.0, 2.0))) for k in range(12))
-    bodies = pedestrian_bodies(peds, 0.0)
+    bodies = body_boxes(peds, 0.0)
     every = grid.cells.reshape(-1, 3)
     for z in (0.8, 1.5, 6.0):
         centre = np.array([10.0, 10.0, z])

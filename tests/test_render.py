@@ -24,14 +24,14 @@ def test_depth_back_projects_onto_the_mesh_where_a_raycast_hits():
     ok = np.isfinite(d)
     assert ok.mean() > 0.5
     world = unproject_pixels(uv[ok], d[ok], cam)
-    # The raycaster's first hit along each pixel ray, on the same geometry.
-    import open3d as o3d
+    # The raycaster's first hit along each pixel ray, on the same geometry (through ptz3d.raycast,
+    # which loads libusb before open3d where the system has none).
+    from ptz3d.raycast import first_hits
 
     rc = raycasting_scene(render_mesh(scene, scene_mesh(scene)))
     dirs = world - cam.center
     dist = np.linalg.norm(dirs, axis=1)
-    rays = np.column_stack([np.broadcast_to(cam.center, dirs.shape), dirs / dist[:, None]]).astype(np.float32)
-    hit = rc.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    hit = first_hits(rc, cam.center, dirs / dist[:, None])
     agree = np.abs(hit - dist) <= 0.01 * dist
     # Within 1 % of range, but for the odd pixel on a silhouette edge, where the
     # rasteriser and the ray can fall on different sides.

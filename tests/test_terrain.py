@@ -30,11 +30,10 @@ SOUTH_UP = np.array([[5.0, 6.25], [3.0, 4.0], [1.0, 2.0]])
 
 def cast(mesh, origin, direction) -> float:
     """Distance along a unit ray to the first hit (inf when none)."""
-    import open3d as o3d
+    from ptz3d.raycast import first_hits
 
     d = np.asarray(direction, dtype=float)
-    ray = np.concatenate([origin, d / np.linalg.norm(d)]).astype(np.float32)[None]
-    return float(raycasting_scene(mesh).cast_rays(o3d.core.Tensor(ray))["t_hit"].numpy()[0])
+    return float(first_hits(raycasting_scene(mesh), np.asarray(origin, dtype=float), d[None] / np.linalg.norm(d))[0])
 
 
 def blocked(mesh, a, b) -> bool:

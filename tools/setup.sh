@@ -1,23 +1,10 @@
 #!/usr/bin/env bash
-# Idempotent set-up for a fresh machine: the system library open3d needs, Chromium for
-# the web tool's browser tests, a virtual environment in .venv, and ptz3d with its test
-# extras in it.
+# Idempotent set-up for a fresh machine: Chromium for the web tool's browser tests
+# (optional), a virtual environment in .venv, and ptz3d with its test extras in it.
+# No system library is needed: the libusb that open3d links comes from the
+# libusb-package wheel (loaded by ptz3d.raycast), so pip alone installs everything.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-
-have_libusb() {
-    python3 -c "import ctypes.util, sys; sys.exit(0 if ctypes.util.find_library('usb-1.0') else 1)"
-}
-if ! have_libusb; then
-    if [ "$(id -u)" = 0 ]; then
-        echo "ptz3d setup: installing libusb-1.0-0 (needed by 'import open3d')" >&2
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null
-    else
-        echo "ptz3d setup: open3d needs the system library libusb-1.0-0; run: sudo apt-get install -y libusb-1.0-0" >&2
-        exit 1
-    fi
-fi
 
 # Chromium (Debian's) for the end-to-end tests of `ptz3d serve` (Playwright drives it);
 # without it those tests skip and say why, so a failed install is not fatal.

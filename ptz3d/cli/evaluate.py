@@ -11,6 +11,7 @@ from ptz3d.cli.common import console, load, load_site, positive_float, print_jso
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ptz3d.control import Problem
     from ptz3d.metrics import evaluate_coverage
+    from ptz3d.dori import detection_site, dori_coverage, dori_distances, dori_levels
     from ptz3d.reachable import reachable_share
 
     scene = load(args.file)
@@ -22,6 +23,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     doc = ev.to_dict() | reach.to_dict()
     # Each pedestrian in its best camera: box, Q_pr, Q_pv, Q_p (the numbers behind the pedestrian metrics).
     doc["pedestrian_details"] = problem.pedestrian_details(scene.cameras)
+    # DORI (EN 62676-4): each camera's reach per level, and the ground's share at each level or better.
+    for c, cam in zip(doc["cameras"], scene.cameras):
+        c["dori"] = dori_distances(cam)
+    dori_site = detection_site(site)  # levels at 25 px/m and up, whatever --rho-min is
+    dori_vis = problem.visibility if dori_site is site else Problem(dori_site).visibility
+    doc["dori_coverage"] = dori_coverage(dori_levels(scene.cameras, site.grid, dori_vis))
     if scene.roi_mask is not None:
         # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
         in_roi = site.roi_samples
@@ -37,6 +44,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     con.print(f"  coverage   {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}")
     # Reachable: covered by some camera at some pose, the ceiling of coverage.
     con.print(f"  reachable  {100 * reach.reachable:6.2f} %   coverage of reachable {100 * reach.coverage_of_reachable:6.2f} %")
+    dc = doc["dori_coverage"]
+    con.print("  DORI       " + "   ".join(f"{k} {100 * v:6.2f} %" for k, v in dc.items()))
     if "roi_coverage" in doc:
         con.print(f"  region of interest {100 * doc['roi_coverage']:6.2f} % of its {doc['roi_samples']} samples covered")
     if ev.targets:

@@ -27,6 +27,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     cov = covered_samples(scene.cameras, grid, vis)
     if args.layer == "coverage":
         fig = viz.coverage_figure(scene, grid, cov)
+    elif args.layer == "dori":
+        from ptz3d.dori import detection_site, dori_levels
+
+        dori_site = detection_site(site)  # levels at 25 px/m and up, whatever --rho-min is
+        dori_vis = vis if dori_site is site else Problem(dori_site).visibility
+        fig = viz.dori_figure(scene, grid, dori_levels(scene.cameras, grid, dori_vis))
     elif args.layer == "quality":
         fig = viz.quality_figure(scene, grid, cov)
     elif args.layer == "overview":
@@ -47,7 +53,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 # The figures of ptz3d.viz that --layer picks; named here so that building the
 # parser does not import matplotlib for every command.
-LAYERS = ("coverage", "quality", "potential", "overview")
+LAYERS = ("coverage", "quality", "potential", "overview", "dori")
 
 
 def add_parser(sub) -> None:
@@ -56,7 +62,8 @@ def add_parser(sub) -> None:
     pl.add_argument("file")
     pl.add_argument("-o", "--output", required=True, type=output_file(FIGURE_SUFFIXES),
                     help=f"figure to write, its format from the suffix: {', '.join(FIGURE_SUFFIXES)}")
-    pl.add_argument("--layer", choices=LAYERS, default="coverage")
+    pl.add_argument("--layer", choices=LAYERS, default="coverage",
+                    help="coverage (default), quality, potential, overview, or dori: each cell's best EN 62676-4 level")
     pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
     pl.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform of the overview layer's top-down render (default egl, osmesa the fallback)")
     pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")

@@ -3,7 +3,8 @@
 The schema is DESIGN.md section 6, plus the heightmap keys of
 :mod:`ptz3d.terrain` (``[scene] heightmap``, ``height_scale``, ``roi_mask``;
 with a heightmap, ``interval`` is its cell side and ``size`` may be left out),
-and ``[scene] pedestrians_occlude`` (true by default: :mod:`ptz3d.occlusion`).
+and ``[scene] pedestrians_occlude`` (true by default: :mod:`ptz3d.occlusion`),
+and a camera's optional ``onvif`` table (:mod:`ptz3d.export`; docs/conventions.md, "ONVIF presets").
 Every problem with a file is a
 :class:`SceneError` whose text is one line: the file, the field, what is wrong
 and how to fix it; a file is checked whole, and all its problems (up to
@@ -39,7 +40,7 @@ import numpy as np
 
 from ptz3d import defaults
 from ptz3d.budget import check_cameras
-from ptz3d.camera import PTZCamera
+from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.errors import RasterError, SceneError, SceneErrors
 from ptz3d.files.names import control_characters, name_problem
 from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask
@@ -56,7 +57,7 @@ SCHEMA_VERSION = 1
 class Field:
     """One key of the schema: its kind, whether it is required, and its default."""
 
-    kind: str  # "str", "float", "int", "bool", "vec2", "vec3", "size2", "path"
+    kind: str  # "str", "float", "int", "bool", "vec2", "vec3", "size2", "path", "table"
     required: bool = False
     default: Any = None
 
@@ -112,6 +113,19 @@ CAMERA_FIELDS = {
     "tilt_range": Field("vec2", default=defaults.TILT_RANGE_DEG),
     "panorama": Field("str"),
     "pano_yaw_offset": Field("float", default=0.0),
+    # How ONVIF generic PTZ values map to this camera's angles (ptz3d.export); None: the defaults.
+    "onvif": Field("table"),
+}
+# A camera's ``onvif`` table (docs/conventions.md, "ONVIF presets"): degrees; a key left out
+# takes OnvifMapping's default, so these hold none.
+ONVIF_FIELDS = {
+    "pan_zero": Field("float"),
+    "pan_sense": Field("float"),
+    "pan_range": Field("vec2"),
+    "tilt_sense": Field("float"),
+    "tilt_range": Field("vec2"),
+    "zoom_range": Field("vec2"),
+    "profile": Field("str"),
 }
 SECTIONS = {
     "buildings": BUILDING_FIELDS,
@@ -129,6 +143,7 @@ _KIND_TEXT = {
     "vec3": "a list of 3 numbers",
     "size2": "a list of 2 positive integers",
     "path": "a list of [x, y] points",
+    "table": "a table of keys",
 }
 
 
@@ -224,6 +239,10 @@ def _convert(value: Any, kind: str) -> Any:
         if not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value):
             raise wrong()
         return tuple(value)
+    if kind == "table":  # its own keys are checked by its owner (a camera's onvif: _onvif)
+        if not isinstance(value, dict):
+            raise wrong()
+        return value
     if kind == "path":
         if not isinstance(value, list):
             raise wrong()
@@ -622,6 +641,7 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
         elif _valid(c["tilt"]) and not tlo <= c["tilt"] <= thi:
             errors.add(f"{where}.tilt", f"{c['tilt']:g} is outside tilt_range [{tlo:g}, {thi:g}]; use a tilt within it (90 = straight down)")
     pano = _referenced_file(c["panorama"], f"{where}.panorama", "panorama", path, errors)
+    onvif = _onvif(c["onvif"], f"{where}.onvif", errors)
     if len(errors.found) > before or not all(_valid(v) for v in c.values()):
         return None
     return PTZCamera(
@@ -629,4 +649,52 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
         zoom=c["zoom"], hfov=math.radians(c["hfov"]), resolution=c["resolution"],
         zoom_range=c["zoom_range"], tilt_range=(math.radians(c["tilt_range"][0]), math.radians(c["tilt_range"][1])),
         panorama=None if pano is None else str(pano), pano_yaw_offset=math.radians(c["pano_yaw_offset"]),
+        onvif=onvif,
     )
+
+
+def _onvif(raw: Any, where: str, errors: ErrorList) -> OnvifMapping | None:
+    """A camera's checked ``onvif`` table as an :class:`~ptz3d.camera.OnvifMapping` (radians); None without one.
+
+    Senses are +1 or -1; ranges are [min, max] with min < max: a pan range
+    within one turn, a tilt range within [-90, 90] degrees, a zoom range of
+    factors >= 1; the profile token a string of 1 to 64 printable characters.
+    """
+    if raw is None or not _valid(raw):
+        return raw
+    t = _table(raw, ONVIF_FIELDS, where, errors)
+    if t is None:
+        return INVALID
+    before = len(errors.found)
+    for key in ("pan_sense", "tilt_sense"):
+        if _valid(t[key]) and t[key] is not None and t[key] not in (-1.0, 1.0):
+            errors.add(f"{where}.{key}", f"{t[key]:g} is not a sense; give 1 (the axis turns like ptz3d's angle) or -1 (the other way)")
+    limits = {"pan_range": ("a pan range", -math.inf, math.inf), "tilt_range": ("a tilt range", -90.0, 90.0),
+              "zoom_range": ("a zoom range", 1.0, math.inf)}
+    for key, (what, least, most) in limits.items():
+        if not _valid(t[key]) or t[key] is None:
+            continue
+        lo, hi = t[key]
+        if not lo < hi:
+            errors.add(f"{where}.{key}", f"{[lo, hi]} is reversed or empty; give [min, max] with min < max")
+        elif not least <= lo <= hi <= most:
+            errors.add(f"{where}.{key}", f"{[lo, hi]} is not {what} within [{least:g}, {most:g}]; give [min, max] within it")
+        elif key == "pan_range" and hi - lo > 360.0:
+            errors.add(f"{where}.{key}", f"{[lo, hi]} spans {hi - lo:g} degrees, more than a full turn; give a range of at most 360 degrees")
+    profile = t["profile"]
+    if _valid(profile) and profile is not None:
+        if not 1 <= len(profile) <= defaults.MAX_NAME_LENGTH or control_characters(profile):
+            errors.add(f"{where}.profile", f"{ascii(profile)[:80]} is not a profile token; give the camera's media profile "
+                       f"token, 1 to {defaults.MAX_NAME_LENGTH} printable characters")
+    if len(errors.found) > before or not all(_valid(v) for v in t.values()):
+        return INVALID
+    given = {k: v for k, v in t.items() if v is not None}  # the keys left out take OnvifMapping's defaults
+    if "pan_zero" in given:
+        given["pan_zero"] = math.radians(given["pan_zero"])
+    for key in ("pan_range", "tilt_range"):
+        if key in given:
+            given[key] = tuple(math.radians(v) for v in given[key])
+    for key in ("pan_sense", "tilt_sense"):
+        if key in given:
+            given[key] = int(given[key])
+    return OnvifMapping(**given)

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ptz3d.camera import PTZCamera
+from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.files.scene_file import SCHEMA_VERSION
 from ptz3d.mesh import mesh_resources
@@ -59,6 +59,21 @@ def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str,
     if cam.panorama is not None:
         doc["panorama"] = _file_path(cam.panorama, relative_to)
         doc["pano_yaw_offset"] = _deg(cam.pano_yaw_offset)
+    if cam.onvif is not None:  # written only when the scene set it, so other scenes are written as before
+        doc["onvif"] = onvif_to_dict(cam.onvif)
+    return doc
+
+
+def onvif_to_dict(mapping: OnvifMapping) -> dict[str, Any]:
+    """A camera's ``onvif`` table (degrees); the keys left to the camera (None) are not written."""
+    doc: dict[str, Any] = {"pan_zero": _deg(mapping.pan_zero), "pan_sense": mapping.pan_sense,
+                           "pan_range": [_deg(v) for v in mapping.pan_range], "tilt_sense": mapping.tilt_sense}
+    if mapping.tilt_range is not None:
+        doc["tilt_range"] = [_deg(v) for v in mapping.tilt_range]
+    if mapping.zoom_range is not None:
+        doc["zoom_range"] = list(mapping.zoom_range)
+    if mapping.profile is not None:
+        doc["profile"] = mapping.profile
     return doc
 
 
@@ -189,6 +204,8 @@ def _toml_value(v: Any) -> str:
         return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (a camera's onvif); its keys are bare words
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 

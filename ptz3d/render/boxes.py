@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from ptz3d.camera import PTZCamera
-from ptz3d.render.views import Backend, Bodies, render_instances
+from ptz3d.render.views import Backend, BodyKind, render_instances
 from ptz3d.scene import Pedestrian, Scene
 
 if TYPE_CHECKING:
@@ -79,7 +79,7 @@ def instance_boxes(instances: np.ndarray, n: int, min_pixels: int = 1) -> np.nda
 def render_boxes(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  pedestrians: Sequence[Pedestrian] | None = None, backend: Backend = "egl",
                  min_pixels: int = 1, fallback: bool = True, grid: "GroundGrid | None" = None,
-                 time: float = 0.0, bodies: Bodies = "humanoid") -> np.ndarray:
+                 time: float = 0.0, bodies: BodyKind = "humanoid") -> np.ndarray:
     """Every pedestrian's visible box in every camera, occlusion included: ``(n_cam, n_ped, 4)``.
 
     Parameters
@@ -144,7 +144,7 @@ class RenderBoxSource:
     mesh: trimesh.Trimesh | None
     backend: Backend = "egl"
     min_pixels: int = 1
-    bodies: Bodies = "humanoid"
+    bodies: BodyKind = "humanoid"
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
                  ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray:

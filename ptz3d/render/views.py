@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 Backend = Literal["egl", "osmesa"]
 BACKENDS: tuple[Backend, ...] = ("egl", "osmesa")
 # What a pedestrian is drawn as: the humanoid figure (ptz3d.render.body), or its analytic box (for comparison).
-Bodies = Literal["humanoid", "box"]
+BodyKind = Literal["humanoid", "box"]
 
 # Class colours (RGBA) of a mesh without colours of its own, and of the flat ground and box buildings.
 GROUND_COLOUR = (150, 150, 140, 255)   # grey: the terrain
@@ -225,7 +225,7 @@ def shown_mesh(mesh: trimesh.Trimesh, building: np.ndarray) -> trimesh.Trimesh:
 
 
 def _parts(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None, time: float = 0.0,
-           bodies: Bodies = "humanoid") -> dict[str, list[trimesh.Trimesh]]:
+           bodies: BodyKind = "humanoid") -> dict[str, list[trimesh.Trimesh]]:
     """The pieces of :func:`labelled_parts` before joining: one mesh per pedestrian, in scene order."""
     parts: dict[str, list[trimesh.Trimesh]] = {"ground": [], "building": [], "pedestrian": []}
     if mesh is not None:
@@ -276,7 +276,7 @@ def render_mesh(scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | 
 def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                  backend: Backend = "egl", depth: bool = False, segmentation: bool = False,
                  fallback: bool = True, instances: bool = False, grid: "GroundGrid | None" = None,
-                 time: float = 0.0, unoccluded: bool = False, bodies: Bodies = "humanoid") -> list[View]:
+                 time: float = 0.0, unoccluded: bool = False, bodies: BodyKind = "humanoid") -> list[View]:
     """Render every camera's view.
 
     Parameters
@@ -322,7 +322,7 @@ def render_views(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trime
 
 def render_instances(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                      backend: Backend = "egl", fallback: bool = True, grid: "GroundGrid | None" = None,
-                     time: float = 0.0, bodies: Bodies = "humanoid") -> list[np.ndarray]:
+                     time: float = 0.0, bodies: BodyKind = "humanoid") -> list[np.ndarray]:
     """Only the instance images of :func:`render_views`: ``(height, width)`` uint16 per camera.
 
     One flat pass per camera and no shaded colour pass, for box extraction
@@ -367,7 +367,7 @@ MAX_INSTANCES = 0xFFFF - 1  # k + 1 must fit the uint16 instance image
 
 
 def _world(pyrender, scene: Scene, mesh: trimesh.Trimesh | None, grid: "GroundGrid | None" = None,
-           time: float = 0.0, bodies: Bodies = "humanoid"):
+           time: float = 0.0, bodies: BodyKind = "humanoid"):
     """The pyrender scene (parts, ambient light and a sun) and two SEG colour maps.
 
     Returns ``(world, labels, instances)``: each node's :data:`LABELS` colour,
@@ -409,7 +409,7 @@ def _far_plane(cam: PTZCamera, mesh: trimesh.Trimesh | None) -> float:
 def _render(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None, backend: Backend,
             with_depth: bool, with_segmentation: bool, with_instances: bool = False,
             with_color: bool = True, grid: "GroundGrid | None" = None, time: float = 0.0,
-            with_unoccluded: bool = False, bodies: Bodies = "humanoid") -> list[View]:
+            with_unoccluded: bool = False, bodies: BodyKind = "humanoid") -> list[View]:
     """The views; without ``with_color`` (internal, for :func:`render_instances`) color is None."""
     pyrender = _import_pyrender(backend)
     world, seg_colours, instance_colours = _world(pyrender, scene, mesh, grid, time, bodies)

@@ -1,0 +1,89 @@
+"""``ptz3d report``: the design report, ``DIR/report.html`` with its images, and ``report.pdf`` with ``--pdf``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ptz3d import defaults
+from ptz3d.cli.common import load, load_site, output_folder, positive_float, print_json, result_cameras, versions
+from ptz3d.errors import RenderError, UsageError
+
+
+def result_method(path: str) -> str | None:
+    """The ``method`` a result file names (it was read and checked by :func:`result_cameras` first), or None."""
+    import json
+
+    try:
+        method = json.loads(Path(path).read_text(encoding="utf-8")).get("method")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return method if isinstance(method, str) else None
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from ptz3d import budget
+    from ptz3d.cli.pano import header_pixels
+    from ptz3d.files.output_set import output_set
+    from ptz3d.report import find_browser, gather_report, print_pdf, write_report
+    from ptz3d.site import check_render
+
+    scene = load(args.file)
+    cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
+    method = result_method(args.result) if args.result else None
+    # Before the site and the GL context: the views are renders, and the cuts hold a panorama each.
+    check_render(scene, cams)
+    for i, cam in enumerate(cams):
+        if cam.panorama is not None:
+            budget.check_extract([cam.resolution], f"cameras[{i}].resolution", header_pixels(cam.panorama),
+                                 source=args.file)
+    site = load_site(scene, args.rho_min)
+    data = gather_report(site, cams, method=method, versions=versions())
+    out = Path(args.output)
+    con = Console(stderr=True)  # the spinners; stdout keeps the one summary line (or --json)
+    pdf_note = None
+    with output_set(out, "report") as stage:  # report.html and every image (and report.pdf), or none
+        try:
+            with con.status("writing the report...") as spinner:
+                written = write_report(stage, site, cams, data, backend=args.backend, status=spinner.update)
+        except RenderError as err:
+            raise UsageError(f"--backend: {err}") from None
+        if args.pdf:
+            browser = find_browser()
+            if browser is None:
+                pdf_note = "no report.pdf: no headless Chromium found (install chromium, or print report.html from a browser)"
+            else:
+                with con.status("printing report.pdf..."):
+                    why = print_pdf(written.html, stage / "report.pdf", browser)
+                pdf_note = None if why is None else f"no report.pdf: {why}; print report.html from a browser"
+    pdf = args.pdf and pdf_note is None
+    if args.json:
+        print_json(data.numbers | {"html": str(out / "report.html"), "images": [str(out / p) for p in written.images],
+                                   "pdf": str(out / "report.pdf") if pdf else None, "pdf_note": pdf_note})
+        return 0
+    m = data.numbers["metrics"]
+    print(f"wrote {out}/report.html and {len(written.images)} images ({len(cams)} cameras; coverage "
+          f"{100 * m['coverage']:.2f} %, overlap {100 * m['overlap']:.2f} %)"
+          + (" and report.pdf" if pdf else ""))
+    if pdf_note:
+        print(pdf_note)
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``report`` to the ``ptz3d`` subcommands."""
+    rp = sub.add_parser("report", help="the design report: report.html with its images (and report.pdf)")
+    rp.add_argument("file")
+    rp.add_argument("--result", help="a result.json of ptz3d solve: report its pan, tilt and zoom (and method)")
+    rp.add_argument("-o", "--output", required=True, type=output_folder,
+                    help="folder for report.html and images/ (send it as a folder or a zip)")
+    rp.add_argument("--pdf", action="store_true", help="also print report.pdf with headless Chromium (when one is "
+                    "installed; otherwise one line says so and report.html is still written)")
+    rp.add_argument("--json", action="store_true", help="print one JSON object: the report's numbers and the files written")
+    rp.add_argument("--backend", choices=["egl", "osmesa"], default="egl",
+                    help="OpenGL platform of the renders to try first (default egl; the other is the fallback)")
+    rp.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,
+                    help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    rp.set_defaults(func=cmd_report)

@@ -1,0 +1,332 @@
+"""The design report: one ``report.html`` with its images beside it, to send as a folder or a zip.
+
+:func:`gather_report` gathers every number the report shows into a plain
+dict (the same metrics as ``ptz3d evaluate --json``: coverage, overlap,
+reachable, targets, pedestrians and ``pedestrian_details``, plus a camera
+table with DORI distances); :func:`write_report` draws the figures, renders
+each camera's view (and cuts it from the camera's panorama where it has one)
+and writes ``report.html`` and ``images/*.png`` into a folder. The HTML has no
+network resources, an inline stylesheet, and a page break before each camera
+section, so a browser prints it as it shows it (:func:`print_pdf`).
+
+Every name from the scene (scene, cameras, pedestrians) is HTML-escaped: a
+scene file may come from a stranger.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import os
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+
+from ptz3d.camera import PTZCamera
+
+# Views in the report are scaled down to this width (pixels): enough to read, small enough to e-mail.
+VIEW_WIDTH = 640
+# Seconds a headless browser may take to print report.pdf.
+PDF_TIMEOUT_S = 120.0
+# Browsers :func:`find_browser` looks for on PATH, in this order.
+BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+
+
+class ReportData(NamedTuple):
+    """What :func:`gather_report` computes once for the numbers and the maps.
+
+    numbers : dict
+        Every number the report shows, plain and JSON-ready (see :func:`gather_report`).
+    coverage : Coverage
+        Of the reported cameras, the model of ``ptz3d evaluate``.
+    evaluation : Evaluation
+    levels : (N,) int8
+        Best DORI level per ground sample (:func:`ptz3d.dori.dori_levels`).
+    """
+
+    numbers: dict[str, Any]
+    coverage: Any
+    evaluation: Any
+    levels: np.ndarray
+
+
+def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
+                  versions: dict[str, str] | None = None) -> ReportData:
+    """Every number of the report, computed with the same functions as ``ptz3d evaluate``.
+
+    Parameters
+    ----------
+    site : Site
+    cameras : sequence of PTZCamera
+        With the pan, tilt and zoom to report (the scene's, or a result's).
+    method : str or None
+        The method that chose them (a result's ``method``); None for the scene file's own.
+    versions : dict or None
+        Package versions (``ptz3d.cli.common.versions``).
+
+    Returns
+    -------
+    ReportData
+        Its ``numbers``: ``scene``, ``samples``, ``method``, ``versions``; ``metrics``: the keys of
+        ``ptz3d evaluate --json`` (``coverage``, ``overlap``, ``reachable``, ...);
+        ``dori``: share of samples at each DORI level or better;
+        ``cameras``: one row per camera (degrees, metres, ``covered`` samples);
+        ``pedestrian_details``: as ``evaluate --json``.
+    """
+    from ptz3d.control import Problem
+    from ptz3d.dori import dori_coverage, dori_distances, dori_levels
+    from ptz3d.metrics import evaluate_coverage
+    from ptz3d.reachable import reachable_share
+
+    scene = site.scene.with_cameras(list(cameras))
+    problem = Problem(site)
+    cov = problem.coverage(scene.cameras)
+    ev = evaluate_coverage(scene, site.grid, cov)
+    reach = reachable_share(site, scene.cameras, cov)
+    levels = dori_levels(scene.cameras, site.grid, problem.visibility)
+    metrics = {k: v for k, v in ev.to_dict().items() if k != "cameras"} | reach.to_dict()
+    rows = []
+    if scene.cameras:
+        r, c = site.grid.cell_under(np.array([cam.position[:2] for cam in scene.cameras]))
+    for i, (cam, ev_row) in enumerate(zip(scene.cameras, ev.cameras)):
+        rows.append({
+            "name": cam.name,
+            "position": [float(v) for v in cam.position],
+            "height": float(cam.position[2] - site.grid.height[r[i], c[i]]),  # above the ground under it
+            "pan": ev_row["pan"], "tilt": ev_row["tilt"], "zoom": ev_row["zoom"],
+            "hfov": math.degrees(cam.fov[0]),
+            "dori": dori_distances(cam),
+            "covered": ev_row["covered"],
+            "panorama": cam.panorama is not None,
+        })
+    numbers = {"scene": scene.name, "samples": ev.samples, "rho_min": float(site.rho_min), "method": method, "versions": dict(versions or {}),
+               "metrics": metrics, "dori": dori_coverage(levels), "cameras": rows,
+               "pedestrian_details": problem.pedestrian_details(scene.cameras)}
+    return ReportData(numbers, cov, ev, levels)
+
+
+class Report(NamedTuple):
+    """What :func:`write_report` wrote: ``html`` (report.html), ``images`` (paths relative to it), the GL ``backend``."""
+
+    html: Path
+    images: tuple[str, ...]
+    backend: str
+
+
+def write_report(folder: str | Path, site, cameras: Sequence[PTZCamera], data: ReportData,
+                 backend: str = "egl", status=None) -> Report:
+    """Write ``report.html`` and ``images/*.png`` into ``folder`` (a staging folder: see ``ptz3d.files.output_set``).
+
+    ``data`` is :func:`gather_report` of the same site and cameras.
+    ``status(text)``, when given, is told what is being done. Raises
+    :class:`~ptz3d.errors.RenderError` when no OpenGL platform renders.
+    """
+    from ptz3d import viz
+    from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.render import render_views
+    from ptz3d.render.views import render_overview
+
+    say = status or (lambda text: None)
+    folder = Path(folder)
+    (folder / "images").mkdir(exist_ok=True)
+    scene = site.scene.with_cameras(list(cameras))
+    grid, cov, ev = site.grid, data.coverage, data.evaluation
+    images: list[str] = []
+
+    def figure(fig, name: str) -> str:
+        viz.save_figure(fig, folder / "images" / name)
+        images.append(f"images/{name}")
+        return images[-1]
+
+    say("drawing the maps...")
+    top = render_overview(scene, site.mesh, backend=backend, grid=grid)
+    overview = figure(viz.overview_figure(scene, top.color, top.extent, grid=grid, cov=cov,
+                                          rho_min=site.rho_min), "overview.png")
+    coverage = figure(viz.coverage_figure(scene, grid, cov, evaluation=ev), "coverage.png")
+    dori = figure(viz.dori_figure(scene, grid, data.levels), "dori.png")
+    say(f"rendering {len(scene.cameras)} camera views...")
+    views = render_views(scene, scene.cameras, site.mesh, backend=backend, grid=grid) if scene.cameras else []
+    shown: dict[str, tuple[str, str | None]] = {}
+    for i, (cam, view) in enumerate(zip(scene.cameras, views)):
+        # Image files by index, not by name: names are the scene author's, files are the report's.
+        rendered = _save_view(view.color, folder, f"camera-{i + 1}-render.png", images)
+        cut = None
+        if cam.panorama is not None:
+            from ptz3d.files.images import read_panorama
+            from ptz3d.render.panorama import extract_view, pinhole_of
+
+            pano = read_panorama(cam.panorama)
+            cut = _save_view(extract_view(pano, pinhole_of(cam), yaw_offset=cam.pano_yaw_offset), folder,
+                             f"camera-{i + 1}-panorama.png", images)
+        shown[cam.name] = (rendered, cut)
+    used = views[0].backend if views else top.backend
+    page = report_html(data.numbers, {"overview": overview, "coverage": coverage, "dori": dori}, shown, used)
+    path = folder / "report.html"
+    atomic_write_text(path, page)
+    return Report(path, tuple(images), used)
+
+
+def _save_view(image: np.ndarray, folder: Path, name: str, images: list[str]) -> str:
+    from PIL import Image
+
+    from ptz3d.files.atomic import atomic_path
+
+    im = Image.fromarray(np.ascontiguousarray(image[..., :3]))
+    if im.width > VIEW_WIDTH:
+        im = im.resize((VIEW_WIDTH, max(1, round(im.height * VIEW_WIDTH / im.width))), Image.LANCZOS)
+    with atomic_path(folder / "images" / name) as tmp:
+        im.save(tmp, format="PNG")
+    images.append(f"images/{name}")
+    return images[-1]
+
+
+# --------------------------------------------------------------------------
+# the HTML
+# --------------------------------------------------------------------------
+
+STYLE = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; color: #222; margin: 2em auto;
+       max-width: 60em; padding: 0 1em; line-height: 1.4; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
+th { background: #f2f2f2; } td.name, th.name { text-align: left; }
+img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figure { margin: 0.6em 0; } figcaption { font-size: 0.85em; color: #555; }
+.views { display: flex; flex-wrap: wrap; gap: 1em; } .views figure { flex: 1 1 18em; }
+.camera { break-before: page; page-break-before: always; }
+.muted { color: #666; font-size: 0.85em; }
+@media print { body { margin: 0; max-width: none; } h2 { break-after: avoid; } figure, table { break-inside: avoid; } }
+"""
+
+
+def _e(value: Any) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def _pct(x: float) -> str:
+    return f"{100.0 * x:.2f} %"
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[str]], names: int = 1) -> str:
+    """An HTML table; the first ``names`` columns are left-aligned text. Cells are already escaped."""
+    cls = lambda j: ' class="name"' if j < names else ""  # noqa: E731
+    out = ["<table><tr>" + "".join(f"<th{cls(j)}>{h}</th>" for j, h in enumerate(head)) + "</tr>"]
+    for row in rows:
+        out.append("<tr>" + "".join(f"<td{cls(j)}>{v}</td>" for j, v in enumerate(row)) + "</tr>")
+    return "\n".join(out + ["</table>"])
+
+
+def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, tuple[str, str | None]],
+                backend: str = "") -> str:
+    """The report's HTML: ``maps`` (overview, coverage, dori) and ``views`` (camera name -> render, cut) are image paths."""
+    m = numbers["metrics"]
+    name = _e(numbers["scene"])
+    method = numbers["method"]
+    parts = [f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+             f"<title>ptz3d report: {name}</title><style>{STYLE}</style></head><body>",
+             f"<h1>{name}</h1>",
+             f"<p>{len(numbers['cameras'])} cameras, {numbers['samples']} ground samples. Pointing: "
+             + (f"chosen by <b>{_e(method)}</b>" if method else "as the scene file sets it") + ".</p>"]
+    rows = [("coverage", _pct(m["coverage"])), ("overlap", _pct(m["overlap"])),
+            ("reachable", _pct(m["reachable"])), ("coverage of reachable", _pct(m["coverage_of_reachable"])),
+            ("rho", f"{m['rho']:.4f}")]
+    if m["targets"]:
+        rows += [("target coverage", _pct(m["target_coverage"])),
+                 ("targets that succeed", f"{m['target_successes']} / {m['targets']}")]
+    if m["pedestrians"]:
+        rows += [("pedestrians covered", f"{_pct(m['pedestrian_coverage'])} of {m['pedestrians']}")]
+    parts += ["<h2>Metrics</h2>", _table(("metric", "value"), rows)]
+    parts += ["<h2>Site and coverage</h2>",
+              f'<figure><img src="{_e(maps["overview"])}" alt="overview"><figcaption>The cameras over a top-down '
+              "render: footprints (before occlusion), aim lines, cells covered once (green) and twice or more "
+              "(orange).</figcaption></figure>",
+              f'<figure><img src="{_e(maps["coverage"])}" alt="coverage map"><figcaption>Coverage map: each ground '
+              f"sample uncovered, covered, or covered by two or more cameras (line of sight and "
+              f"&ge; {numbers['rho_min']:g} px/m).</figcaption></figure>"]
+    from ptz3d.dori import DORI_LEVELS
+
+    dori_rows = [(_e(k), f"{v:g} px/m", _pct(numbers["dori"][k])) for k, v in DORI_LEVELS.items()]
+    parts += ["<h2>DORI</h2>",
+              f'<figure><img src="{_e(maps["dori"])}" alt="DORI map"><figcaption>The best EN 62676-4 level any '
+              "camera reaches at each ground sample.</figcaption></figure>",
+              _table(("level", "density", "samples at it or better"), dori_rows)]
+    cam_rows = []
+    for c in numbers["cameras"]:
+        x, y, z = c["position"]
+        d = c["dori"]
+        cam_rows.append((_e(c["name"]), f"{x:.2f}, {y:.2f}, {z:.2f}", f"{c['height']:.2f}", f"{c['pan']:.1f}",
+                         f"{c['tilt']:.1f}", f"{c['zoom']:.2f}", f"{c['hfov']:.1f}",
+                         *(f"{d[k]:.1f}" for k in DORI_LEVELS), str(c["covered"])))
+    parts += ["<h2>Cameras</h2>",
+              _table(("camera", "position x, y, z (m)", "height (m)", "pan (&deg;)", "tilt (&deg;)", "zoom",
+                      "hfov (&deg;)", *(f"{_e(k)} (m)" for k in DORI_LEVELS), "samples covered"), cam_rows),
+              '<p class="muted">Pan counter-clockwise from east, tilt below the horizon; hfov at the zoom shown; '
+              "DORI columns: the distance out to which the camera reaches each level; height above the ground "
+              "under the camera.</p>"]
+    peds = numbers["pedestrian_details"]
+    if peds:
+        ped_rows = [(_e(p["name"]), "yes" if p["covered"] else "no", _e(p["camera"] or "-"),
+                     f"{p['q_pr']:.4f}", f"{p['q_pv']:.4f}", f"{p['q_p']:.4f}") for p in peds]
+        parts += ["<h2>Pedestrians</h2>", _table(("pedestrian", "covered", "camera", "Q_pr", "Q_pv", "Q_p"),
+                                                 ped_rows, names=3),
+                  '<p class="muted">Each pedestrian in the camera that sees it best (highest Q_p, 2026 eq. 18-23), '
+                  "as <code>ptz3d evaluate --json</code>'s <code>pedestrian_details</code>.</p>"]
+    for c in numbers["cameras"]:
+        rendered, cut = views.get(c["name"], (None, None))
+        figs = []
+        if rendered:
+            figs.append(f'<figure><img src="{_e(rendered)}" alt="rendered view"><figcaption>rendered'
+                        f"{' (' + _e(backend) + ')' if backend else ''}</figcaption></figure>")
+        if cut:
+            figs.append(f'<figure><img src="{_e(cut)}" alt="view cut from the panorama"><figcaption>cut from its '
+                        "panorama</figcaption></figure>")
+        parts += [f'<section class="camera"><h2>Camera {_e(c["name"])}</h2>',
+                  f"<p>pan {c['pan']:.1f}&deg;, tilt {c['tilt']:.1f}&deg;, zoom {c['zoom']:.2f} "
+                  f"(hfov {c['hfov']:.1f}&deg;); {c['covered']} samples covered.</p>",
+                  '<div class="views">' + "".join(figs) + "</div></section>"]
+    vers = numbers["versions"]
+    parts += ['<section><h2>Method and versions</h2>',
+              "<p>Coverage model: a ground sample is covered by a camera when it projects inside the image, the "
+              "line of sight is not blocked by the scene mesh, and its pixel density (focal length in pixels over "
+              f"the distance) is at least {numbers['rho_min']:g} px/m. Pointing: "
+              + (f"<b>{_e(method)}</b>" if method else "the scene file's") + ".</p>",
+              _table(("package", "version"), [(_e(k), _e(v)) for k, v in vers.items()]) if vers else "",
+              "</section></body></html>\n"]
+    return "\n".join(parts)
+
+
+# --------------------------------------------------------------------------
+# the PDF
+# --------------------------------------------------------------------------
+
+def find_browser() -> str | None:
+    """A headless-capable Chromium on PATH (:data:`BROWSERS`), or None."""
+    for name in BROWSERS:
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def print_pdf(html_path: str | Path, pdf_path: str | Path, browser: str,
+              timeout: float = PDF_TIMEOUT_S) -> str | None:
+    """Print ``html_path`` to ``pdf_path`` with headless ``browser``; None on success, else why not (one line)."""
+    html_path, pdf_path = Path(html_path).resolve(), Path(pdf_path).resolve()
+    cmd = [browser, "--headless", "--disable-gpu", "--no-sandbox", "--no-pdf-header-footer",
+           "--print-to-pdf-no-header", f"--print-to-pdf={pdf_path}", html_path.as_uri()]
+    env = os.environ | {"HOME": os.environ.get("HOME", str(html_path.parent))}
+    try:
+        done = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        return f"{browser} did not print within {timeout:g} s"
+    except OSError as err:
+        return f"{browser} did not start ({err.strerror or err})"
+    if done.returncode != 0 or not pdf_path.is_file() or pdf_path.stat().st_size == 0:
+        tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
+        return f"{browser} exited with {done.returncode} and no PDF ({tail[0][:200]})"
+    return None
