@@ -240,12 +240,22 @@ def _number(v: float) -> str:
     return f"{v:.{DIGITS}f}"
 
 
+# A spreadsheet runs a cell that starts with one of these as a formula (CSV injection).
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(text: str) -> str:
+    """``text`` with a leading ``'`` where a spreadsheet would read it as a formula (OWASP's advice);
+    camera names come from scene files, which may come from strangers."""
+    return "'" + text if text.startswith(FORMULA_STARTS) else text
+
+
 def presets_csv(rows: Sequence[dict[str, object]], columns: Sequence[str]) -> str:
-    """CSV text with a header of ``columns`` and one line per row."""
+    """CSV text with a header of ``columns`` and one line per row; text cells made :func:`spreadsheet_safe`."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
     writer.writeheader()
-    writer.writerows(rows)
+    writer.writerows({k: spreadsheet_safe(v) if isinstance(v, str) else v for k, v in row.items()} for row in rows)
     return buf.getvalue()
 
 

@@ -262,3 +262,10 @@ def test_scene_without_cameras_is_refused(tmp_path, capsys):
     rc, _, err = run_main(capsys, "export", _scene(tmp_path, text), "--format", "csv", "-o", tmp_path / "out")
     assert_bad_input(rc, err, "cameras")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_name_a_spreadsheet_would_run_as_a_formula_is_quoted():
+    from ptz3d.export import presets_csv
+
+    text = presets_csv([{"camera": "=HYPERLINK(1)", "pan": 1.0}, {"camera": "C1", "pan": -2.0}], ["camera", "pan"])
+    assert text.splitlines() == ["camera,pan", "'=HYPERLINK(1),1.0", "C1,-2.0"]  # numbers are left alone
