@@ -123,6 +123,8 @@ def test_two_clients_see_one_state(browser, page):
         box.fill("300")
         box.press("Enter")
         wait_for(lambda: metrics_text(page) != before)
+        # Each page gets the server's update on its own connection: wait for the second one too.
+        wait_for(lambda: shown_coverage(other) == shown_coverage(page))
         assert shown_coverage(page) == shown_coverage(other) == pytest.approx(100 * page.app.state.evaluation().coverage, abs=0.005)
     finally:
         other.close()
