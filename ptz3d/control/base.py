@@ -194,20 +194,26 @@ class Problem:
             out &= ~vis.hidden_pedestrians(cameras)
         return out
 
-    def pedestrian_views(self, cameras, covered: tuple[np.ndarray, ...] | None = None) -> PedestrianViews:
+    def pedestrian_views(self, cameras, reachable: np.ndarray | None = None) -> PedestrianViews:
         """Every pedestrian's box and Q_p in every camera (analytic boxes, 2026 eq. 18-23).
 
         A camera sees a pedestrian (the papers' P_j in X_ci) when the coverage
         model holds at the pedestrian's feet: the point projects into the image
         with at least rho_min px/m, and the line of sight to the sample of its
         cell is clear (line of sight is cached per sample). Elsewhere its
-        quality is 0. ``covered`` is accepted for symmetry and unused: the
-        feet, not the cell centre, decide, so a zoomed camera keeps a
-        pedestrian whose cell centre falls just outside the image.
+        quality is 0. The feet, not the cell centre, decide, so a zoomed
+        camera keeps a pedestrian whose cell centre falls just outside the
+        image. ``reachable`` ((n_cam, n_ped) bool) is
+        :meth:`pedestrian_reachable` of these cameras when the caller has it:
+        it depends on where a camera stands, not where it points, so every
+        view proposed for one camera shares that camera's row.
         """
         peds = self.pedestrians
         feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), self.pedestrian_ground])
-        seen = self.pedestrian_reachable(cameras)
+        if reachable is None:
+            seen = self.pedestrian_reachable(cameras)
+        else:
+            seen = np.array(reachable, dtype=bool).reshape(len(cameras), len(peds))
         for i, cam in enumerate(cameras):
             seen[i] &= in_view(feet, cam, self.rho_min)
         boxes = analytic_boxes(cameras, peds, self.pedestrian_ground)

@@ -53,11 +53,11 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, focal_px, in_view, to_camera_frame
-from ptz3d.control.base import CommonOptions, Controller, Follow, PedestrianViews, Problem, Run, history_entry
+from ptz3d.camera import PTZCamera, focal_px, to_camera_frame
+from ptz3d.control.base import CommonOptions, Controller, Follow, Problem, Run, history_entry
 from ptz3d.control.groups import Groups, followers, greedy_cover, group_anchors
 from ptz3d.coverage import Coverage, covered_in_frames
-from ptz3d.pedestrians import analytic_boxes, camera_pedestrian_quality, zoom_for_box
+from ptz3d.pedestrians import zoom_for_box
 from ptz3d.quality import CameraPotentials, camera_quality, distance_to_zero_set, mean_camera_quality, scene_quality
 
 Potential = Literal["spm", "pq"]
@@ -568,13 +568,13 @@ def group_views(problem: Problem, cams: list[PTZCamera], groups: Groups, reachab
     scale = np.where(drop > 1e-6, (centre[:, 2] - ground) / np.maximum(drop, 1e-6), 1.0)
     aims = centre[:, :2] + (groups.aims - centre[:, :2]) * scale[:, None]
     wide = _aimed_all(problem, [cams[i] for i in owner], aims, [cams[i].zoom_range[0] for i in owner])
-    first = _predicted_views(problem, wide, reachable[owner])
+    first = problem.pedestrian_views(wide, reachable[owner])
     inside = groups.members & first.seen
     rows = np.flatnonzero(inside.any(axis=1))
     zooms = np.array([follow_zoom(wide[k], first.boxes[k, inside[k]], margin) for k in rows])
     tight = rows[zooms > np.array([wide[k].zoom for k in rows])]
     views = [wide[k].with_ptz(zoom=z) for k, z in zip(rows, zooms) if z > wide[k].zoom]
-    final = _predicted_views(problem, views, reachable[owner[tight]])
+    final = problem.pedestrian_views(views, reachable[owner[tight]])
     # Both the wide view (more of the scene) and the zoomed one (better Q_p): the cover chooses.
     far = rows[(first.seen[rows] & uncovered).any(axis=1)]
     return GroupViews([wide[k] for k in far] + views, np.concatenate([far, tight]), aims[np.concatenate([far, tight])],
@@ -592,25 +592,6 @@ def _holds(samples: list[np.ndarray], cells: np.ndarray, n_samples: int) -> np.n
         out[k, on] = mark[cells[on]]
         mark[idx] = False
     return out
-
-
-def _predicted_views(problem: Problem, cams: list[PTZCamera], reachable: np.ndarray) -> PedestrianViews:
-    """:meth:`Problem.pedestrian_views` of cameras whose reachability is known (``(n, n_ped)`` bool).
-
-    Reachability depends on where a camera stands, not where it points: every
-    view proposed for a camera shares that camera's row.
-    """
-    peds = problem.pedestrians
-    n_ped = len(peds)
-    if not len(cams):
-        return PedestrianViews(np.zeros((0, n_ped, 4)), np.zeros((0, n_ped)), np.zeros((0, n_ped), dtype=bool))
-    feet = np.column_stack([np.array([p.position for p in peds], dtype=float).reshape(-1, 2), problem.pedestrian_ground])
-    seen = np.array(reachable, dtype=bool).reshape(len(cams), n_ped)
-    for i, cam in enumerate(cams):
-        seen[i] &= in_view(feet, cam, problem.rho_min)
-    boxes = analytic_boxes(cams, peds, problem.pedestrian_ground)
-    seen &= ~np.isnan(boxes[..., 0])
-    return PedestrianViews(boxes, np.where(seen, camera_pedestrian_quality(cams, boxes), 0.0), seen)
 
 
 def pedestrian_stage(problem: Problem, options: VPFOptions, cams: list[PTZCamera], aims: np.ndarray,
