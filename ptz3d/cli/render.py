@@ -39,12 +39,13 @@ def cmd_render(args: argparse.Namespace) -> int:
     found = []
     try:
         with console().status(f"rendering {len(cams)} camera views..."):
+            # With --detect, the same views carry the instance pass and the pixels each pedestrian covers alone.
             views = render_views(scene, cams, site.mesh, backend=args.backend, depth=args.depth,
-                                 segmentation=args.segmentation, grid=site.grid)
+                                 segmentation=args.segmentation, grid=site.grid, unoccluded=detect is not None)
             if detect == "hog":
                 from ptz3d.render.detectors import MIN_IOU, camera_detections
 
-                found = camera_detections(scene, cams, site.mesh, backend=args.backend, grid=site.grid)
+                found = camera_detections(scene, cams, site.mesh, backend=args.backend, grid=site.grid, views=views)
     except RenderError as err:
         raise UsageError(f"--backend: {err}") from None
     out = Path(args.output)

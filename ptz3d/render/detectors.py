@@ -31,7 +31,7 @@ import trimesh
 from ptz3d.camera import PTZCamera
 from ptz3d.pedestrians import analytic_boxes
 from ptz3d.render.boxes import instance_boxes
-from ptz3d.render.views import Backend, pedestrian_ground, render_views
+from ptz3d.render.views import Backend, View, pedestrian_ground, render_views
 from ptz3d.scene import Pedestrian, Scene
 
 if TYPE_CHECKING:
@@ -209,18 +209,21 @@ class HOGBoxSource:
         return boxes, np.asarray(weights, dtype=float).reshape(-1)
 
     def detect(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian] | None = None,
-               time: float = 0.0, unoccluded: bool = False) -> Detections:
+               time: float = 0.0, unoccluded: bool = False, views: Sequence[View] | None = None) -> Detections:
         """Render every camera, detect, and match the detections to the pedestrians (see :class:`Detections`).
 
         ``time`` poses the walkers (:func:`ptz3d.render.body.gait_phase`);
         ``unoccluded`` also counts each pedestrian's pixels drawn alone
         (:attr:`ptz3d.render.views.View.unoccluded`, for visible fractions).
+        ``views``: these cameras' views already rendered (with instances) of
+        this scene, searched instead of rendering them again.
         """
         scene = self.scene if pedestrians is None else dataclasses.replace(self.scene, pedestrians=tuple(pedestrians))
         peds = scene.pedestrians
         analytic = analytic_boxes(cameras, peds, pedestrian_ground(scene, self.mesh, grid=self._grid))
-        views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True, grid=self._grid,
-                             time=time, unoccluded=unoccluded)
+        if views is None:
+            views = render_views(scene, cameras, self.mesh, backend=self.backend, instances=True, grid=self._grid,
+                                 time=time, unoccluded=unoccluded)
         boxes = np.full(analytic.shape, np.nan)
         iou = np.zeros(analytic.shape[:2])
         found, weights, owners = [], [], []
@@ -361,12 +364,14 @@ def _xyxy(box: np.ndarray) -> list[float] | None:
 
 def camera_detections(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.Trimesh | None,
                       backend: Backend = "egl", min_iou: float = MIN_IOU, grid: "GroundGrid | None" = None,
-                      time: float = 0.0, **hog_params: Any) -> list[CameraDetections]:
+                      time: float = 0.0, views: Sequence[View] | None = None,
+                      **hog_params: Any) -> list[CameraDetections]:
     """Render, detect and match in every camera; one :class:`CameraDetections` per camera.
 
     Matching is :func:`assign_detections` (greedy by IoU, one to one, from
     ``min_iou``) against the analytic boxes. Parameters as :func:`detection_report`;
-    ``time`` poses the walkers.
+    ``time`` poses the walkers. ``views``: the cameras' views already rendered
+    with ``unoccluded=True`` (as ``ptz3d render --detect`` does), not rendered again.
 
     Raises
     ------
@@ -374,7 +379,7 @@ def camera_detections(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.
         Without OpenCV (``pip install 'ptz3d[detect]'``).
     """
     source = HOGBoxSource(scene, mesh, backend=backend, min_iou=min_iou, grid=grid, **hog_params)
-    det = source.detect(cameras, time=time, unoccluded=True)
+    det = source.detect(cameras, time=time, unoccluded=True, views=views)
     names = [p.name for p in scene.pedestrians]
     out = []
     for i, view in enumerate(det.views):
