@@ -21,6 +21,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 from ptz3d.coverage import covered_in_frames
 from ptz3d.grid import GroundGrid
+from ptz3d.occlusion import pedestrian_visibility
 from ptz3d.site import Site
 from ptz3d.visibility import Visibility
 
@@ -86,6 +87,19 @@ def dori_levels(cameras: Sequence[PTZCamera], grid: GroundGrid, visibility: Visi
         level = np.maximum((d2[:, None] <= limits[None, :]).sum(axis=1), 1).astype(np.int8)
         np.maximum.at(best, cc.indices, level)
     return best
+
+
+def site_dori_levels(site: Site, cameras: Sequence[PTZCamera]) -> np.ndarray:
+    """:func:`dori_levels` of the cameras on ``site``, as ``ptz3d evaluate`` and the report give them.
+
+    At 25 px/m whatever the site's ``rho_min`` (:func:`detection_site`), and
+    with the scene's pedestrians shadowing the ground where its
+    ``pedestrians_occlude`` says so (the line of sight of a
+    :class:`~ptz3d.control.base.Problem` of the site).
+    """
+    at = detection_site(site)
+    scene = at.scene
+    return dori_levels(cameras, at.grid, pedestrian_visibility(at.visibility, scene.pedestrians, scene.pedestrians_occlude))
 
 
 def dori_coverage(levels: np.ndarray) -> dict[str, float]:

@@ -77,7 +77,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         ``pedestrian_details``: as ``evaluate --json``.
     """
     from ptz3d.control import Problem
-    from ptz3d.dori import dori_coverage, dori_distances, dori_levels
+    from ptz3d.dori import dori_coverage, dori_distances, site_dori_levels
     from ptz3d.metrics import evaluate_coverage
     from ptz3d.reachable import reachable_share
 
@@ -86,7 +86,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     cov = problem.coverage(scene.cameras)
     ev = evaluate_coverage(scene, site.grid, cov)
     reach = reachable_share(site, scene.cameras, cov)
-    levels = dori_levels(scene.cameras, site.grid, problem.visibility)
+    levels = site_dori_levels(site, scene.cameras)
     metrics = {k: v for k, v in ev.to_dict().items() if k != "cameras"} | reach.to_dict()
     rows = []
     if scene.cameras:

@@ -11,7 +11,7 @@ from ptz3d.cli.common import console, load, load_site, positive_float, print_jso
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ptz3d.control import Problem
     from ptz3d.metrics import evaluate_coverage
-    from ptz3d.dori import detection_site, dori_coverage, dori_distances, dori_levels
+    from ptz3d.dori import dori_coverage, dori_distances, site_dori_levels
     from ptz3d.reachable import reachable_share
 
     scene = load(args.file)
@@ -26,9 +26,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     # DORI (EN 62676-4): each camera's reach per level, and the ground's share at each level or better.
     for c, cam in zip(doc["cameras"], scene.cameras):
         c["dori"] = dori_distances(cam)
-    dori_site = detection_site(site)  # levels at 25 px/m and up, whatever --rho-min is
-    dori_vis = problem.visibility if dori_site is site else Problem(dori_site).visibility
-    doc["dori_coverage"] = dori_coverage(dori_levels(scene.cameras, site.grid, dori_vis))
+    doc["dori_coverage"] = dori_coverage(site_dori_levels(site, scene.cameras))  # at 25 px/m, whatever --rho-min is
     if scene.roi_mask is not None:
         # The metrics count every ground sample; with a region of interest, say how much of it is covered too.
         in_roi = site.roi_samples
