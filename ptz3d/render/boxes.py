@@ -138,6 +138,9 @@ class RenderBoxSource:
         See :func:`render_boxes`.
     bodies : "humanoid" or "box"
         What the pedestrians are drawn as, see :func:`render_boxes`.
+    grid : GroundGrid, optional
+        The scene's grid (a Site's): on a scene with terrain, without it every
+        call would build the grid again to place the bodies.
     """
 
     scene: Scene
@@ -145,6 +148,7 @@ class RenderBoxSource:
     backend: Backend = "egl"
     min_pixels: int = 1
     bodies: BodyKind = "humanoid"
+    grid: "GroundGrid | None" = None
 
     def __call__(self, cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
                  ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray:
@@ -153,4 +157,4 @@ class RenderBoxSource:
         ``ground_z`` is ignored: the bodies stand on the scene's own terrain.
         """
         return render_boxes(self.scene, cameras, self.mesh, pedestrians, backend=self.backend,
-                            min_pixels=self.min_pixels, bodies=self.bodies, time=time)
+                            min_pixels=self.min_pixels, bodies=self.bodies, time=time, grid=self.grid)

@@ -81,7 +81,7 @@ def make_box_source(kind: BoxKind, site: "Site", backend: "Backend" = "egl") -> 
     if kind == "render":
         from ptz3d.render.boxes import RenderBoxSource
 
-        return RenderBoxSource(site.scene, site.mesh, backend=backend)
+        return RenderBoxSource(site.scene, site.mesh, backend=backend, grid=site.grid)
     if kind == "hog":
         from ptz3d.render.detectors import HOGBoxSource
 
