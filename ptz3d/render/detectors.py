@@ -147,6 +147,21 @@ class Detections(NamedTuple):
     owner: list[np.ndarray]
     views: list
 
+    @property
+    def in_image(self) -> np.ndarray:
+        """(n_cam, n_ped) bool: the analytic box lies (at least partly) in the image."""
+        return ~np.isnan(self.analytic[..., 0])
+
+    @property
+    def found(self) -> np.ndarray:
+        """(n_cam, n_ped) bool: a detection was assigned."""
+        return ~np.isnan(self.boxes[..., 0])
+
+    @property
+    def n_detections(self) -> int:
+        """Every detection in every view, matched or not."""
+        return int(sum(len(d) for d in self.detections))
+
 
 class HOGBoxSource:
     """A :class:`ptz3d.pedestrians.BoxSource` backed by OpenCV's HOG people detector.
@@ -307,11 +322,10 @@ def detection_report(scene: Scene, cameras: Sequence[PTZCamera], mesh: trimesh.T
     source = HOGBoxSource(scene, mesh, backend=backend, min_iou=min_iou, grid=grid, **hog_params)
     det = source.detect(cameras)
     n = len(scene.pedestrians)
-    in_image = ~np.isnan(det.analytic[..., 0])
+    in_image, found = det.in_image, det.found
     visible = np.array([~np.isnan(instance_boxes(v.instances, n)[:, 0]) for v in det.views]).reshape(in_image.shape)
-    found = ~np.isnan(det.boxes[..., 0])
     n_in, n_vis, n_found = int(in_image.sum()), int(visible.sum()), int(found.sum())
-    n_det = int(sum(len(d) for d in det.detections))
+    n_det = det.n_detections
     n_unmatched = int(sum(int((o < 0).sum()) for o in det.owner))
     return DetectionReport(
         cameras=tuple(c.name for c in cameras), pedestrians=tuple(p.name for p in scene.pedestrians),

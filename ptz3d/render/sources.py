@@ -54,9 +54,9 @@ class TalliedDetections:
         """``(n_cam, n_ped, 4)`` detector boxes at ``time`` seconds, NaN where none matched (see :class:`HOGBoxSource`)."""
         det = self.source.detect(cameras, pedestrians, time=time)
         self.images += len(cameras)
-        self.in_image += int((~np.isnan(det.analytic[..., 0])).sum())
-        self.found += int((~np.isnan(det.boxes[..., 0])).sum())
-        self.detections += int(sum(len(d) for d in det.detections))
+        self.in_image += int(det.in_image.sum())
+        self.found += int(det.found.sum())
+        self.detections += det.n_detections
         return det.boxes
 
     def tally(self) -> dict[str, float | None]:
