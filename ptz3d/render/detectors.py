@@ -42,9 +42,10 @@ if TYPE_CHECKING:
 # between pyramid levels search densely (the figures fire over a narrower range of
 # positions and scales than photographed people); hitThreshold -0.45 accepts weaker
 # SVM scores and groupThreshold 1 keeps a person found by few windows, which together
-# with the person's box inside the window (HOG_MARGIN) raise recall from 0.30 to 0.64
-# (0.83 averaged over scenes) at 0.7 unmatched detections per view. 16 px of padding
-# lets a window overhang the image border.
+# with the person's box inside the window (HOG_MARGIN) raise recall from 0.30 to 0.786
+# (0.864 averaged over scenes) at 0.59 unmatched detections per view on the final
+# bodies and scenes (docs/results/hog/recall.md). 16 px of padding lets a window
+# overhang the image border.
 HOG_PARAMS: dict[str, Any] = {"hitThreshold": -0.45, "winStride": (4, 4), "padding": (16, 16), "scale": 1.03,
                               "groupThreshold": 1}
 MIN_IOU = 0.3  # a detection belongs to a pedestrian from this IoU with its analytic box
