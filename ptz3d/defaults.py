@@ -24,6 +24,8 @@ RHO_MIN = 25.0                     # px/m
 # Working distance D of the resolution quality: density RHO_WORK
 # (EN 62676-4 "observation").
 RHO_WORK = 62.5                    # px/m
+# EN 62676-4's DORI levels, px/m, lowest first: what a requirement's level names (ptz3d.requirements).
+DORI_LEVELS = {"detect": 25.0, "observe": 62.5, "recognise": 125.0, "identify": 250.0}
 
 # --- mesh scenes ----------------------------------------------------------------
 OBSTACLE_HEIGHT = 0.5              # metres above the terrain that make a cell an obstacle

@@ -12,7 +12,6 @@ coverage model itself: its share equals ``rho_coverage`` at the default
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Sequence
 
 import numpy as np
@@ -26,7 +25,7 @@ from ptz3d.site import Site
 from ptz3d.visibility import Visibility
 
 # EN 62676-4 levels, px/m, lowest first; a sample's level is its index + 1 (0: none).
-DORI_LEVELS: dict[str, float] = {"detect": 25.0, "observe": 62.5, "recognise": 125.0, "identify": 250.0}
+DORI_LEVELS: dict[str, float] = dict(defaults.DORI_LEVELS)
 DORI_NAMES: tuple[str, ...] = ("none",) + tuple(DORI_LEVELS)
 _DENSITIES = np.array(list(DORI_LEVELS.values()))
 
@@ -45,9 +44,7 @@ def detection_site(site: Site) -> Site:
     on it, so that the levels do not depend on the command's ``rho_min``.
     """
     rho = DORI_LEVELS["detect"]
-    if site.rho_min <= rho:
-        return site
-    return dataclasses.replace(site, visibility=Visibility(site.grid, site.raycaster, rho), rho_min=rho)
+    return site if site.rho_min <= rho else site.at_density(rho)
 
 
 def dori_levels(cameras: Sequence[PTZCamera], grid: GroundGrid, visibility: Visibility) -> np.ndarray:

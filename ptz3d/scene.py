@@ -67,6 +67,35 @@ class Pedestrian:
 
 
 @dataclasses.dataclass(frozen=True)
+class Requirement:
+    """One operational requirement (EN 62676-4): what must be seen where, and how well.
+
+    name : a safe name, unique in its scene.
+    level : the DORI level's name (``"detect"``, ``"observe"``, ``"recognise"``,
+        ``"identify"``), or None for a density given as a number.
+    px_per_m : the pixel density the area must get, px/m (the level's, or the number).
+    weight : > 0, its share of the requirement score.
+    min_share : in (0, 1], the share of the area that must meet the density.
+    polygon : ((x, y), ...) metres in the ROI frame, or empty: the area is then
+        the scene's pedestrians (``pedestrians``) or the whole ROI.
+    pedestrians : the area is the scene's pedestrians.
+    """
+
+    name: str
+    px_per_m: float
+    level: str | None = None
+    weight: float = 1.0
+    min_share: float = 1.0
+    polygon: tuple[tuple[float, float], ...] = ()
+    pedestrians: bool = False
+
+    @property
+    def area(self) -> str:
+        """``"polygon"``, ``"pedestrians"`` or ``"roi"``: what the requirement asks to be seen."""
+        return "polygon" if self.polygon else "pedestrians" if self.pedestrians else "roi"
+
+
+@dataclasses.dataclass(frozen=True)
 class Scene:
     """Everything ptz3d knows about a place.
 
@@ -78,6 +107,9 @@ class Scene:
     interval : float
         Ground sampling step, metres.
     buildings, targets, pedestrians, cameras : tuples of records
+    requirements : tuple of Requirement
+        What must be seen and how well (:mod:`ptz3d.requirements`); empty:
+        the implicit requirement, detect over the ROI as rho weighs it.
     mesh : Path or None
         Absolute path of the mesh file the scene's terrain and obstacles come
         from (None on a heightmap scene). :attr:`has_terrain` says whether the
@@ -119,6 +151,7 @@ class Scene:
     height_scale: float = 1.0
     roi_mask: Path | None = None
     pedestrians_occlude: bool = True
+    requirements: tuple[Requirement, ...] = ()
 
     def __post_init__(self) -> None:
         if self.heightmap is not None and self.mesh is not None:

@@ -194,6 +194,29 @@ class Site:
         """The cameras as the scene file installs them."""
         return self.scene.cameras
 
+    def at_density(self, rho: float) -> "Site":
+        """The same place with the coverage model at ``rho`` px/m (``self`` when that is its own).
+
+        Shares the scene, mesh, raycaster and grid. Above the site's
+        ``rho_min`` its line-of-sight cache serves too (it reaches farther);
+        below, a new one reaches out to ``rho``'s range. Made once per density
+        and kept as long as this site lives, so the caches keyed by site
+        (reachable samples) are found again.
+        """
+        rho = float(rho)
+        if rho == self.rho_min:
+            return self
+        found = self._at_density.get(rho)
+        if found is None:
+            vis = self.visibility if rho > self.rho_min else Visibility(self.grid, self.raycaster, rho)
+            found = dataclasses.replace(self, visibility=vis, rho_min=rho)
+            self._at_density[rho] = found
+        return found
+
+    @functools.cached_property
+    def _at_density(self) -> dict[float, "Site"]:
+        return {}
+
     @functools.cached_property
     def roi_samples(self) -> np.ndarray:
         """(N,) bool, the samples inside the region of interest."""

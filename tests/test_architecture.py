@@ -34,7 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("files", ("ptz3d.files",)),
     ("site", ("ptz3d.site",)),
     ("model", ("ptz3d.coverage", "ptz3d.quality", "ptz3d.pedestrians", "ptz3d.metrics", "ptz3d.alul", "ptz3d.reachable",
-               "ptz3d.occlusion", "ptz3d.dori")),
+               "ptz3d.occlusion", "ptz3d.dori", "ptz3d.requirements")),
     ("control", ("ptz3d.control",)),
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),

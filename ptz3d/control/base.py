@@ -31,6 +31,10 @@ from ptz3d.metrics import (
 )
 from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
 from ptz3d.pedestrians import BoxSource, analytic_boxes, camera_pedestrian_quality
+from ptz3d.requirements import (
+    LevelFootprint, RequirementReport, RequirementSet, best_levels, body_centres, level_footprints,
+    pedestrian_box_densities, pedestrian_reach_density, reachable_shares, requirement_shares,
+)
 from ptz3d.scene import Scene
 from ptz3d.site import Site, check_mounts
 from ptz3d.visibility import Visibility
@@ -270,6 +274,106 @@ class Problem:
                            q_pr=float(resolution_quality(box, size)), q_pv=float(view_quality(box, size)), q_p=float(q[j]))
             out.append(row)
         return out
+
+    # ------------------------------------------------------------------
+    # operational requirements (ptz3d.requirements)
+    # ------------------------------------------------------------------
+
+    @functools.cached_property
+    def requirements(self) -> RequirementSet:
+        """The scene's requirements on this grid (the implicit one, weighted as rho, without ``[[requirements]]``)."""
+        return RequirementSet.build(self.scene, self.grid, self.site.roi_samples, self.rho_min, self.rho_weights())
+
+    def visibility_at(self, rho: float) -> Visibility | OccludedVisibility:
+        """The coverage model's line of sight (:attr:`visibility`) reaching out to density ``rho``, px/m."""
+        if rho >= self.rho_min:
+            return self.visibility
+        cache = self.__dict__.setdefault("_visibility_at", {})
+        if rho not in cache:
+            cache[rho] = pedestrian_visibility(self.site.at_density(rho).visibility, self.pedestrians,
+                                               self.site.scene.pedestrians_occlude, self.pedestrian_ground)
+        return cache[rho]
+
+    def level_footprints(self, cameras) -> list[LevelFootprint]:
+        """Each camera's samples at the requirements' densities (:func:`ptz3d.requirements.level_footprints`)."""
+        levels = self.requirements.levels
+        return level_footprints(cameras, self.grid, self.visibility_at(float(levels[0])), levels)
+
+    @functools.cached_property
+    def pedestrian_centres(self) -> np.ndarray:
+        """(np, 3) the middle of each pedestrian's body, world metres."""
+        return body_centres(self.pedestrians, self.pedestrian_ground)
+
+    def pedestrian_sight(self, cameras) -> np.ndarray:
+        """(n_cam, n_ped) bool: the line of sight to the middle of each body is clear.
+
+        Of the mesh, and of the other bodies when the pedestrians occlude
+        (:meth:`OccludedVisibility.hidden_pedestrians`). It depends on where a
+        camera stands only, so it is kept per position.
+        """
+        from ptz3d.raycast import line_of_sight
+
+        cache = self.__dict__.setdefault("_pedestrian_sight", {})
+        out = np.zeros((len(cameras), len(self.pedestrians)), dtype=bool)
+        if not len(self.pedestrians):
+            return out
+        for i, cam in enumerate(cameras):
+            key = tuple(cam.position)
+            if key not in cache:
+                raycaster = self.site.raycaster
+                cache[key] = np.ones(len(self.pedestrians), dtype=bool) if raycaster is None else \
+                    line_of_sight(raycaster, cam.center, self.pedestrian_centres)
+            out[i] = cache[key]
+        if isinstance(self.visibility, OccludedVisibility) and len(cameras):
+            out &= ~self.visibility.hidden_pedestrians(cameras)
+        return out
+
+    def pedestrian_densities(self, cameras) -> np.ndarray:
+        """(n_cam, n_ped) the density each camera gives each pedestrian's box, px/m (0: not met at any density)."""
+        return pedestrian_box_densities(cameras, self.pedestrians, self.pedestrian_ground, self.pedestrian_sight(cameras))
+
+    def requirement_score(self, cameras, cov: Coverage | None = None, reachable: bool = False) -> RequirementReport:
+        """How these cameras meet every requirement: per-requirement shares and the requirement score.
+
+        The one objective of placement, tours and the requirement-aware
+        controllers (:mod:`ptz3d.requirements`). ``cov``, the coverage of
+        ``cameras`` when known, spares a second coverage pass for the implicit
+        requirement; ``reachable`` adds each share some pose could reach.
+        """
+        reqs = self.requirements
+        cameras = tuple(cameras)
+        if reqs.implicit and cov is not None:
+            best = cov.covered.astype(np.int8)          # levels = (rho_min,): covered is level 1
+        else:
+            best = best_levels(self.level_footprints(cameras), self.grid.n_samples)
+        dens = self.pedestrian_densities(cameras) if len(reqs.pedestrian_rows) else np.zeros((0, len(self.pedestrians)))
+        ped_best = dens.max(axis=0) if len(dens) else np.zeros(len(self.pedestrians))
+        shares = requirement_shares(reqs, best, ped_best)
+        counts = tuple(reqs.n_pedestrians if r.pedestrians else len(s) for r, s in zip(reqs.requirements, reqs.samples))
+        reach = tuple(float(x) for x in self.requirement_reachable()) if reachable else None
+        return RequirementReport(reqs.requirements, counts, tuple(float(x) for x in shares), reach,
+                                 reqs.score_of(shares), reqs.implicit)
+
+    def requirement_reachable(self) -> np.ndarray:
+        """(R,) each requirement's share that some camera could meet at some pose (the reachable rule at its density)."""
+        from ptz3d.reachable import reachable_samples
+
+        reqs = self.requirements
+        at = {r.px_per_m: reachable_samples(self.site.at_density(r.px_per_m), self.cameras)
+              for r in reqs.requirements if not r.pedestrians}
+        peds = np.zeros(len(self.pedestrians))
+        if len(reqs.pedestrian_rows):
+            peds = pedestrian_reach_density(self.cameras, self.pedestrian_centres, self.pedestrian_sight(self.cameras))
+        return reachable_shares(reqs, at, peds)
+
+    def rho_weights(self) -> np.ndarray:
+        """(N,) each sample's weight in rho: :meth:`sample_weights` plus a3 / |pedestrians| per pedestrian on it."""
+        w = self.sample_weights()
+        feet = self.pedestrian_samples
+        feet = feet[feet >= 0]
+        if len(feet):
+            np.add.at(w, feet, self.weights[2] / len(self.pedestrian_samples))
+        return w
 
     def sample_weights(self) -> np.ndarray:
         """(N,) weight of each sample in rho (eq. 5) up to the overlap term.

@@ -7,7 +7,7 @@ and zoom, ::
 
 where ``n_j`` is the number of cameras covering sample ``j`` (the one coverage
 model, :func:`ptz3d.coverage.covered_by_camera`) and ``w_j`` its weight in rho
-(:meth:`Problem.sample_weights`: ``a1 / N``, plus ``a2 / |targets|`` on target
+(:meth:`Problem.rho_weights`: ``a1 / N``, plus ``a2 / |targets|`` on target
 samples, plus ``a3 / |pedestrians|`` for each pedestrian standing on it). With ``lambda = a1 = 1`` F is rho (eq. 5) without its pedestrian
 term: coverage minus overlap plus the target term. The default ``lambda =
 0.5`` buys more coverage for some overlap: on the tuning seeds (100-102,
@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -51,6 +52,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.control.base import Controller, Problem, Run, history_entry
 from ptz3d.control.candidates import CandidateOptions, CandidateSet
 from ptz3d.control.milp import camera_starts, greedy_select, reduce_problem
+from ptz3d.control.requirement_counts import LevelCandidates, RequirementCounts, level_candidates, requirement_greedy
 from ptz3d.coverage import Coverage, covered_by_camera
 
 OVERLAP_WEIGHT = 0.5     # lambda, chosen on the tuning seeds (docs/results/tuning/local-search.txt); 1 makes F rho
@@ -104,16 +106,6 @@ class LocalSearchOptions(CandidateOptions):
                 raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
 
 
-def rho_weights(problem: Problem) -> np.ndarray:
-    """(N,) each sample's weight in rho: :meth:`Problem.sample_weights` plus a3 / |pedestrians| per pedestrian on it."""
-    w = problem.sample_weights()
-    feet = problem.pedestrian_samples
-    feet = feet[feet >= 0]
-    if len(feet):
-        np.add.at(w, feet, problem.weights[2] / len(problem.pedestrian_samples))
-    return w
-
-
 class CoverageCounts:
     """The cameras' covered samples and per-sample counts, and the gain F of a camera's samples given the others.
 
@@ -148,6 +140,23 @@ class CoverageCounts:
         self.counts[first] -= 1
         return g
 
+    def cover_many(self, cams) -> list[np.ndarray]:
+        return [self.cover(c) for c in cams]
+
+    def row_gains(self, rows, pedestrians=None) -> np.ndarray:
+        """(m,) the gain of each of ``m`` candidates (rows of the candidates' incidence) at once."""
+        return np.bincount(np.repeat(np.arange(rows.shape[0]), np.diff(rows.indptr)),
+                           weights=self.value(rows.indices), minlength=rows.shape[0])
+
+    def candidate_footprint(self, cands, c: int) -> np.ndarray:
+        """The samples candidate ``c`` covers."""
+        a = cands.set.incidence
+        return np.asarray(a.indices[a.indptr[c]:a.indptr[c + 1]], dtype=np.int64)
+
+    def seen_pedestrians(self, i: int) -> None:
+        """Nothing: this objective counts pedestrians through their samples, within every camera's reach."""
+        return None
+
     def lift(self, i: int) -> None:
         self.counts[self.indices[i]] -= 1
 
@@ -172,17 +181,13 @@ class LocalSearch(Controller):
     def run(self, problem: Problem, options: LocalSearchOptions) -> Run:
         if not problem.cameras:
             return Run((), [history_entry(problem, 0, ())], 0, objective_f=0.0, start="current")
-        weights = rho_weights(problem)
-        cands, classes, sizes = reduce_problem(problem, options, weights)
-        starts = {"current": tuple(problem.cameras)}
-        greedy = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
-        starts["greedy"] = cands.cameras(problem.cameras, greedy.chosen)
-        rng = np.random.default_rng(options.seed)
-        bounds = camera_starts(cands.camera, len(problem.cameras))
-        for k in range(options.restarts):
-            pick = np.array([rng.integers(a, b) for a, b in zip(bounds[:-1], bounds[1:])])
-            starts[f"random {k + 1}"] = cands.cameras(problem.cameras, pick)
-        scored = {name: CoverageCounts(problem, cams, weights, options.overlap_weight) for name, cams in starts.items()}
+        if problem.requirements.implicit:
+            starts, scored, cands, sizes = _coverage_starts(problem, options)
+            reach_rho = problem.rho_min
+        else:
+            starts, scored, cands, sizes = _requirement_starts(problem, options)
+            reach_rho = float(problem.requirements.levels[0])
+        bounds = camera_starts(cands.set.camera, len(problem.cameras))
         start_objectives = {name: s.objective() for name, s in scored.items()}
         start = max(start_objectives, key=start_objectives.get)  # ties: the first (current, then greedy)
         state, cams = scored[start], list(starts[start])
@@ -191,7 +196,7 @@ class LocalSearch(Controller):
         steps = np.array([math.radians(options.step_pan_deg), math.radians(options.step_tilt_deg), options.step_log2_zoom])
         moves = {"re-aim": 0, "pattern": 0, "swap": 0}
         neighbours = _nearest_neighbours(cams)
-        stale = _Stale(cams, problem.rho_min, max(options.zooms), neighbours)
+        stale = _Stale(cams, reach_rho, max(options.zooms), neighbours)
         sweep = 0
         while sweep < options.iterations and steps[0] >= math.radians(options.min_step_deg):
             sweep += 1
@@ -200,11 +205,12 @@ class LocalSearch(Controller):
                 if options.skip_settled and not stale.camera[i]:
                     continue  # nothing it could see changed since it last found no move: it would find none again
                 before = cams[i]
+                seen = state.seen_pedestrians(i)
                 kind = _improve_camera(state, cams, i, cands, bounds, steps)
                 if kind:
                     moves[kind] += 1
                     moved += 1
-                    stale.moved(i, before, cams[i], steps)
+                    stale.moved(i, before, cams[i], steps, pedestrians=state.seen_pedestrians(i) != seen)
                 else:
                     stale.camera[i] = False
             if options.swaps:
@@ -212,11 +218,13 @@ class LocalSearch(Controller):
                     if options.skip_settled and not stale.pair[k]:
                         continue
                     before_i, before_j = cams[i], cams[j]
+                    seen = state.seen_pedestrians(i), state.seen_pedestrians(j)
                     if _try_swap(state, cams, i, j):
                         moves["swap"] += 1
                         moved += 1
-                        stale.moved(i, before_i, cams[i], steps)
-                        stale.moved(j, before_j, cams[j], steps)
+                        changed = seen != (state.seen_pedestrians(i), state.seen_pedestrians(j))
+                        stale.moved(i, before_i, cams[i], steps, pedestrians=changed)
+                        stale.moved(j, before_j, cams[j], steps, pedestrians=changed)
                     else:
                         stale.pair[k] = False
             if not moved:
@@ -226,6 +234,47 @@ class LocalSearch(Controller):
                                          moved=moved, step_pan_deg=math.degrees(steps[0])))
         return Run(cams, history, sweep, cov=state.coverage(), objective_f=state.objective(), start=start,
                    start_objectives=start_objectives, moves=moves, **sizes)
+
+
+def _coverage_starts(problem: Problem, options: LocalSearchOptions):
+    """The starts on today's objective F (no ``[[requirements]]``): current, greedy, seeded random picks."""
+    weights = problem.rho_weights()
+    cands, classes, sizes = reduce_problem(problem, options, weights)
+    starts = {"current": tuple(problem.cameras)}
+    greedy = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
+    starts["greedy"] = cands.cameras(problem.cameras, greedy.chosen)
+    _random_starts(starts, problem, cands, options)
+    scored = {name: CoverageCounts(problem, cams, weights, options.overlap_weight) for name, cams in starts.items()}
+    return starts, scored, LevelCandidates(cands, np.zeros((len(cands.camera), 0))), sizes
+
+
+def _requirement_starts(problem: Problem, options: LocalSearchOptions):
+    """The starts on the requirement objective (:mod:`ptz3d.control.requirement_counts`)."""
+    t0 = time.perf_counter()
+    empty = RequirementCounts(problem, [None] * len(problem.cameras), options.overlap_weight)
+    cands = level_candidates(problem, empty, options)
+    sizes = {"poses": int(cands.set.n_poses), "candidates": int(cands.set.incidence.shape[0]),
+             "nonzeros_raw": int(cands.set.incidence.nnz), "build_s": time.perf_counter() - t0}
+    starts = {"current": tuple(problem.cameras)}
+    chosen, _, _ = requirement_greedy(problem, cands, options.overlap_weight)
+    starts["greedy"] = cands.set.cameras(problem.cameras, chosen)
+    picks = {"greedy": chosen} | _random_starts(starts, problem, cands.set, options)
+    scored = {"current": RequirementCounts(problem, empty.cover_many(problem.cameras), options.overlap_weight)}
+    for name, pick in picks.items():
+        scored[name] = RequirementCounts(problem, [cands.footprint(c) for c in pick], options.overlap_weight)
+    return starts, scored, cands, sizes
+
+
+def _random_starts(starts: dict, problem: Problem, cands: CandidateSet, options: LocalSearchOptions) -> dict:
+    """Add ``restarts`` seeded random picks from the grid to ``starts``; return the picks by name."""
+    rng = np.random.default_rng(options.seed)
+    bounds = camera_starts(cands.camera, len(problem.cameras))
+    picks = {}
+    for k in range(options.restarts):
+        pick = np.array([rng.integers(a, b) for a, b in zip(bounds[:-1], bounds[1:])])
+        starts[f"random {k + 1}"] = cands.cameras(problem.cameras, pick)
+        picks[f"random {k + 1}"] = pick
+    return picks
 
 
 class _Stale:
@@ -256,8 +305,15 @@ class _Stale:
         self.camera[:] = True
         self.pair[:] = True
 
-    def moved(self, i: int, before: PTZCamera, after: PTZCamera, steps: np.ndarray) -> None:
-        """Camera ``i`` went from ``before`` to ``after``: every camera and pair that can see the change is stale."""
+    def moved(self, i: int, before: PTZCamera, after: PTZCamera, steps: np.ndarray, pedestrians: bool = False) -> None:
+        """Camera ``i`` went from ``before`` to ``after``: every camera and pair that can see the change is stale.
+
+        ``pedestrians``: the move changed which pedestrians the camera meets,
+        which any camera may see from afar (a box's height is not bounded by
+        the range at the ground's density): every camera is stale.
+        """
+        if pedestrians:
+            self.all()
         self.zoom[i] = after.zoom
         changed = self.unit[i] * max(before.zoom, after.zoom)
         tried = np.maximum(np.minimum(self.zoom * 2.0 ** steps[2], self.zoom_max), np.maximum(self.zoom, self.grid_zoom))
@@ -267,32 +323,31 @@ class _Stale:
             self.pair |= hit[self.pairs[:, 0]] | hit[self.pairs[:, 1]]
 
 
-def _improve_camera(state: CoverageCounts, cams: list[PTZCamera], i: int, cands: CandidateSet,
+def _improve_camera(state: CoverageCounts | RequirementCounts, cams: list[PTZCamera], i: int, cands: LevelCandidates,
                     bounds: np.ndarray, steps: np.ndarray) -> str | None:
     """Move camera ``i`` to the best of its re-aim and pattern moves if that raises F; the kind of move, or None."""
     cam = cams[i]
     state.lift(i)
     here = state.indices[i]
     best_gain, best, kind = state.gain(here) + GAIN_TOL, None, None
-    # Re-aim: every grid candidate of this camera at once, gains summed per row of its incidence.
-    rows = cands.incidence[bounds[i]:bounds[i + 1]]
-    if rows.nnz:
-        per_row = np.bincount(np.repeat(np.arange(rows.shape[0]), np.diff(rows.indptr)),
-                              weights=state.value(rows.indices), minlength=rows.shape[0])
+    # Re-aim: every grid candidate of this camera at once.
+    lo, hi = bounds[i], bounds[i + 1]
+    if hi > lo:
+        per_row = state.row_gains(cands.set.incidence[lo:hi], cands.pedestrians[lo:hi])
         k = int(np.argmax(per_row))
         if per_row[k] > best_gain:
             best_gain, kind = float(per_row[k]), "re-aim"
-            best = (cam.with_ptz(*cands.poses[bounds[i] + k]), rows.indices[rows.indptr[k]:rows.indptr[k + 1]])
-    for trial in _pattern(cam, steps):
-        samples = state.cover(trial)
-        g = state.gain(samples)
+            best = (cam.with_ptz(*cands.set.poses[lo + k]), state.candidate_footprint(cands, lo + k))
+    trials = _pattern(cam, steps)
+    for trial, fp in zip(trials, state.cover_many(trials)):
+        g = state.gain(fp)
         if g > best_gain:
-            best_gain, best, kind = g, (trial, samples), "pattern"
+            best_gain, best, kind = g, (trial, fp), "pattern"
     if best is None:
         state.place(i, here)
         return None
     cams[i] = best[0]
-    state.place(i, np.asarray(best[1], dtype=np.int64))
+    state.place(i, best[1])
     return kind
 
 

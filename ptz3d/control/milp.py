@@ -464,14 +464,30 @@ class Greedy(Controller):
         history = [history_entry(problem, 0, problem.cameras)]
         if not problem.cameras:
             return Run((), history, 0, objective=0.0)
+        if not problem.requirements.implicit:
+            return self._run_requirements(problem, options, history)
         cands, classes, sizes = reduce_problem(problem, options)
         sol = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
+        return self._placed(problem, cands, sol.chosen, sol.order, sol.gains, history, objective=sol.objective, **sizes)
+
+    def _run_requirements(self, problem: Problem, options: GreedyOptions, history: list) -> Run:
+        """Greedy on the requirement score - lambda overlap (:mod:`ptz3d.control.requirement_counts`)."""
+        from ptz3d.control.requirement_counts import RequirementCounts, level_candidates, requirement_greedy
+
+        empty = RequirementCounts(problem, [None] * len(problem.cameras), options.overlap_weight)
+        cands = level_candidates(problem, empty, options)
+        chosen, order, gains = requirement_greedy(problem, cands, options.overlap_weight)
+        return self._placed(problem, cands.set, chosen, order, gains, history, objective=float(sum(gains)),
+                            candidates=int(cands.set.incidence.shape[0]))
+
+    @staticmethod
+    def _placed(problem: Problem, cands, chosen, order, gains, history: list, **extra) -> Run:
+        """The run of a greedy choice: one history entry per camera placed, in order."""
         cams = list(problem.cameras)
         objective = 0.0
-        for k, (i, g) in enumerate(zip(sol.order, sol.gains), start=1):
-            cams[i] = problem.cameras[i].with_ptz(*cands.poses[sol.chosen[i]])
+        for k, (i, g) in enumerate(zip(order, gains), start=1):
+            cams[i] = problem.cameras[i].with_ptz(*cands.poses[chosen[i]])
             objective += g
             history.append(history_entry(problem, k, cams, camera=problem.cameras[i].name, gain=float(g),
                                          model_objective=objective))
-        return Run(cams, history, len(sol.order),
-                   objective=sol.objective, **sizes)
+        return Run(cams, history, len(order), **extra)

@@ -44,9 +44,14 @@ from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.errors import RasterError, SceneError, SceneErrors
 from ptz3d.files.names import control_characters, name_problem
 from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask
-from ptz3d.scene import Building, Pedestrian, Scene, Target
+from ptz3d.scene import Building, Pedestrian, Requirement, Scene, Target
 
 SCHEMA_VERSION = 1
+# EN 62676-4's levels, px/m (ptz3d.dori holds the same table, for the model).
+DORI_LEVELS = defaults.DORI_LEVELS
+# Other spellings a requirement's level may take.
+LEVEL_ALIASES = {"recognize": "recognise", "detection": "detect", "observation": "observe",
+                 "recognition": "recognise", "identification": "identify"}
 
 
 # --------------------------------------------------------------------------
@@ -127,11 +132,21 @@ ONVIF_FIELDS = {
     "zoom_range": Field("vec2"),
     "profile": Field("str"),
 }
+# An operational requirement (ptz3d.requirements): a level, a weight, a share, an area.
+REQUIREMENT_FIELDS = {
+    "name": Field("str", required=True),
+    "level": Field("level", required=True),
+    "weight": Field("float", default=1.0),
+    "min_share": Field("float", default=1.0),
+    "polygon": Field("path"),
+    "pedestrians": Field("bool", default=False),
+}
 SECTIONS = {
     "buildings": BUILDING_FIELDS,
     "targets": TARGET_FIELDS,
     "pedestrians": PEDESTRIAN_FIELDS,
     "cameras": CAMERA_FIELDS,
+    "requirements": REQUIREMENT_FIELDS,
 }
 
 _KIND_TEXT = {
@@ -144,6 +159,7 @@ _KIND_TEXT = {
     "size2": "a list of 2 positive integers",
     "path": "a list of [x, y] points",
     "table": "a table of keys",
+    "level": 'a DORI level ("detect", "observe", "recognise", "identify") or a density in px/m',
 }
 
 
@@ -239,6 +255,16 @@ def _convert(value: Any, kind: str) -> Any:
         if not isinstance(value, list) or len(value) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value):
             raise wrong()
         return tuple(value)
+    if kind == "level":  # a name or a number; which names, and which numbers, is _requirements' to say
+        if isinstance(value, str):
+            return value
+        if not _is_number(value):
+            raise wrong()
+        x = float(value) if not isinstance(value, int) or abs(value) < 2 ** 63 else math.inf
+        if not math.isfinite(x) or x <= 0:
+            raise _Bad(f"{value} is not a positive finite density; give px/m > 0 or a level name "
+                       f"({', '.join(DORI_LEVELS)})")
+        return x
     if kind == "table":  # its own keys are checked by its owner (a camera's onvif: _onvif)
         if not isinstance(value, dict):
             raise wrong()
@@ -437,6 +463,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
             _camera_above_heightmap(c, i, heights, interval, errors)
         cameras.append((i, cam, c["name"]))
     _unique_names([(i, n) for i, _, n in cameras if _valid(n)], "cameras", "camera", errors)
+    requirements = _requirements(sections["requirements"], size, len(pedestrians), errors)
 
     errors.raise_any()
     return Scene(
@@ -444,7 +471,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
         targets=tuple(targets), pedestrians=tuple(pedestrians), cameras=tuple(cam for _, cam, _ in cameras),
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
         heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
-        pedestrians_occlude=head["pedestrians_occlude"],
+        pedestrians_occlude=head["pedestrians_occlude"], requirements=tuple(requirements),
     )
 
 
@@ -588,6 +615,64 @@ def _pedestrians(rows: list[dict[str, Any] | None], buildings: list[tuple[int, B
             out.append(Pedestrian(name=name, position=p["position"], heading=p["heading"], height=p["height"],
                                   width=p["width"], path=p["path"], speed=p["speed"], loop=p["loop"]))
     _unique_names(names, "pedestrians", "pedestrian", errors)
+    return out
+
+
+def _requirements(rows: list[dict[str, Any] | None], size: Any, n_pedestrians: int,
+                  errors: ErrorList) -> list[Requirement]:
+    """Cross-field checks of the operational requirements, then their records (:mod:`ptz3d.requirements`)."""
+    import shapely
+
+    out, names = [], []
+    for i, r in enumerate(rows):
+        if r is None:
+            continue
+        where = f"requirements[{i}]"
+        before = len(errors.found)
+        if _valid(r["name"]):
+            problem = name_problem(r["name"])
+            if problem is not None:
+                errors.add(f"{where}.name", problem)
+            else:
+                names.append((i, r["name"]))
+        level, density = r["level"], r["level"]
+        if isinstance(level, str):
+            key = LEVEL_ALIASES.get(level.strip().lower(), level.strip().lower())
+            if key not in DORI_LEVELS:
+                errors.add(f"{where}.level", f"{ascii(level)[:40]} is not a DORI level; use one of "
+                           f"{', '.join(repr(k) for k in DORI_LEVELS)} or a density in px/m")
+            else:
+                level, density = key, DORI_LEVELS[key]
+        elif _valid(level):
+            level = None
+        if _valid(r["weight"]) and r["weight"] <= 0:
+            errors.add(f"{where}.weight", f"{r['weight']:g} is not positive; give a weight > 0 (1 by default)")
+        if _valid(r["min_share"]) and not 0.0 < r["min_share"] <= 1.0:
+            errors.add(f"{where}.min_share", f"{r['min_share']:g} is outside (0, 1]; give the share of the area "
+                       "that must meet the level, for example 0.9")
+        polygon = r["polygon"]
+        if polygon is not None and _valid(polygon, r["pedestrians"]) and r["pedestrians"]:
+            errors.add(f"{where}.pedestrians", "a requirement's area is a polygon or the pedestrians, not both; "
+                       "remove polygon or pedestrians (or write two requirements)")
+        elif polygon is not None and _valid(polygon):
+            shape = shapely.Polygon(polygon) if len(polygon) >= 3 else None
+            if shape is None:
+                errors.add(f"{where}.polygon", f"has {len(polygon)} point(s); give at least 3 [x, y] corners, metres")
+            elif not shape.is_valid or shape.area <= 0.0:
+                errors.add(f"{where}.polygon", "crosses itself or encloses no area "
+                           f"({shapely.is_valid_reason(shape)}); list the corners in order around the zone")
+            elif _valid(size) and not shape.intersects(shapely.box(0.0, 0.0, size[0], size[1])):
+                x0, y0, x1, y1 = shape.bounds
+                errors.add(f"{where}.polygon", f"lies wholly outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}] "
+                           f"(its box is [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]); give corners in metres in the ROI frame")
+        elif _valid(r["pedestrians"]) and r["pedestrians"] and n_pedestrians == 0:
+            errors.add(f"{where}.pedestrians", "the scene has no pedestrians to see; add [[pedestrians]] "
+                       "or give the requirement a polygon (or neither, for the whole ROI)")
+        if len(errors.found) > before or not all(_valid(v) for v in r.values()) or not _valid(density):
+            continue
+        out.append(Requirement(name=r["name"], px_per_m=float(density), level=level, weight=r["weight"],
+                               min_share=r["min_share"], polygon=tuple(polygon or ()), pedestrians=r["pedestrians"]))
+    _unique_names(names, "requirements", "requirement", errors)
     return out
 
 

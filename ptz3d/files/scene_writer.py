@@ -25,7 +25,7 @@ from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.files.scene_file import SCHEMA_VERSION
 from ptz3d.mesh import mesh_resources
-from ptz3d.scene import Scene
+from ptz3d.scene import Requirement, Scene
 
 
 def _deg(rad: float) -> float:
@@ -105,7 +105,20 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
         doc["pedestrians"] = peds
     if scene.cameras:
         doc["cameras"] = [camera_to_dict(c, relative_to) for c in scene.cameras]
+    if scene.requirements:
+        doc["requirements"] = [requirement_to_dict(r) for r in scene.requirements]
     return doc
+
+
+def requirement_to_dict(req: Requirement) -> dict[str, Any]:
+    """The file form of an operational requirement: its level by name where it has one."""
+    d: dict[str, Any] = {"name": req.name, "level": req.level if req.level is not None else req.px_per_m,
+                         "weight": req.weight, "min_share": req.min_share}
+    if req.polygon:
+        d["polygon"] = [list(p) for p in req.polygon]
+    if req.pedestrians:
+        d["pedestrians"] = True
+    return d
 
 
 def _link_or_copy(source: Path, dest: Path, rel: Path) -> None:

@@ -1,0 +1,328 @@
+"""The requirement objective for search: ``F = score - lambda * overlap``, kept up to date move by move.
+
+``score`` is the requirement score (:mod:`ptz3d.requirements`,
+:meth:`Problem.requirement_score`): ``sum_r w_r min(share_r / m_r, 1) / sum_r
+w_r``; ``overlap`` is the share of ground samples two or more cameras cover
+under the coverage model at ``rho_min`` (``evaluate``'s overlap). Coverage is
+counted per requirement density, so a camera earns only what its density
+really gives: a sample 40 m away counts for a detect zone and not for an
+identify zone.
+
+:class:`RequirementCounts` has the interface of local-search's
+``CoverageCounts`` (``cover``, ``gain``, ``pair_gain``, ``lift``, ``place``,
+``objective``, ``coverage``, ``row_gains``, ``row_footprint``), so the one
+search runs on either objective. It holds, per density level ``k`` and
+sample ``j``, how many cameras reach ``j`` at that density, per pedestrian
+requirement and pedestrian how many cameras meet it, and each requirement's
+share met. A camera's :class:`Footprint` is its samples with the level each
+reaches, and the density it gives each pedestrian.
+
+:func:`level_candidates` is the candidate grid of ``greedy`` with those
+levels; :func:`requirement_greedy` is lazy greedy on this objective. The
+cap ``min(share / m, 1)`` is concave and a count only grows, so a gain
+computed earlier bounds the current one: the lazy evaluation is exact.
+"""
+
+from __future__ import annotations
+
+import heapq
+from typing import NamedTuple, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from ptz3d.budget import human, memory_budget
+from ptz3d.camera import PTZCamera
+from ptz3d.control.base import Problem
+from ptz3d.control.candidates import CANDIDATE_BYTES_PER_NONZERO, CandidateOptions, CandidateSet, candidate_poses
+from ptz3d.coverage import Coverage
+from ptz3d.errors import BudgetError
+from ptz3d.requirements import meets
+
+
+class Footprint(NamedTuple):
+    """What one camera pose gives the requirements.
+
+    indices : (k,) int64
+        Sorted sample numbers covered at the lowest density level.
+    level : (k,) int8
+        How many of the levels (increasing) each reaches, at least 1.
+    pedestrians : (n_ped,) float
+        The density it gives each pedestrian's box, px/m (0: none).
+    """
+
+    indices: np.ndarray
+    level: np.ndarray
+    pedestrians: np.ndarray
+
+
+class RequirementCounts:
+    """Counts of the cameras' footprints per density level, and F of them (module header).
+
+    ``footprints`` : one :class:`Footprint` per camera, or None for a camera
+    not placed yet (greedy starts with none). ``lift(i)`` takes camera ``i``
+    out, ``gain(fp)`` is what ``fp`` would add to F with it out, ``place(i, fp)``
+    puts it back.
+    """
+
+    def __init__(self, problem: Problem, footprints: Sequence[Footprint | None], overlap_weight: float):
+        reqs = problem.requirements
+        self.problem, self.overlap_weight = problem, float(overlap_weight)
+        n = problem.grid.n_samples
+        self.levels = reqs.levels
+        self.k_overlap = int(np.searchsorted(self.levels, problem.rho_min))
+        self.n_samples = n
+        self.ground = reqs.ground_rows
+        self.peds = reqs.pedestrian_rows
+        self.ped_rho = reqs.pedestrian_densities
+        self.n_pedestrians = max(reqs.n_pedestrians, 1)
+        need = len(self.ground) * n * 8 + len(self.levels) * n * 4
+        if need > memory_budget():
+            raise BudgetError(f"requirements: {len(self.ground)} ground requirements over {n:,} samples need "
+                              f"{human(need)}, over the {human(memory_budget())} budget; use fewer requirements, "
+                              "a coarser interval, or raise --max-memory")
+        # Each ground requirement's sample weights, dense over the grid: a gain is a gather.
+        self.weights = np.zeros((len(self.ground), n))
+        for g, r in enumerate(self.ground):
+            self.weights[g, reqs.samples[r]] = reqs.weights[r]
+        self.level_of = reqs.level_index[self.ground]
+        self.by_level = [(k, np.flatnonzero(self.level_of == k)) for k in range(len(self.levels))]
+        w = np.array([r.weight for r in reqs.requirements], dtype=float)
+        self.coef = w / w.sum()
+        self.min_share = np.array([r.min_share for r in reqs.requirements], dtype=float)
+        self.counts = np.zeros((len(self.levels), n), dtype=np.int32)
+        self.ped_counts = np.zeros((len(self.peds), len(problem.pedestrians)), dtype=np.int32)
+        self.met = np.zeros(reqs.n)
+        self.overlapped = 0
+        self.footprints: list[Footprint | None] = list(footprints)
+        for fp in self.footprints:
+            if fp is not None:
+                self._add(fp, +1)
+
+    # ------------------------------------------------------------------
+    # footprints
+    # ------------------------------------------------------------------
+
+    def cover(self, cam: PTZCamera) -> Footprint:
+        return self.cover_many([cam])[0]
+
+    def cover_many(self, cams: Sequence[PTZCamera]) -> list[Footprint]:
+        """The footprints of several poses, their line of sight asked in one batch."""
+        fps = self.problem.level_footprints(cams)
+        if len(self.peds):
+            dens = self.problem.pedestrian_densities(cams)
+        else:
+            dens = np.zeros((len(cams), len(self.problem.pedestrians)))
+        return [Footprint(fp.indices, fp.level, d) for fp, d in zip(fps, dens)]
+
+    # ------------------------------------------------------------------
+    # the counts
+    # ------------------------------------------------------------------
+
+    def _add(self, fp: Footprint, sign: int) -> None:
+        """Count ``fp`` in (+1) or out (-1), updating the shares met and the overlapped samples."""
+        for k, rows in self.by_level:
+            s = fp.indices[fp.level > k]
+            if not len(s):
+                continue
+            if sign > 0:
+                fresh = s[self.counts[k, s] == 0]
+                if k == self.k_overlap:
+                    self.overlapped += int(np.count_nonzero(self.counts[k, s] == 1))
+                self.counts[k, s] += 1
+            else:
+                self.counts[k, s] -= 1
+                fresh = s[self.counts[k, s] == 0]
+                if k == self.k_overlap:
+                    self.overlapped -= int(np.count_nonzero(self.counts[k, s] == 1))
+            for g in rows:
+                self.met[self.ground[g]] += sign * float(self.weights[g, fresh].sum())
+        for p, r in enumerate(self.peds):
+            hit = meets(fp.pedestrians, self.ped_rho[p])
+            if sign > 0:
+                self.met[r] += np.count_nonzero(hit & (self.ped_counts[p] == 0)) / self.n_pedestrians
+                self.ped_counts[p, hit] += 1
+            else:
+                self.ped_counts[p, hit] -= 1
+                self.met[r] -= np.count_nonzero(hit & (self.ped_counts[p] == 0)) / self.n_pedestrians
+
+    def candidate_footprint(self, cands: "LevelCandidates", c: int) -> Footprint:
+        return cands.footprint(c)
+
+    def seen_pedestrians(self, i: int) -> bytes | None:
+        """Which pedestrian requirements camera ``i`` meets for which pedestrians (compared before and after a move)."""
+        if not len(self.peds):
+            return None
+        return meets(self.footprints[i].pedestrians[None, :], self.ped_rho[:, None]).tobytes()
+
+    def lift(self, i: int) -> None:
+        self._add(self.footprints[i], -1)
+
+    def place(self, i: int, fp: Footprint) -> None:
+        self.footprints[i] = fp
+        self._add(fp, +1)
+
+    @property
+    def indices(self) -> list:
+        """The footprint of each camera (what ``CoverageCounts.indices`` holds there)."""
+        return self.footprints
+
+    # ------------------------------------------------------------------
+    # F and its gains
+    # ------------------------------------------------------------------
+
+    def _score(self, met: np.ndarray) -> np.ndarray:
+        """The requirement score of shares ``met`` ((..., R) float)."""
+        return np.minimum(met / self.min_share, 1.0) @ self.coef
+
+    def objective(self) -> float:
+        """F of the current counts."""
+        return float(self._score(self.met)) - self.overlap_weight * self.overlapped / max(self.n_samples, 1)
+
+    def gain(self, fp: Footprint) -> float:
+        """What ``fp`` would add to F given the counts."""
+        add = np.zeros(len(self.met))
+        for k, rows in self.by_level:
+            s = fp.indices[fp.level > k]
+            if len(rows) and len(s):
+                fresh = s[self.counts[k, s] == 0]
+                for g in rows:
+                    add[self.ground[g]] = self.weights[g, fresh].sum()
+        k = self.k_overlap
+        s = fp.indices[fp.level > k]
+        twice = int(np.count_nonzero(self.counts[k, s] == 1))
+        for p, r in enumerate(self.peds):
+            add[r] = np.count_nonzero(meets(fp.pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)) / self.n_pedestrians
+        return float(self._score(self.met + add) - self._score(self.met)) \
+            - self.overlap_weight * twice / max(self.n_samples, 1)
+
+    def pair_gain(self, first: Footprint, second: Footprint) -> float:
+        """What two lifted cameras with footprints ``first`` and ``second`` would add to F together."""
+        g = self.gain(first)
+        self._add(first, +1)
+        g += self.gain(second)
+        self._add(first, -1)
+        return g
+
+    def row_gains(self, rows: sp.csr_matrix, pedestrians: np.ndarray) -> np.ndarray:
+        """(m,) the gain of each of ``m`` candidates at once.
+
+        rows : (m, N) csr, the candidates' samples with their level as the value.
+        pedestrians : (m, n_ped) float, the density each gives each pedestrian.
+        """
+        m = rows.shape[0]
+        owner = np.repeat(np.arange(m), np.diff(rows.indptr))
+        idx, lvl = rows.indices, rows.data
+        add = np.zeros((m, len(self.met)))
+        for k, g_rows in self.by_level:
+            fresh = (lvl > k) & (self.counts[k, idx] == 0)
+            for g in g_rows:
+                add[:, self.ground[g]] = np.bincount(owner, weights=self.weights[g, idx] * fresh, minlength=m)
+        k = self.k_overlap
+        twice = np.bincount(owner, weights=(lvl > k) & (self.counts[k, idx] == 1), minlength=m)
+        for p, r in enumerate(self.peds):
+            add[:, r] = (meets(pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)).sum(axis=1) / self.n_pedestrians
+        return self._score(self.met + add) - self._score(self.met) - self.overlap_weight * twice / max(self.n_samples, 1)
+
+    def coverage(self) -> Coverage:
+        """The coverage model's X_ci at ``rho_min`` (what is reported as coverage and overlap)."""
+        k = self.k_overlap
+        indices = tuple(fp.indices[fp.level > k] for fp in self.footprints)
+        return Coverage(indices, self.counts[k].astype(np.int64))
+
+
+class LevelCandidates(NamedTuple):
+    """The candidate grid with what each pose gives the requirements.
+
+    set : CandidateSet
+        Its incidence holds each covered sample's level (1, 2, ...) as the value.
+    pedestrians : (K, n_ped) float
+        The density each candidate gives each pedestrian, px/m.
+    """
+
+    set: CandidateSet
+    pedestrians: np.ndarray
+
+    def footprint(self, c: int) -> Footprint:
+        a = self.set.incidence
+        lo, hi = a.indptr[c], a.indptr[c + 1]
+        return Footprint(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c])
+
+
+def requirement_zooms(problem: Problem, zooms: Sequence[float]) -> tuple[float, ...]:
+    """The grid's zooms and, for every requirement density ``rho`` above the lowest ``rho_0``, ``zoom * rho / rho_0``.
+
+    A pose at zoom ``L rho / rho_0`` gives ``rho`` out to the distance where
+    zoom ``L`` gives ``rho_0``: the same ground at the higher level, so each
+    level has candidates sized for it (zoom 1 alone leaves an identify zone
+    to pattern steps of x 1.41).
+    """
+    reqs = problem.requirements
+    base = float(reqs.levels[0])
+    ratios = {r.px_per_m / base for r in reqs.requirements if r.px_per_m > base}
+    return tuple(sorted({float(z) for z in zooms} | {float(z) * q for z in zooms for q in ratios}))
+
+
+def level_candidates(problem: Problem, state: RequirementCounts, options: CandidateOptions) -> LevelCandidates:
+    """Every camera's candidate poses and their footprints at the requirements' levels.
+
+    The poses are the grid of ``greedy`` at the zooms of :func:`requirement_zooms`.
+    A pose that covers nothing and meets no pedestrian is dropped (a camera
+    with nothing left keeps its starting pose as its one candidate).
+    """
+    n = problem.grid.n_samples
+    zooms = requirement_zooms(problem, options.zooms)
+    camera, poses, rows = [], [], []
+    nonzeros = 0
+    for i, cam in enumerate(problem.cameras):
+        cam_poses = candidate_poses(cam, options.pan_step_deg, options.tilt_values_deg, zooms)
+        fps = state.cover_many([cam.with_ptz(*p) for p in cam_poses])
+        keep = [k for k, fp in enumerate(fps) if len(fp.indices) or fp.pedestrians.any()]
+        if not keep:
+            cam_poses, fps, keep = np.array([[cam.pan, cam.tilt, cam.zoom]]), state.cover_many([cam]), [0]
+        camera.append(np.full(len(keep), i, dtype=np.int64))
+        poses.append(cam_poses[keep])
+        rows.extend(fps[k] for k in keep)
+        nonzeros += sum(len(fps[k].indices) for k in keep)
+        if nonzeros * CANDIDATE_BYTES_PER_NONZERO > memory_budget():
+            raise BudgetError(f"candidates: the first {i + 1} of {len(problem.cameras)} cameras already cover {nonzeros:,} "
+                              f"(pose, sample) pairs, over the {human(memory_budget())} budget; use fewer cameras, "
+                              "a coarser interval or candidate grid (pan_step_deg, tilt_values_deg), or raise --max-memory")
+    lengths = np.array([len(fp.indices) for fp in rows], dtype=np.int64)
+    indptr = np.concatenate([[0], np.cumsum(lengths)])
+    indices = np.concatenate([fp.indices for fp in rows]) if rows else np.zeros(0, np.int64)
+    data = np.concatenate([fp.level for fp in rows]).astype(float) if rows else np.zeros(0)
+    incidence = sp.csr_matrix((data, indices, indptr), shape=(len(rows), n))
+    dens = np.array([fp.pedestrians for fp in rows]).reshape(len(rows), len(problem.pedestrians))
+    cands = CandidateSet(np.concatenate(camera), np.concatenate(poses), incidence, sum(len(p) for p in poses))
+    return LevelCandidates(cands, dens)
+
+
+def requirement_greedy(problem: Problem, cands: LevelCandidates, overlap_weight: float) -> tuple[np.ndarray, list, list]:
+    """Lazy greedy on F: one pose per camera, each step the candidate of largest gain.
+
+    Returns the chosen candidate of every camera, the cameras in the order
+    they were placed, and each placement's gain. Ties go to the lower candidate.
+    """
+    n_cam = len(problem.cameras)
+    state = RequirementCounts(problem, [None] * n_cam, overlap_weight)
+    a, camera = cands.set.incidence, cands.set.camera
+    gains = state.row_gains(a, cands.pedestrians)
+    heap = [(-float(g), c, 0) for c, g in enumerate(gains)]
+    heapq.heapify(heap)
+    chosen = np.full(n_cam, -1, dtype=np.int64)
+    order, placed_gains = [], []
+    step = 0
+    while heap and step < n_cam:
+        neg, c, at = heapq.heappop(heap)
+        if chosen[camera[c]] >= 0:
+            continue
+        if at < step:
+            heapq.heappush(heap, (-float(state.row_gains(a[c], cands.pedestrians[c:c + 1])[0]), c, step))
+            continue
+        chosen[camera[c]] = c
+        state.place(int(camera[c]), cands.footprint(c))
+        order.append(int(camera[c]))
+        placed_gains.append(-neg)
+        step += 1
+    return chosen, order, placed_gains
