@@ -65,7 +65,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     method : str or None
         The method that chose them (a result's ``method``); None for the scene file's own.
     versions : dict or None
-        Package versions (``ptz3d.cli.common.versions``).
+        Package versions (``ptz3d.files.results.versions``).
 
     Returns
     -------

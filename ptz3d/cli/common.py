@@ -15,7 +15,6 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-from ptz3d import __version__
 from ptz3d.errors import MeshError, SceneError, UsageError
 
 
@@ -180,33 +179,6 @@ def parse_options(pairs: list[str]) -> dict:
         except tomllib.TOMLDecodeError:
             value = text  # a bare word, such as --set potential=spm
         out[key.strip()] = tuple(value) if isinstance(value, list) else value
-    return out
-
-
-def result_document(run: dict, site, cameras, coverage, scene_file) -> dict:
-    """The ``result.json`` document of ``solve -o`` and the web tool's Save.
-
-    ``run`` is a run's fields (:meth:`Result.to_dict`, or a pointing's metrics
-    with the same keys); then come the cameras' reachable share (a per-site
-    constant, computed here once and not in the controllers' evaluations),
-    the scene file's absolute path (None without one) and the versions.
-    """
-    from ptz3d.reachable import reachable_share
-
-    return run | reachable_share(site, cameras, coverage).to_dict() | {
-        "scene_file": None if scene_file is None else str(Path(scene_file).resolve()), "versions": versions()}
-
-
-def versions() -> dict:
-    """Versions of ptz3d and the libraries a result depends on."""
-    import importlib.metadata as md
-
-    out = {"ptz3d": __version__}
-    for name in ("numpy", "scipy", "open3d-cpu", "open3d", "trimesh", "pymoo"):
-        try:
-            out[name] = md.version(name)
-        except md.PackageNotFoundError:
-            pass
     return out
 
 

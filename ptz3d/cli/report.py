@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, output_folder, positive_float, print_json, result_cameras, versions
+from ptz3d.cli.common import load, load_site, output_folder, positive_float, print_json, result_cameras
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -40,6 +40,8 @@ def cmd_report(args: argparse.Namespace) -> int:
             budget.check_extract([cam.resolution], f"cameras[{i}].resolution", header_pixels(cam.panorama),
                                  source=args.file)
     site = load_site(scene, args.rho_min)
+    from ptz3d.files.results import versions
+
     data = gather_report(site, cams, method=method, versions=versions())
     out = Path(args.output)
     con = Console(stderr=True)  # the spinners; stdout keeps the one summary line (or --json)

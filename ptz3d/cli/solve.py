@@ -8,9 +8,13 @@ import json
 from ptz3d import defaults
 from ptz3d.cli.common import (
     add_boxes_argument, box_source, console, load, load_site, non_negative_int, output_folder, parse_options, positive_float,
-    result_document,
 )
 from ptz3d.errors import UsageError
+
+
+# Sizes and timings of a method's model: in result.json's extra, not printed (a user does not act on them).
+INTERNAL_EXTRA = frozenset({"poses", "candidates", "nonzeros_raw", "nonzeros", "samples_coverable", "sample_classes",
+                            "build_s", "solve_s", "nodes", "variables", "constraints", "bound_source"})
 
 
 def check_method(method: str, options: dict) -> None:
@@ -38,7 +42,7 @@ def _solve(site, method: str, options: dict, status: str | None = None, box_sour
 def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
     from ptz3d.files.output_set import output_set
-    from ptz3d.files.results import to_jsonable, write_result
+    from ptz3d.files.results import result_document, to_jsonable, versions, write_result
     from ptz3d.files.scene_writer import write_scene
 
     scene = load(args.file)
@@ -50,7 +54,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     source = box_source(args.boxes, site)
     problem, result = _solve(site, args.method, options, box_source=source)
-    doc = to_jsonable(result_document(result.to_dict(), problem.site, result.cameras, result.coverage, args.file))
+    scores = problem.site_scores(result.cameras, result.coverage)
+    doc = to_jsonable(result_document(result.to_dict(), scores, args.file, versions()))
     if args.boxes != "analytic":
         from ptz3d.render.sources import source_tally
 
@@ -76,8 +81,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
     con.print(f"[bold]{scene.name}[/bold] solved with {args.method} in {result.time_s:.2f} s ({result.iterations} iterations)")
     con.print(f"  coverage {100 * ev.coverage:6.2f} %   overlap {100 * ev.overlap:6.2f} %   rho {ev.rho:.4f}"
               + (f"   targets {ev.target_successes}/{ev.targets}" if ev.targets else ""))
+    if not result.requirements.implicit:
+        rows = doc["requirements"]
+        con.print(f"  requirement score {doc['requirement_score']:.4f}: "
+                  + ", ".join(f"{r['name']} {100 * r['share']:.1f} %{'' if r['met'] else ' (not met)'}" for r in rows))
     for key, value in result.extra.items():
-        if isinstance(value, (int, float, str, bool)):
+        if isinstance(value, (int, float, str, bool)) and key not in INTERNAL_EXTRA:
             con.print(f"  {key}: {value}")
     if args.output:
         con.print(f"  wrote {args.output}/result.json, scene.toml (with the files it names), map.png")
@@ -102,7 +111,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for m in methods:
         problem, result = _solve(site, m, options, f"solving with {m} (method {len(rows) + 1}/{len(methods)})")
         ev = result.evaluation
-        rows.append({"method": m, "coverage": ev.coverage, "overlap": ev.overlap, "rho": ev.rho,
+        rows.append({"method": m, "requirement_score": result.requirements.score, "coverage": ev.coverage,
+                     "overlap": ev.overlap, "rho": ev.rho,
                      "target_successes": ev.target_successes, "targets": ev.targets, "time_s": result.time_s,
                      "iterations": result.iterations})
         panels.append((m, result.coverage, result.cameras, ev))
@@ -119,11 +129,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def compare_table(rows: list[dict]) -> str:
-    """A Markdown table of methods: coverage, overlap, rho, target successes, time."""
-    lines = ["| method | coverage | overlap | rho | targets | time (s) |", "|---|---|---|---|---|---|"]
+    """A Markdown table of methods: requirement score, coverage, overlap, rho, target successes, time."""
+    lines = ["| method | requirement score | coverage | overlap | rho | targets | time (s) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         targets = f"{r['target_successes']}/{r['targets']}" if r["targets"] else "-"
-        lines.append(f"| {r['method']} | {100 * r['coverage']:.2f} % | {100 * r['overlap']:.2f} % | {r['rho']:.4f} | {targets} | {r['time_s']:.2f} |")
+        lines.append(f"| {r['method']} | {r['requirement_score']:.4f} | {100 * r['coverage']:.2f} % | {100 * r['overlap']:.2f} % "
+                     f"| {r['rho']:.4f} | {targets} | {r['time_s']:.2f} |")
     return "\n".join(lines)
 
 

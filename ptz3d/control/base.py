@@ -32,7 +32,7 @@ from ptz3d.metrics import (
 from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
 from ptz3d.pedestrians import BoxSource, analytic_boxes, camera_pedestrian_quality
 from ptz3d.requirements import (
-    LevelFootprint, RequirementReport, RequirementSet, best_levels, body_centres, level_footprints,
+    LevelFootprint, RequirementReport, RequirementSet, best_levels, body_centres, level_footprints, meets,
     pedestrian_box_densities, pedestrian_reach_density, reachable_shares, requirement_shares,
 )
 from ptz3d.scene import Scene
@@ -354,6 +354,35 @@ class Problem:
         return RequirementReport(reqs.requirements, counts, tuple(float(x) for x in shares), reach,
                                  reqs.score_of(shares), reqs.implicit)
 
+    def site_scores(self, cameras, cov: Coverage | None = None) -> dict[str, Any]:
+        """The shares of a pointing measured against the site's ceilings: what ``evaluate`` and ``result.json`` add.
+
+        ``reachable`` and ``coverage_of_reachable``
+        (:func:`ptz3d.reachable.reachable_share`), and the requirements with
+        their reachable shares (:meth:`requirement_score`, ``reachable=True``).
+        """
+        from ptz3d.reachable import reachable_share
+
+        cameras = tuple(cameras)
+        cov = self.coverage(cameras) if cov is None else cov
+        return reachable_share(self.site, cameras, cov).to_dict() | \
+            self.requirement_score(cameras, cov, reachable=True).to_dict()
+
+    def requirement_met(self, cameras) -> list[np.ndarray]:
+        """Per requirement, (n_r,) bool: which of its samples (``requirements.samples[r]``), or
+        pedestrians (all of them, in scene order), the cameras meet. For figures and the web tool."""
+        reqs = self.requirements
+        best = best_levels(self.level_footprints(tuple(cameras)), self.grid.n_samples)
+        out = []
+        dens = self.pedestrian_densities(tuple(cameras)) if len(reqs.pedestrian_rows) else None
+        for r, req in enumerate(reqs.requirements):
+            if req.pedestrians:
+                ped_best = dens.max(axis=0) if len(dens) else np.zeros(len(self.pedestrians))
+                out.append(meets(ped_best, req.px_per_m))
+            else:
+                out.append(best[reqs.samples[r]] > reqs.level_index[r])
+        return out
+
     def requirement_reachable(self) -> np.ndarray:
         """(R,) each requirement's share that some camera could meet at some pose (the reachable rule at its density)."""
         from ptz3d.reachable import reachable_samples
@@ -443,6 +472,9 @@ class Result:
     following : tuple of Follow
         Who follows each pedestrian, for controllers that follow pedestrians
         (empty otherwise); written to result files as ``extra["pedestrians"]``.
+    requirements : RequirementReport or None
+        How the chosen cameras meet the scene's requirements (the implicit
+        one without ``[[requirements]]``): every method is scored the same way.
     """
 
     method: str
@@ -455,6 +487,7 @@ class Result:
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
     coverage: Coverage | None = dataclasses.field(default=None, repr=False)
     following: tuple[Follow, ...] = ()
+    requirements: RequirementReport | None = dataclasses.field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: the metrics of ``ptz3d evaluate --json`` plus method, iterations, time_s, history."""
@@ -462,7 +495,8 @@ class Result:
         if self.following:
             rows = [{"name": f.pedestrian, "camera": f.camera, "qp": f.qp, "best_qp": f.best_qp} for f in self.following]
             extra = extra | {"pedestrians": rows, "mean_qp": float(np.mean([f.qp for f in self.following]))}
-        return self.evaluation.to_dict() | {
+        scores = {} if self.requirements is None else self.requirements.to_dict()
+        return self.evaluation.to_dict() | scores | {
             "method": self.method,
             "iterations": self.iterations,
             "time_s": self.time_s,
@@ -546,8 +580,10 @@ def finish(name: str, problem: Problem, cameras, history: list[dict], started: f
     """Build a Result: evaluate the final cameras (``cov`` if already known), stamp the time and the options."""
     cameras = tuple(cameras)
     cov = problem.coverage(cameras) if cov is None else cov
-    return Result(
+    result = Result(
         method=name, cameras=cameras, evaluation=problem.evaluate(cameras, cov), history=history,
         time_s=time.perf_counter() - started, iterations=iterations,
         options=dataclasses.asdict(options), extra=extra, coverage=cov,
     )
+    result.requirements = problem.requirement_score(cameras, cov)  # after the time: a score, not the method's work
+    return result

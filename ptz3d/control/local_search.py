@@ -143,8 +143,9 @@ class CoverageCounts:
     def cover_many(self, cams) -> list[np.ndarray]:
         return [self.cover(c) for c in cams]
 
-    def row_gains(self, rows, pedestrians=None) -> np.ndarray:
-        """(m,) the gain of each of ``m`` candidates (rows of the candidates' incidence) at once."""
+    def row_gains(self, cands: LevelCandidates, lo: int, hi: int) -> np.ndarray:
+        """(hi - lo,) the gain of candidates ``lo..hi-1`` (rows of the candidates' incidence) at once."""
+        rows = cands.set.incidence[lo:hi]
         return np.bincount(np.repeat(np.arange(rows.shape[0]), np.diff(rows.indptr)),
                            weights=self.value(rows.indices), minlength=rows.shape[0])
 
@@ -333,7 +334,7 @@ def _improve_camera(state: CoverageCounts | RequirementCounts, cams: list[PTZCam
     # Re-aim: every grid candidate of this camera at once.
     lo, hi = bounds[i], bounds[i + 1]
     if hi > lo:
-        per_row = state.row_gains(cands.set.incidence[lo:hi], cands.pedestrians[lo:hi])
+        per_row = state.row_gains(cands, lo, hi)
         k = int(np.argmax(per_row))
         if per_row[k] > best_gain:
             best_gain, kind = float(per_row[k]), "re-aim"

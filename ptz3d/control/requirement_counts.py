@@ -63,6 +63,12 @@ class RequirementCounts:
     not placed yet (greedy starts with none). ``lift(i)`` takes camera ``i``
     out, ``gain(fp)`` is what ``fp`` would add to F with it out, ``place(i, fp)``
     puts it back.
+
+    Two dense vectors per grid make every gain a gather: ``open[g]``, the
+    weight in ground requirement ``g`` of each sample not met yet at its
+    density, and ``once``, 1 where exactly one camera covers the sample at
+    ``rho_min`` (one more makes it overlapped). They change only where a
+    footprint is counted in or out.
     """
 
     def __init__(self, problem: Problem, footprints: Sequence[Footprint | None], overlap_weight: float):
@@ -76,12 +82,11 @@ class RequirementCounts:
         self.peds = reqs.pedestrian_rows
         self.ped_rho = reqs.pedestrian_densities
         self.n_pedestrians = max(reqs.n_pedestrians, 1)
-        need = len(self.ground) * n * 8 + len(self.levels) * n * 4
+        need = 2 * len(self.ground) * n * 8 + len(self.levels) * n * 4 + n * 8
         if need > memory_budget():
             raise BudgetError(f"requirements: {len(self.ground)} ground requirements over {n:,} samples need "
                               f"{human(need)}, over the {human(memory_budget())} budget; use fewer requirements, "
                               "a coarser interval, or raise --max-memory")
-        # Each ground requirement's sample weights, dense over the grid: a gain is a gather.
         self.weights = np.zeros((len(self.ground), n))
         for g, r in enumerate(self.ground):
             self.weights[g, reqs.samples[r]] = reqs.weights[r]
@@ -91,6 +96,8 @@ class RequirementCounts:
         self.coef = w / w.sum()
         self.min_share = np.array([r.min_share for r in reqs.requirements], dtype=float)
         self.counts = np.zeros((len(self.levels), n), dtype=np.int32)
+        self.open = self.weights.copy()
+        self.once = np.zeros(n)
         self.ped_counts = np.zeros((len(self.peds), len(problem.pedestrians)), dtype=np.int32)
         self.met = np.zeros(reqs.n)
         self.overlapped = 0
@@ -115,12 +122,21 @@ class RequirementCounts:
             dens = np.zeros((len(cams), len(self.problem.pedestrians)))
         return [Footprint(fp.indices, fp.level, d) for fp, d in zip(fps, dens)]
 
+    def candidate_footprint(self, cands: "LevelCandidates", c: int) -> Footprint:
+        return cands.footprint(c)
+
+    def seen_pedestrians(self, i: int) -> bytes | None:
+        """Which pedestrian requirements camera ``i`` meets for which pedestrians (compared before and after a move)."""
+        if not len(self.peds):
+            return None
+        return meets(self.footprints[i].pedestrians[None, :], self.ped_rho[:, None]).tobytes()
+
     # ------------------------------------------------------------------
     # the counts
     # ------------------------------------------------------------------
 
     def _add(self, fp: Footprint, sign: int) -> None:
-        """Count ``fp`` in (+1) or out (-1), updating the shares met and the overlapped samples."""
+        """Count ``fp`` in (+1) or out (-1), updating the shares met, ``open``, ``once`` and the overlapped samples."""
         for k, rows in self.by_level:
             s = fp.indices[fp.level > k]
             if not len(s):
@@ -135,8 +151,11 @@ class RequirementCounts:
                 fresh = s[self.counts[k, s] == 0]
                 if k == self.k_overlap:
                     self.overlapped -= int(np.count_nonzero(self.counts[k, s] == 1))
+            if k == self.k_overlap:
+                self.once[s] = self.counts[k, s] == 1
             for g in rows:
                 self.met[self.ground[g]] += sign * float(self.weights[g, fresh].sum())
+                self.open[g, fresh] = 0.0 if sign > 0 else self.weights[g, fresh]
         for p, r in enumerate(self.peds):
             hit = meets(fp.pedestrians, self.ped_rho[p])
             if sign > 0:
@@ -145,15 +164,6 @@ class RequirementCounts:
             else:
                 self.ped_counts[p, hit] -= 1
                 self.met[r] -= np.count_nonzero(hit & (self.ped_counts[p] == 0)) / self.n_pedestrians
-
-    def candidate_footprint(self, cands: "LevelCandidates", c: int) -> Footprint:
-        return cands.footprint(c)
-
-    def seen_pedestrians(self, i: int) -> bytes | None:
-        """Which pedestrian requirements camera ``i`` meets for which pedestrians (compared before and after a move)."""
-        if not len(self.peds):
-            return None
-        return meets(self.footprints[i].pedestrians[None, :], self.ped_rho[:, None]).tobytes()
 
     def lift(self, i: int) -> None:
         self._add(self.footprints[i], -1)
@@ -175,6 +185,10 @@ class RequirementCounts:
         """The requirement score of shares ``met`` ((..., R) float)."""
         return np.minimum(met / self.min_share, 1.0) @ self.coef
 
+    def _value(self, add: np.ndarray, twice: np.ndarray | float) -> np.ndarray | float:
+        """F's change when the shares grow by ``add`` ((..., R)) and ``twice`` more samples are overlapped."""
+        return self._score(self.met + add) - self._score(self.met) - self.overlap_weight * twice / max(self.n_samples, 1)
+
     def objective(self) -> float:
         """F of the current counts."""
         return float(self._score(self.met)) - self.overlap_weight * self.overlapped / max(self.n_samples, 1)
@@ -182,19 +196,16 @@ class RequirementCounts:
     def gain(self, fp: Footprint) -> float:
         """What ``fp`` would add to F given the counts."""
         add = np.zeros(len(self.met))
+        twice = 0.0
         for k, rows in self.by_level:
             s = fp.indices[fp.level > k]
-            if len(rows) and len(s):
-                fresh = s[self.counts[k, s] == 0]
-                for g in rows:
-                    add[self.ground[g]] = self.weights[g, fresh].sum()
-        k = self.k_overlap
-        s = fp.indices[fp.level > k]
-        twice = int(np.count_nonzero(self.counts[k, s] == 1))
+            for g in rows:
+                add[self.ground[g]] = self.open[g, s].sum()
+            if k == self.k_overlap:
+                twice = float(self.once[s].sum())
         for p, r in enumerate(self.peds):
             add[r] = np.count_nonzero(meets(fp.pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)) / self.n_pedestrians
-        return float(self._score(self.met + add) - self._score(self.met)) \
-            - self.overlap_weight * twice / max(self.n_samples, 1)
+        return float(self._value(add, twice))
 
     def pair_gain(self, first: Footprint, second: Footprint) -> float:
         """What two lifted cameras with footprints ``first`` and ``second`` would add to F together."""
@@ -204,25 +215,18 @@ class RequirementCounts:
         self._add(first, -1)
         return g
 
-    def row_gains(self, rows: sp.csr_matrix, pedestrians: np.ndarray) -> np.ndarray:
-        """(m,) the gain of each of ``m`` candidates at once.
-
-        rows : (m, N) csr, the candidates' samples with their level as the value.
-        pedestrians : (m, n_ped) float, the density each gives each pedestrian.
-        """
-        m = rows.shape[0]
-        owner = np.repeat(np.arange(m), np.diff(rows.indptr))
-        idx, lvl = rows.indices, rows.data
+    def row_gains(self, cands: "LevelCandidates", lo: int, hi: int) -> np.ndarray:
+        """(hi - lo,) the gain of candidates ``lo..hi-1`` at once (their entries split by requirement, :meth:`LevelCandidates.parts`)."""
+        m = hi - lo
+        parts = cands.parts(self)
         add = np.zeros((m, len(self.met)))
-        for k, g_rows in self.by_level:
-            fresh = (lvl > k) & (self.counts[k, idx] == 0)
-            for g in g_rows:
-                add[:, self.ground[g]] = np.bincount(owner, weights=self.weights[g, idx] * fresh, minlength=m)
-        k = self.k_overlap
-        twice = np.bincount(owner, weights=(lvl > k) & (self.counts[k, idx] == 1), minlength=m)
+        for g, r in enumerate(self.ground):
+            add[:, r] = _row_sums(parts[g], lo, hi, self.open[g])
+        twice = _row_sums(parts[-1], lo, hi, self.once)
         for p, r in enumerate(self.peds):
-            add[:, r] = (meets(pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)).sum(axis=1) / self.n_pedestrians
-        return self._score(self.met + add) - self._score(self.met) - self.overlap_weight * twice / max(self.n_samples, 1)
+            hit = meets(cands.pedestrians[lo:hi], self.ped_rho[p]) & (self.ped_counts[p] == 0)
+            add[:, r] = hit.sum(axis=1) / self.n_pedestrians
+        return self._value(add, twice)
 
     def coverage(self) -> Coverage:
         """The coverage model's X_ci at ``rho_min`` (what is reported as coverage and overlap)."""
@@ -231,7 +235,15 @@ class RequirementCounts:
         return Coverage(indices, self.counts[k].astype(np.int64))
 
 
-class LevelCandidates(NamedTuple):
+def _row_sums(part: tuple[np.ndarray, np.ndarray], lo: int, hi: int, values: np.ndarray) -> np.ndarray:
+    """(hi - lo,) per row of a CSR pattern ``(indptr, indices)``, the sum of ``values`` over its columns."""
+    indptr, indices = part
+    a, b = indptr[lo], indptr[hi]
+    owner = np.repeat(np.arange(hi - lo), np.diff(indptr[lo:hi + 1]))
+    return np.bincount(owner, weights=values[indices[a:b]], minlength=hi - lo)
+
+
+class LevelCandidates:
     """The candidate grid with what each pose gives the requirements.
 
     set : CandidateSet
@@ -240,42 +252,107 @@ class LevelCandidates(NamedTuple):
         The density each candidate gives each pedestrian, px/m.
     """
 
-    set: CandidateSet
-    pedestrians: np.ndarray
+    def __init__(self, cands: CandidateSet, pedestrians: np.ndarray):
+        self.set = cands
+        self.pedestrians = pedestrians
+        self._parts: list | None = None
 
     def footprint(self, c: int) -> Footprint:
         a = self.set.incidence
         lo, hi = a.indptr[c], a.indptr[c + 1]
         return Footprint(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c])
 
+    def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The incidence split by what an entry counts for, as CSR patterns ``(indptr, indices)``.
 
-def requirement_zooms(problem: Problem, zooms: Sequence[float]) -> tuple[float, ...]:
-    """The grid's zooms and, for every requirement density ``rho`` above the lowest ``rho_0``, ``zoom * rho / rho_0``.
+        One per ground requirement ``g`` of ``state`` (the entries of its area
+        at its density or more), then one of the entries at ``rho_min`` (overlap).
+        The same for every state of one problem, so made once.
+        """
+        if self._parts is None:
+            a = self.set.incidence
+            owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
+            keeps = [(a.data > state.level_of[g]) & (state.weights[g, a.indices] > 0) for g in range(len(state.ground))]
+            keeps.append(a.data > state.k_overlap)
+            self._parts = []
+            for keep in keeps:
+                indptr = np.concatenate([[0], np.cumsum(np.bincount(owner[keep], minlength=a.shape[0]))])
+                self._parts.append((indptr, a.indices[keep].astype(np.int64)))
+        return self._parts
 
-    A pose at zoom ``L rho / rho_0`` gives ``rho`` out to the distance where
-    zoom ``L`` gives ``rho_0``: the same ground at the higher level, so each
-    level has candidates sized for it (zoom 1 alone leaves an identify zone
-    to pattern steps of x 1.41).
+
+# Aimed candidates: at most about this many aim points per zone, and the density
+# margin of their zoom (the aim point gets ``margin x rho``, so the footprint around it meets rho too).
+AIM_POINTS_PER_ZONE = 9
+AIM_MARGIN = 1.5
+
+
+def aim_points(grid, samples: np.ndarray, per_zone: int = AIM_POINTS_PER_ZONE) -> np.ndarray:
+    """(m, 3) a thinning of a zone's samples: one per cell of a lattice sized for about ``per_zone`` points."""
+    xy = grid.points[samples, :2]
+    h = max(grid.interval, float(np.sqrt(len(samples) * grid.interval ** 2 / per_zone)))
+    _, first = np.unique(np.floor(xy / h).astype(np.int64), axis=0, return_index=True)
+    return grid.points[samples[np.sort(first)]]
+
+
+def aimed_poses(problem: Problem, cam: PTZCamera) -> np.ndarray:
+    """(m, 3) poses ``(pan, tilt, zoom)`` of one camera aimed at what asks more than the lowest density.
+
+    For every zone whose density ``rho`` is above the lowest level, the
+    camera looks at each of the zone's :func:`aim_points` it can see and
+    reach at ``rho``, zoomed so the point gets ``AIM_MARGIN x rho``; for
+    every pedestrian requirement, at each pedestrian it sees, zoomed so
+    its box is ``AIM_MARGIN x rho x height`` tall (about ``f_px height / d``).
+    The candidate grid alone has one zoom: these give each level poses
+    sized for it (zoom steps of x 1.41 seldom climb to an identify zone).
     """
+    from ptz3d.camera import look_at
+
     reqs = problem.requirements
     base = float(reqs.levels[0])
-    ratios = {r.px_per_m / base for r in reqs.requirements if r.px_per_m > base}
-    return tuple(sorted({float(z) for z in zooms} | {float(z) * q for z in zooms for q in ratios}))
+    grid = problem.grid
+    f1 = cam.focal_px / cam.zoom
+    targets, densities = [], []
+    cache = problem.__dict__.setdefault("_aim_points", {})
+    for r, req in enumerate(reqs.requirements):
+        if req.pedestrians:
+            sight = problem.pedestrian_sight([cam])[0]
+            targets.append(problem.pedestrian_centres[sight])
+            densities.append(np.full(int(sight.sum()), req.px_per_m))
+        elif req.px_per_m > base:
+            if r not in cache:
+                cache[r] = aim_points(grid, reqs.samples[r])
+            pts = cache[r]
+            rows, cols = grid.cell_of(pts[:, :2])
+            pts = pts[problem.visibility.visible_cells(cam, rows, cols)]
+            targets.append(pts)
+            densities.append(np.full(len(pts), req.px_per_m))
+    if not targets or not sum(len(t) for t in targets):
+        return np.zeros((0, 3))
+    pts, rho = np.concatenate(targets), np.concatenate(densities)
+    d = np.linalg.norm(pts - cam.center, axis=1)
+    zoom = AIM_MARGIN * rho * d / f1
+    ok = (d > 0) & (zoom <= cam.zoom_range[1] * AIM_MARGIN)
+    out = []
+    for p, z in zip(pts[ok], np.clip(zoom[ok], *cam.zoom_range)):
+        pan, tilt = look_at(cam.center, p)
+        out.append((pan, float(np.clip(tilt, *cam.tilt_range)), float(z)))
+    return np.array(out, dtype=float).reshape(-1, 3)
 
 
 def level_candidates(problem: Problem, state: RequirementCounts, options: CandidateOptions) -> LevelCandidates:
     """Every camera's candidate poses and their footprints at the requirements' levels.
 
-    The poses are the grid of ``greedy`` at the zooms of :func:`requirement_zooms`.
+    The poses are the grid of ``greedy`` and the :func:`aimed_poses`.
     A pose that covers nothing and meets no pedestrian is dropped (a camera
     with nothing left keeps its starting pose as its one candidate).
     """
     n = problem.grid.n_samples
-    zooms = requirement_zooms(problem, options.zooms)
     camera, poses, rows = [], [], []
     nonzeros = 0
     for i, cam in enumerate(problem.cameras):
-        cam_poses = candidate_poses(cam, options.pan_step_deg, options.tilt_values_deg, zooms)
+        cam_poses = np.concatenate([candidate_poses(cam, options.pan_step_deg, options.tilt_values_deg, options.zooms),
+                                    aimed_poses(problem, cam)])
         fps = state.cover_many([cam.with_ptz(*p) for p in cam_poses])
         keep = [k for k, fp in enumerate(fps) if len(fp.indices) or fp.pedestrians.any()]
         if not keep:
@@ -307,7 +384,7 @@ def requirement_greedy(problem: Problem, cands: LevelCandidates, overlap_weight:
     n_cam = len(problem.cameras)
     state = RequirementCounts(problem, [None] * n_cam, overlap_weight)
     a, camera = cands.set.incidence, cands.set.camera
-    gains = state.row_gains(a, cands.pedestrians)
+    gains = state.row_gains(cands, 0, a.shape[0])
     heap = [(-float(g), c, 0) for c, g in enumerate(gains)]
     heapq.heapify(heap)
     chosen = np.full(n_cam, -1, dtype=np.int64)
@@ -318,7 +395,7 @@ def requirement_greedy(problem: Problem, cands: LevelCandidates, overlap_weight:
         if chosen[camera[c]] >= 0:
             continue
         if at < step:
-            heapq.heappush(heap, (-float(state.row_gains(a[c], cands.pedestrians[c:c + 1])[0]), c, step))
+            heapq.heappush(heap, (-state.gain(cands.footprint(c)), c, step))
             continue
         chosen[camera[c]] = c
         state.place(int(camera[c]), cands.footprint(c))

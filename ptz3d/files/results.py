@@ -26,6 +26,35 @@ RESULT_FILE = "result.json"
 _NOT_A_RESULT = "not a ptz3d result.json ({}); give the file `ptz3d solve -o` wrote"
 
 
+def result_document(run: dict[str, Any], scores: dict[str, Any], scene_file: str | Path | None,
+                    versions: dict[str, str]) -> dict[str, Any]:
+    """The ``result.json`` document of ``solve -o`` and the web tool's Save.
+
+    ``run`` is a run's fields (:meth:`Result.to_dict`, or a pointing's metrics
+    with the same keys); ``scores`` the pointing's per-site shares
+    (:meth:`Problem.site_scores`: the reachable share and the requirements
+    with theirs); then the scene file's absolute path (None without one) and
+    the ``versions`` of the libraries.
+    """
+    return run | scores | {"scene_file": None if scene_file is None else str(Path(scene_file).resolve()),
+                           "versions": versions}
+
+
+def versions() -> dict:
+    """Versions of ptz3d and the libraries a result depends on."""
+    import importlib.metadata as md
+
+    from ptz3d import __version__
+
+    out = {"ptz3d": __version__}
+    for name in ("numpy", "scipy", "open3d-cpu", "open3d", "trimesh", "pymoo"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            pass
+    return out
+
+
 def to_jsonable(value: Any) -> Any:
     """numpy scalars and arrays to plain Python, for ``json.dumps``."""
     if isinstance(value, dict):

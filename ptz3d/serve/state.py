@@ -211,12 +211,13 @@ class ServeState:
 
     def result_document(self, method: str = "serve") -> dict[str, Any]:
         """The ``result.json`` document of the current pointing, in ``solve -o``'s format."""
-        from ptz3d.cli.common import result_document
+        from ptz3d.files.results import result_document, versions
 
         with self._lock:
             run = self.evaluation().to_dict() | {
                 "method": method, "iterations": 0, "time_s": 0.0, "options": {}, "extra": {}, "history": []}
-            return result_document(run, self.site, self.cameras, self.coverage(), self.site.scene.source)
+            scores = self._problem.site_scores(self.cameras, self.coverage())
+            return result_document(run, scores, self.site.scene.source, versions())
 
     def save(self, out: str | Path) -> tuple[Path, Path]:
         """Write ``out/scene.toml`` (with the files it names) and ``out/result.json`` together, as ``solve -o`` does."""
