@@ -211,15 +211,6 @@ def level_footprints(cameras: Sequence[PTZCamera], grid: GroundGrid, visibility,
     return out
 
 
-def body_centres(pedestrians: Sequence[Pedestrian], ground_z: np.ndarray) -> np.ndarray:
-    """(n, 3) the middle of each pedestrian's body, world metres: its feet, half its height up."""
-    if not len(pedestrians):
-        return np.zeros((0, 3))
-    xy = np.array([p.position for p in pedestrians], dtype=float)
-    h = np.array([p.height for p in pedestrians], dtype=float)
-    return np.column_stack([xy, np.asarray(ground_z, dtype=float) + 0.5 * h])
-
-
 def pedestrian_box_densities(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian], ground_z: np.ndarray,
                              sight: np.ndarray) -> np.ndarray:
     """(n_cam, n_ped) the density each camera gives each pedestrian: box height over body height, px/m.

@@ -1,4 +1,4 @@
-"""Matplotlib figures: top-down coverage maps, quality layers, a camera's frustum.
+"""Matplotlib figures: top-down coverage maps, DORI and requirement layers, quality layers, a camera's frustum.
 
 Every function draws on axes it is given, or returns a new
 :class:`matplotlib.figure.Figure` made without pyplot, so nothing here picks a
@@ -15,7 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ptz3d import defaults
@@ -26,6 +26,7 @@ from ptz3d.grid import GroundGrid
 from ptz3d.metrics import Evaluation, coverage_rate, overlap_rate
 from ptz3d.files.atomic import atomic_path
 from ptz3d.quality import camera_quality, layout_quality, pq_potential, scene_quality, spm_potential, target_quality
+from ptz3d.requirements import RequirementReport
 from ptz3d.scene import Scene
 from ptz3d.visibility import Visibility
 
@@ -36,6 +37,11 @@ MAX_LABELLED_CAMERAS = 40
 COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
 # DORI layer: not covered, detect, observe, recognise, identify (light to dark), building.
 DORI_COLOURS = ("#e9e9e9", "#fff176", "#81c784", "#26a69a", "#283593", "#37474f")
+# Requirements layer: a zone's samples unmet, met (RGBA, translucent so that overlapping zones read);
+# the ground outside every zone, buildings; and the zones' outlines in turn (none red or green).
+REQUIREMENT_COLOURS = ((0.83, 0.18, 0.18, 0.45), (0.18, 0.56, 0.20, 0.45))
+REQUIREMENT_GROUND = ("#f4f4f4", "#37474f")
+ZONE_COLOURS = ("#1565c0", "#6a1b9a", "#ef6c00", "#00838f", "#ad1457", "#212121", "#5d4037", "#827717")
 
 
 def _extent(grid: GroundGrid) -> tuple[float, float, float, float]:
@@ -158,6 +164,108 @@ def dori_figure(scene: Scene, grid: GroundGrid, levels: np.ndarray, title: str |
     ax = fig.subplots()
     plot_dori(ax, scene, grid, levels)
     ax.set_title(title or f"{scene.name}: DORI levels (EN 62676-4)")
+    return fig
+
+
+def requirement_cells(grid: GroundGrid, samples, met) -> np.ndarray:
+    """(R, ny, nx) int8 per requirement and cell: 1 met, 0 unmet, -1 outside its area or off the ground.
+
+    samples : sequence of (n_r,) int
+        Each requirement's sample numbers (``RequirementSet.samples``; empty for a pedestrian requirement).
+    met : sequence of (n_r,) bool
+        Which of them are met (``Problem.requirement_met``); a pedestrian
+        requirement's, per pedestrian, is not a cell's and is left out.
+    """
+    out = np.full((len(samples), *grid.shape), -1, dtype=np.int8)
+    for r, (s, m) in enumerate(zip(samples, met)):
+        values = np.full(grid.n_samples, -1, dtype=np.int8)
+        values[np.asarray(s, dtype=np.int64)] = np.asarray(m, dtype=bool)[:len(s)]
+        out[r][grid.ground] = values
+    return out
+
+
+def requirement_label(row: dict) -> str:
+    """A requirement's legend entry: name and met mark, level and density, share against min share."""
+    level = f"{row['level']}, " if row["level"] else ""
+    area = f"{row['samples']} pedestrians" if row["area"] == "pedestrians" else f"{row['samples']} samples"
+    return (f"{row['name']} {'✓' if row['met'] else '✗'}\n{level}{row['px_per_m']:g} px/m, weight {row['weight']:g}, "
+            f"{area}\nshare {100 * row['share']:.1f} % (min {100 * row['min_share']:.0f} %)")
+
+
+def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met) -> None:
+    """Top-down requirements map: each zone outlined, its samples met or unmet, its pedestrians marked.
+
+    report : RequirementReport
+        The requirements and their shares (``Problem.requirement_score``); the
+        legend lists each with its level, px/m, share, min share and whether it is met.
+    samples : sequence of (n_r,) int
+        Each requirement's sample numbers (``RequirementSet.samples``).
+    met : sequence of (n_r,) bool
+        Per requirement, which of its samples are met, or for a pedestrian
+        requirement which pedestrians (scene order), as ``Problem.requirement_met``.
+
+    Each zone's met samples are tinted green and the unmet red, translucent, so
+    that where zones overlap both read; a polygon is outlined in its zone's
+    colour, a requirement over the whole ROI by the ROI border. A pedestrian
+    requirement rings each pedestrian in its colour, filled green (met) or red.
+    """
+    base = np.where(grid.ground, 0, 1)
+    ax.imshow(base, origin="lower", extent=_extent(grid), cmap=ListedColormap(REQUIREMENT_GROUND),
+              vmin=-0.5, vmax=1.5, interpolation="nearest")
+    cells = requirement_cells(grid, samples, met)
+    palette = np.array(REQUIREMENT_COLOURS)
+    for layer in cells:
+        if (layer >= 0).any():
+            ax.imshow(np.where((layer >= 0)[..., None], palette[np.maximum(layer, 0)], 0.0), origin="lower",
+                      extent=_extent(grid), interpolation="nearest")
+    draw_scene_outline(ax, scene, names=True)
+    rows = report.rows()
+    handles = [Patch(fc=REQUIREMENT_COLOURS[1], ec="none", label="sample met"),
+               Patch(fc=REQUIREMENT_COLOURS[0], ec="none", label="sample not met"),
+               Patch(fc=REQUIREMENT_GROUND[1], ec="none", label="building")]
+    peds = np.array([p.position for p in scene.pedestrians], dtype=float).reshape(-1, 2)
+    n_ped = 0
+    for r, (req, row) in enumerate(zip(report.requirements, rows)):
+        colour = ZONE_COLOURS[r % len(ZONE_COLOURS)]
+        if req.area == "pedestrians":
+            ok = np.asarray(met[r], dtype=bool)
+            size = max(13.0 - 3.0 * n_ped, 6.0)  # several pedestrian requirements: rings inside rings
+            n_ped += 1
+            for mask, face in ((ok, REQUIREMENT_COLOURS[1]), (~ok, REQUIREMENT_COLOURS[0])):
+                ax.plot(peds[mask, 0], peds[mask, 1], "o", ms=size, mfc=face[:3], mec=colour, mew=1.8, ls="none")
+            handles.append(Line2D([], [], marker="o", ms=8, ls="none", mfc="none", mec=colour, mew=1.8,
+                                  label=requirement_label(row)))
+            continue
+        if req.area == "polygon":
+            xy = np.asarray(req.polygon, dtype=float)
+            ax.add_patch(Polygon(xy, closed=True, fill=False, lw=1.8, ec=colour))
+        else:
+            xy = np.array([[0.0, 0.0], [scene.size[0], scene.size[1]]])
+            ax.add_patch(Rectangle((0, 0), scene.size[0], scene.size[1], fill=False, lw=2.4, ec=colour))
+        ax.annotate(req.name, (xy[:, 0].min(), xy[:, 1].max()), xytext=(3, -3), textcoords="offset points",
+                    ha="left", va="top", fontsize=7, color=colour,
+                    bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.75))
+        handles.append(Line2D([], [], color=colour, lw=1.8, label=requirement_label(row)))
+    if n_ped:
+        handles += [Line2D([], [], marker="o", ls="none", mfc=REQUIREMENT_COLOURS[1][:3], mec="#444444",
+                           label="pedestrian met"),
+                    Line2D([], [], marker="o", ls="none", mfc=REQUIREMENT_COLOURS[0][:3], mec="#444444",
+                           label="pedestrian not met")]
+    handles.append(Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
+    what = ("implicit: detect over the ROI,\nweighted as rho" if report.implicit
+            else f"{sum(report.met)} of {len(rows)} met")
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False,
+              title=f"requirement score {report.score:.4f}\n{what}", title_fontsize=8.5, alignment="left",
+              labelspacing=0.9)
+
+
+def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met,
+                        title: str | None = None) -> Figure:
+    """One requirements map (``ptz3d plot --layer requirements``): :func:`plot_requirements` on a figure of its own."""
+    fig = Figure(figsize=(9.6, 6.6), layout="constrained")
+    ax = fig.subplots()
+    plot_requirements(ax, scene, grid, report, samples, met)
+    ax.set_title(title or f"{scene.name}: operational requirements (EN 62676-4)")
     return fig
 
 

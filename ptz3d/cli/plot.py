@@ -1,4 +1,4 @@
-"""``ptz3d plot``: a top-down figure of a scene and its coverage, quality, potential or rendered overview."""
+"""``ptz3d plot``: a top-down figure of a scene and its coverage, DORI levels, requirements, quality, potential or rendered overview."""
 
 from __future__ import annotations
 
@@ -23,7 +23,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     from ptz3d.control import Problem
 
-    grid, vis = site.grid, Problem(site).visibility  # the pedestrians' shadows too, where the scene says so
+    problem = Problem(site)
+    grid, vis = site.grid, problem.visibility  # the pedestrians' shadows too, where the scene says so
     cov = covered_samples(scene.cameras, grid, vis)
     if args.layer == "coverage":
         fig = viz.coverage_figure(scene, grid, cov)
@@ -33,6 +34,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
         dori_site = detection_site(site)  # levels at 25 px/m and up, whatever --rho-min is
         dori_vis = vis if dori_site is site else Problem(dori_site).visibility
         fig = viz.dori_figure(scene, grid, dori_levels(scene.cameras, grid, dori_vis))
+    elif args.layer == "requirements":
+        # The scene's [[requirements]] (or the implicit one): which samples, and pedestrians, each meets.
+        report = problem.requirement_score(scene.cameras, cov)
+        fig = viz.requirements_figure(scene, grid, report, problem.requirements.samples,
+                                      problem.requirement_met(scene.cameras))
     elif args.layer == "quality":
         fig = viz.quality_figure(scene, grid, cov)
     elif args.layer == "overview":
@@ -53,7 +59,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 # The figures of ptz3d.viz that --layer picks; named here so that building the
 # parser does not import matplotlib for every command.
-LAYERS = ("coverage", "quality", "potential", "overview", "dori")
+LAYERS = ("coverage", "quality", "potential", "overview", "dori", "requirements")
 
 
 def add_parser(sub) -> None:
@@ -63,7 +69,8 @@ def add_parser(sub) -> None:
     pl.add_argument("-o", "--output", required=True, type=output_file(FIGURE_SUFFIXES),
                     help=f"figure to write, its format from the suffix: {', '.join(FIGURE_SUFFIXES)}")
     pl.add_argument("--layer", choices=LAYERS, default="coverage",
-                    help="coverage (default), quality, potential, overview, or dori: each cell's best EN 62676-4 level")
+                    help="coverage (default), quality, potential, overview, dori: each cell's best EN 62676-4 level, "
+                    "or requirements: each [[requirements]] zone's samples met or not (the implicit one without)")
     pl.add_argument("--camera", help="camera whose potential map to show (potential layer; default the first)")
     pl.add_argument("--backend", choices=["egl", "osmesa"], default="egl", help="OpenGL platform of the overview layer's top-down render (default egl, osmesa the fallback)")
     pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")

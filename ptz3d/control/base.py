@@ -30,9 +30,9 @@ from ptz3d.metrics import (
     target_coverage, target_sets,
 )
 from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
-from ptz3d.pedestrians import BoxSource, analytic_boxes, camera_pedestrian_quality
+from ptz3d.pedestrians import BoxSource, analytic_boxes, body_centres, camera_pedestrian_quality
 from ptz3d.requirements import (
-    LevelFootprint, RequirementReport, RequirementSet, best_levels, body_centres, level_footprints, meets,
+    LevelFootprint, RequirementReport, RequirementSet, best_levels, level_footprints, meets,
     pedestrian_box_densities, pedestrian_reach_density, reachable_shares, requirement_shares,
 )
 from ptz3d.scene import Scene
