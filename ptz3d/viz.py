@@ -39,7 +39,7 @@ COVERAGE_COLOURS = ("#e9e9e9", "#4caf50", "#ff8f00", "#37474f")
 DORI_COLOURS = ("#e9e9e9", "#fff176", "#81c784", "#26a69a", "#283593", "#37474f")
 # Requirements layer: a zone's samples unmet, met (RGBA, translucent so that overlapping zones read);
 # the ground outside every zone, buildings; and the zones' outlines in turn (none red or green).
-REQUIREMENT_COLOURS = ((0.83, 0.18, 0.18, 0.45), (0.18, 0.56, 0.20, 0.45))
+REQUIREMENT_COLOURS = ((0.83, 0.18, 0.18, 0.5), (0.18, 0.56, 0.20, 0.5))
 REQUIREMENT_GROUND = ("#f4f4f4", "#37474f")
 ZONE_COLOURS = ("#1565c0", "#6a1b9a", "#ef6c00", "#00838f", "#ad1457", "#212121", "#5d4037", "#827717")
 
@@ -185,11 +185,11 @@ def requirement_cells(grid: GroundGrid, samples, met) -> np.ndarray:
 
 
 def requirement_label(row: dict) -> str:
-    """A requirement's legend entry: name and met mark, level and density, share against min share."""
-    level = f"{row['level']}, " if row["level"] else ""
-    area = f"{row['samples']} pedestrians" if row["area"] == "pedestrians" else f"{row['samples']} samples"
-    return (f"{row['name']} {'✓' if row['met'] else '✗'}\n{level}{row['px_per_m']:g} px/m, weight {row['weight']:g}, "
-            f"{area}\nshare {100 * row['share']:.1f} % (min {100 * row['min_share']:.0f} %)")
+    """A requirement's legend entry (a row of ``RequirementReport.rows``): name, met mark, level, share, min share."""
+    level = f"{row['level']} " if row["level"] else ""
+    area = "pedestrians" if row["area"] == "pedestrians" else "samples"
+    return (f"{row['name']} {'✓' if row['met'] else '✗'}  {level}{row['px_per_m']:g} px/m, weight {row['weight']:g}\n"
+            f"share {100 * row['share']:.1f} % of {row['samples']} {area} (min {100 * row['min_share']:.0f} %)")
 
 
 def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met) -> None:
@@ -218,6 +218,10 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
         if (layer >= 0).any():
             ax.imshow(np.where((layer >= 0)[..., None], palette[np.maximum(layer, 0)], 0.0), origin="lower",
                       extent=_extent(grid), interpolation="nearest")
+    for cam in scene.cameras:  # where each points (footprints, at one density of several, would hide the zones)
+        aim = cam.aim_point()
+        if aim is not None:
+            ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], lw=0.8, color="#6a1b9a", alpha=0.8)
     draw_scene_outline(ax, scene, names=True)
     rows = report.rows()
     handles = [Patch(fc=REQUIREMENT_COLOURS[1], ec="none", label="sample met"),
@@ -233,25 +237,34 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
             n_ped += 1
             for mask, face in ((ok, REQUIREMENT_COLOURS[1]), (~ok, REQUIREMENT_COLOURS[0])):
                 ax.plot(peds[mask, 0], peds[mask, 1], "o", ms=size, mfc=face[:3], mec=colour, mew=1.8, ls="none")
+            if n_ped == 1 and len(peds) <= MAX_LABELLED_CAMERAS:  # names once, beside the outer ring
+                for p in scene.pedestrians:
+                    ax.annotate(p.name, p.position, xytext=(7, -9), textcoords="offset points", fontsize=7,
+                                color="#0d47a1", bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.7))
             handles.append(Line2D([], [], marker="o", ms=8, ls="none", mfc="none", mec=colour, mew=1.8,
                                   label=requirement_label(row)))
             continue
-        if req.area == "polygon":
+        if req.area == "polygon":  # named just above its top-left corner, so that a small zone stays in sight
             xy = np.asarray(req.polygon, dtype=float)
             ax.add_patch(Polygon(xy, closed=True, fill=False, lw=1.8, ec=colour))
-        else:
-            xy = np.array([[0.0, 0.0], [scene.size[0], scene.size[1]]])
+            corner, offset, va = (xy[:, 0].min(), xy[:, 1].max()), (1, 2), "bottom"
+        else:  # the whole ROI: its border, named inside it
             ax.add_patch(Rectangle((0, 0), scene.size[0], scene.size[1], fill=False, lw=2.4, ec=colour))
-        ax.annotate(req.name, (xy[:, 0].min(), xy[:, 1].max()), xytext=(3, -3), textcoords="offset points",
-                    ha="left", va="top", fontsize=7, color=colour,
-                    bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.75))
+            corner, offset, va = (0.0, scene.size[1]), (3, -3), "top"
+        ax.annotate(req.name, corner, xytext=offset, textcoords="offset points", ha="left", va=va, fontsize=7,
+                    color=colour, bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.8))
         handles.append(Line2D([], [], color=colour, lw=1.8, label=requirement_label(row)))
     if n_ped:
         handles += [Line2D([], [], marker="o", ls="none", mfc=REQUIREMENT_COLOURS[1][:3], mec="#444444",
                            label="pedestrian met"),
                     Line2D([], [], marker="o", ls="none", mfc=REQUIREMENT_COLOURS[0][:3], mec="#444444",
                            label="pedestrian not met")]
-    handles.append(Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"))
+    elif scene.pedestrians:  # no requirement for them: the plain marks of draw_scene_outline
+        handles.append(Line2D([], [], marker="o", ls="none", mfc="#1565c0", mec="white", label="pedestrian"))
+    if scene.targets:
+        handles.append(Patch(fc="none", ec="#d32f2f", ls="--", label="target"))
+    handles += [Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"),
+                Line2D([], [], color="#6a1b9a", lw=0.8, label="to its aim point")]
     what = ("implicit: detect over the ROI,\nweighted as rho" if report.implicit
             else f"{sum(report.met)} of {len(rows)} met")
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False,
@@ -262,7 +275,7 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
 def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met,
                         title: str | None = None) -> Figure:
     """One requirements map (``ptz3d plot --layer requirements``): :func:`plot_requirements` on a figure of its own."""
-    fig = Figure(figsize=(9.6, 6.6), layout="constrained")
+    fig = Figure(figsize=(10.4, 6.6), layout="constrained")
     ax = fig.subplots()
     plot_requirements(ax, scene, grid, report, samples, met)
     ax.set_title(title or f"{scene.name}: operational requirements (EN 62676-4)")

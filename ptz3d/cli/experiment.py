@@ -1,4 +1,4 @@
-"""``ptz3d experiment scene-coverage|pedestrians|acquisition``: the papers' experiments, from the command line.
+"""``ptz3d experiment scene-coverage|pedestrians|acquisition|requirements``: the papers' experiments, from the command line.
 
 Each command checks its values (a bad one is a one-line
 :class:`~ptz3d.errors.UsageError`), then calls the experiment's plain runner
@@ -22,7 +22,7 @@ from ptz3d.experiments.scene_coverage import (DEFAULT_METHODS, check_kinds, chec
 
 
 def add_parser(sub) -> None:
-    """Add ``experiment`` (scene-coverage, pedestrians, acquisition) to the ``ptz3d`` subcommands."""
+    """Add ``experiment`` (scene-coverage, pedestrians, acquisition, requirements) to the ``ptz3d`` subcommands."""
     exp = sub.add_parser("experiment", help="reproduce the papers' experiments: runs, tables and figures")
     esub = exp.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
     sc = esub.add_parser(
@@ -47,6 +47,7 @@ def add_parser(sub) -> None:
     sc.set_defaults(func=cmd_experiment_scene_coverage)
     _add_pedestrians(esub)
     _add_acquisition(esub)
+    _add_requirements(esub)
 
 
 def _add_pedestrians(esub) -> None:
@@ -59,6 +60,44 @@ def _add_pedestrians(esub) -> None:
                     help=f"comma-separated box sources of the static and tracking parts (default {','.join(pedestrians.BOX_KINDS)})")
     pe.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for static/, crowds/ and tracking/")
     pe.set_defaults(func=cmd_experiment_pedestrians)
+
+
+def _add_requirements(esub) -> None:
+    """Add ``requirements`` to the ``experiment`` command's sub-parsers."""
+    rq = esub.add_parser("requirements", help="operational requirements as the objective: local-search against today's "
+                         "pointing, greedy and pq-vpf on the intersection and the protocol scenes with zones")
+    rq.add_argument("--kinds", default=",".join(KINDS), help=f"comma-separated protocol scene kinds (default {','.join(KINDS)})")
+    rq.add_argument("--seeds", type=non_negative_int, default=5, help="protocol scenes per kind: seeds 0..N-1 (default 5)")
+    rq.add_argument("--no-intersection", action="store_true", help="leave out the bundled intersection")
+    rq.add_argument("--iterations", type=int, default=50, help="iterations of every method (default 50)")
+    rq.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for runs.csv, tables.md and scores.png")
+    rq.set_defaults(func=cmd_experiment_requirements)
+
+
+def cmd_experiment_requirements(args: argparse.Namespace) -> int:
+    """``ptz3d experiment requirements``: every method scored under the scenes' requirements."""
+    from rich.progress import Progress
+
+    from ptz3d.experiments import requirements
+    from ptz3d.files.output_set import output_set
+
+    try:
+        kinds = check_kinds(_names(args.kinds))
+    except ValueError as err:
+        raise UsageError(f"--kinds: {err} (comma-separated)") from None
+    if args.iterations < 1:
+        raise UsageError(f"--iterations: {args.iterations} is below 1; give at least 1")
+    scenes = requirements.requirement_scenes(kinds, args.seeds, intersection=not args.no_intersection)
+    if not scenes:
+        raise UsageError("--seeds 0 with --no-intersection leaves no scene; give --seeds 1 or more")
+    out = Path(args.output)
+    with Progress(transient=True) as bar, output_set(out, "experiment-requirements") as stage:
+        task = bar.add_task(f"{len(scenes)} scenes", total=len(scenes))
+        rows = requirements.run_requirements(stage, scenes, iterations=args.iterations,
+                                             progress=lambda k, n: bar.update(task, completed=k))
+    print(requirements.goal_table(rows))
+    print(f"wrote {out}/runs.csv, tables.md, scores.png")
+    return 0
 
 
 def _add_acquisition(esub) -> None:

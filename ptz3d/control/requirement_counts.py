@@ -138,7 +138,7 @@ class RequirementCounts:
     def _add(self, fp: Footprint, sign: int) -> None:
         """Count ``fp`` in (+1) or out (-1), updating the shares met, ``open``, ``once`` and the overlapped samples."""
         for k, rows in self.by_level:
-            s = fp.indices[fp.level > k]
+            s = fp.indices if k == 0 else fp.indices[fp.level > k]
             if not len(s):
                 continue
             if sign > 0:
@@ -198,7 +198,9 @@ class RequirementCounts:
         add = np.zeros(len(self.met))
         twice = 0.0
         for k, rows in self.by_level:
-            s = fp.indices[fp.level > k]
+            if not len(rows) and k != self.k_overlap:
+                continue
+            s = fp.indices if k == 0 else fp.indices[fp.level > k]    # every sample reaches level 1
             for g in rows:
                 add[self.ground[g]] = self.open[g, s].sum()
             if k == self.k_overlap:
@@ -220,9 +222,17 @@ class RequirementCounts:
         m = hi - lo
         parts = cands.parts(self)
         add = np.zeros((m, len(self.met)))
-        for g, r in enumerate(self.ground):
-            add[:, r] = _row_sums(parts[g], lo, hi, self.open[g])
-        twice = _row_sums(parts[-1], lo, hi, self.once)
+        twice = np.zeros(m)
+        for indptr, indices, members in parts:
+            # One gather per value vector; requirements with the same entries (an ROI-wide one at
+            # rho_min and the overlap) share the pattern.
+            values = np.stack([self.once if g < 0 else self.open[g] for g in members])
+            sums = _row_sums(indptr, indices, lo, hi, values)
+            for g, row in zip(members, sums):
+                if g < 0:
+                    twice = row
+                else:
+                    add[:, self.ground[g]] = row
         for p, r in enumerate(self.peds):
             hit = meets(cands.pedestrians[lo:hi], self.ped_rho[p]) & (self.ped_counts[p] == 0)
             add[:, r] = hit.sum(axis=1) / self.n_pedestrians
@@ -235,12 +245,13 @@ class RequirementCounts:
         return Coverage(indices, self.counts[k].astype(np.int64))
 
 
-def _row_sums(part: tuple[np.ndarray, np.ndarray], lo: int, hi: int, values: np.ndarray) -> np.ndarray:
-    """(hi - lo,) per row of a CSR pattern ``(indptr, indices)``, the sum of ``values`` over its columns."""
-    indptr, indices = part
+def _row_sums(indptr: np.ndarray, indices: np.ndarray, lo: int, hi: int, values: np.ndarray) -> np.ndarray:
+    """(j, hi - lo) per row ``lo..hi-1`` of a CSR pattern, the sums of each of ``values`` ((j, N)) over its columns."""
     a, b = indptr[lo], indptr[hi]
-    owner = np.repeat(np.arange(hi - lo), np.diff(indptr[lo:hi + 1]))
-    return np.bincount(owner, weights=values[indices[a:b]], minlength=hi - lo)
+    cum = np.zeros((len(values), b - a + 1))
+    np.cumsum(values[:, indices[a:b]], axis=1, out=cum[:, 1:])
+    ends = indptr[lo:hi + 1] - a
+    return cum[:, ends[1:]] - cum[:, ends[:-1]]
 
 
 class LevelCandidates:
@@ -262,22 +273,30 @@ class LevelCandidates:
         lo, hi = a.indptr[c], a.indptr[c + 1]
         return Footprint(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c])
 
-    def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The incidence split by what an entry counts for, as CSR patterns ``(indptr, indices)``.
+    def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray, list[int]]]:
+        """The incidence split by what an entry counts for: CSR patterns ``(indptr, indices, members)``.
 
-        One per ground requirement ``g`` of ``state`` (the entries of its area
-        at its density or more), then one of the entries at ``rho_min`` (overlap).
-        The same for every state of one problem, so made once.
+        An entry counts for ground requirement ``g`` of ``state`` when it lies
+        in its area at its density or more, and for the overlap (member -1)
+        when it is at ``rho_min`` or more; requirements whose entries are the
+        same share one pattern. The same for every state of one problem, so made once.
         """
         if self._parts is None:
             a = self.set.incidence
             owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
-            keeps = [(a.data > state.level_of[g]) & (state.weights[g, a.indices] > 0) for g in range(len(state.ground))]
-            keeps.append(a.data > state.k_overlap)
+            keeps = [(a.data > state.k_overlap, -1)]
+            keeps += [((a.data > state.level_of[g]) & (state.weights[g, a.indices] > 0), g) for g in range(len(state.ground))]
+            groups: list[tuple[np.ndarray, list[int]]] = []
+            for keep, member in keeps:
+                same = next((grp for grp in groups if np.array_equal(grp[0], keep)), None)
+                if same is None:
+                    groups.append((keep, [member]))
+                else:
+                    same[1].append(member)
             self._parts = []
-            for keep in keeps:
+            for keep, members in groups:
                 indptr = np.concatenate([[0], np.cumsum(np.bincount(owner[keep], minlength=a.shape[0]))])
-                self._parts.append((indptr, a.indices[keep].astype(np.int64)))
+                self._parts.append((indptr, a.indices[keep].astype(np.int64), members))
         return self._parts
 
 

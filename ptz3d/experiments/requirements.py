@@ -11,7 +11,13 @@ scored under the scene's requirements (:meth:`Problem.requirement_score`):
 * ``local-search``, ``greedy``: on the requirement objective;
 * ``pq-vpf``: the paper's objective, scored the same way.
 
-The runner is plain (no argparse); ``ptz3d experiment requirements`` calls it.
+:func:`run_requirements` writes ``runs.csv`` (one row per scene x method:
+time, score, coverage, overlap, then each requirement's ``share:`` and
+``reachable:``), ``tables.md`` (the issue's goals, measured: the score
+against today's pointing and against greedy and pq-vpf, the time against
+today's, and each requirement against its reachable share) and
+``scores.png``. The runner is plain (no argparse); ``ptz3d experiment
+requirements`` calls it.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 
 from ptz3d.control import Problem, solve
 from ptz3d.experiments.protocol import KINDS, protocol_scene
+from ptz3d.experiments.scene_coverage import write_rows_csv
 from ptz3d.scene import Building, Requirement, Scene
 from ptz3d.site import Site
 
@@ -102,3 +109,109 @@ def run_requirement_scene(scene: Scene, methods: Sequence[str] = METHODS, iterat
             row[f"reachable:{r.name}"] = float(reach)
         rows.append(row)
     return rows
+
+
+# --------------------------------------------------------------------------
+# the whole experiment: runs, tables, figure
+# --------------------------------------------------------------------------
+
+def run_requirements(out: str | Path, scenes: Sequence[Scene], methods: Sequence[str] = METHODS, iterations: int = 50,
+                     progress=None) -> list[dict[str, Any]]:
+    """Run every method on every scene; write ``runs.csv``, ``tables.md`` and ``scores.png`` into ``out``."""
+    from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.viz import save_figure
+
+    out = Path(out)
+    rows: list[dict[str, Any]] = []
+    for k, scene in enumerate(scenes):
+        rows += run_requirement_scene(scene, methods, iterations)
+        if progress is not None:
+            progress(k + 1, len(scenes))
+    write_rows_csv(out / "runs.csv", rows, ["scene", "method", "score", "coverage", "overlap", "time_s"])
+    atomic_write_text(out / "tables.md", tables(rows, scenes))
+    save_figure(scores_figure(rows, methods), out / "scores.png")
+    return rows
+
+
+def _by_scene(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        out.setdefault(r["scene"], {})[r["method"]] = r
+    return out
+
+
+def goal_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Per scene: every method's score, local-search over today's and over the best of greedy and pq-vpf, the time ratio."""
+    lines = ["| scene | today | local-search | greedy | pq-vpf | local-search / today | local-search >= greedy, pq-vpf "
+             "| time local-search / today |", "|---|---|---|---|---|---|---|---|"]
+    for scene, by in _by_scene(rows).items():
+        ls, today = by["local-search"], by["today"]
+        others = max(by[m]["score"] for m in ("greedy", "pq-vpf") if m in by)
+        lines.append(f"| {scene} | {today['score']:.3f} | {ls['score']:.3f} | {by.get('greedy', {}).get('score', float('nan')):.3f} "
+                     f"| {by.get('pq-vpf', {}).get('score', float('nan')):.3f} | {ls['score'] / max(today['score'], 1e-12):.2f}x "
+                     f"| {'yes' if ls['score'] >= others - 1e-12 else 'no'} | {ls['time_s'] / today['time_s']:.2f}x |")
+    return "\n".join(lines)
+
+
+def ceiling_table(rows: Sequence[dict[str, Any]], scenes: Sequence[Scene]) -> str:
+    """Per scene and requirement: level, weight, min share, local-search's share, the reachable share, and the goal.
+
+    The goal: a requirement whose reachable share is at least 0.5 reaches at
+    least half of it (``share >= reachable / 2``); below 0.5 reachable it does not apply.
+    """
+    weights = {s.name: {r.name: r for r in s.requirements} for s in scenes}
+    lines = ["| scene | requirement | level | weight | min share | share | reachable | share >= reachable / 2 |",
+             "|---|---|---|---|---|---|---|---|"]
+    for scene, by in _by_scene(rows).items():
+        ls = by["local-search"]
+        for key in ls:
+            if not key.startswith("share:"):
+                continue
+            name = key[len("share:"):]
+            req, share, reach = weights[scene][name], ls[key], ls[f"reachable:{name}"]
+            goal = "n/a" if reach < 0.5 else ("yes" if share >= reach / 2 - 1e-12 else "**no**")
+            lines.append(f"| {scene} | {name} | {req.level or f'{req.px_per_m:g} px/m'} | {req.weight:g} | {req.min_share:g} "
+                         f"| {share:.3f} | {reach:.3f} | {goal} |")
+    return "\n".join(lines)
+
+
+def tables(rows: Sequence[dict[str, Any]], scenes: Sequence[Scene]) -> str:
+    """``tables.md``: the goal table, the means, the ceiling table."""
+    by = _by_scene(rows)
+    ratios = [b["local-search"]["score"] / max(b["today"]["score"], 1e-12) for b in by.values()]
+    protocol = [b for name, b in by.items() if name.startswith("protocol-")]
+    times = [b["local-search"]["time_s"] / b["today"]["time_s"] for b in protocol]
+    head = ["# Operational requirements as the objective", "",
+            "Each method's pointing scored under the scene's requirements (the requirement score, "
+            "sum w_r min(share_r / m_r, 1) / sum w_r). `today`: local-search on the scene without its requirements "
+            "(detect over the ROI), scored under them. Times are whole `solve` runs, each on a site of its own, "
+            "measured in one run.", "",
+            f"- local-search / today: min {min(ratios):.2f}x, mean {np.mean(ratios):.2f}x over {len(ratios)} scenes",
+            ]
+    if times:
+        head.append(f"- time of local-search with requirements / without, protocol scenes: max {max(times):.2f}x, "
+                    f"mean {np.mean(times):.2f}x over {len(times)} scenes")
+    return "\n".join(head + ["", "## Scores and times", "", goal_table(rows), "",
+                              "## Each requirement against its ceiling (local-search)", "", ceiling_table(rows, scenes)]) + "\n"
+
+
+def scores_figure(rows: Sequence[dict[str, Any]], methods: Sequence[str] = METHODS):
+    """Bars: each method's requirement score per scene."""
+    from matplotlib.figure import Figure
+
+    by = _by_scene(rows)
+    scenes = list(by)
+    fig = Figure(figsize=(max(6.0, 0.9 * len(scenes) + 2.0), 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    width = 0.8 / len(methods)
+    x = np.arange(len(scenes))
+    for k, m in enumerate(methods):
+        ax.bar(x + (k - (len(methods) - 1) / 2) * width, [by[s][m]["score"] if m in by[s] else np.nan for s in scenes],
+               width, label=m)
+    ax.set_xticks(x, [s.replace("sample-intersection-requirements", "intersection").replace("protocol-", "") for s in scenes],
+                  rotation=45, ha="right")
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("requirement score")
+    ax.set_title("Requirement score of each method's pointing")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=len(methods), fontsize="small", frameon=False)
+    return fig

@@ -8,6 +8,17 @@ counts change by its old and new samples alone. The metrics are then those
 of ``ptz3d evaluate`` on the same pointing
 (:func:`~ptz3d.metrics.evaluate_coverage` on the same :class:`Coverage`).
 
+The operational requirements (:mod:`ptz3d.requirements`) are kept the same
+way: each camera's footprint at the requirements' densities, and the per
+level counts and shares of
+:class:`~ptz3d.control.requirement_counts.RequirementCounts`, which a moved
+camera leaves and rejoins alone. When the lowest requirement density is the
+coverage model's ``rho_min`` (always, unless a requirement asks for less)
+that footprint's samples are the camera's X_ci, so one pass gives both.
+:meth:`ServeState.requirement_report` is then
+:meth:`Problem.requirement_score <ptz3d.control.base.Problem.requirement_score>`
+of the current pointing.
+
 Angles here are degrees, as the page and the files show them; the cameras
 hold radians. All methods are thread-safe (one lock): the page's handlers
 run in the web server's threads, a solve in a worker.
@@ -24,9 +35,11 @@ import numpy as np
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem
-from ptz3d.coverage import Coverage, covered_in_frame, covered_in_frames
+from ptz3d.control.requirement_counts import Footprint, RequirementCounts
+from ptz3d.coverage import Coverage, covered_in_frames
 from ptz3d.errors import UsageError
 from ptz3d.metrics import Evaluation
+from ptz3d.requirements import RequirementReport
 from ptz3d.site import Site
 
 # Most steps ``undo`` can take back.
@@ -54,6 +67,9 @@ class ServeState:
         self.time = 0.0  # seconds: where the walking pedestrians are (set_time)
         self.cameras: tuple[PTZCamera, ...] = ()
         self._indices: list[np.ndarray] = []
+        n_cameras = len(self.installed if cameras is None else cameras)
+        # Per-level counts and shares of the requirements; the overlap term of the search objective is not used here.
+        self._requirements = RequirementCounts(self._problem, [None] * n_cameras, overlap_weight=0.0)
         self._set_all(tuple(self.installed if cameras is None else cameras))
         self.selected = self.cameras[0].name if self.cameras else None
 
@@ -82,6 +98,25 @@ class ServeState:
         """Every metric of the current pointing, as ``ptz3d evaluate`` reports it."""
         with self._lock:
             return self._problem.evaluate(self.cameras, Coverage(tuple(self._indices), self._counts))
+
+    def requirement_report(self) -> RequirementReport:
+        """How the current pointing meets every requirement: its shares and the requirement score.
+
+        :meth:`Problem.requirement_score <ptz3d.control.base.Problem.requirement_score>`
+        of the cameras (without the reachable shares), from the counts kept
+        move by move. An explicit requirement's share is a count over its
+        samples (or pedestrians), so it is rounded to that count: the sums of
+        ``1 / n`` a move adds and takes away leave no drift.
+        """
+        with self._lock:
+            reqs = self._problem.requirements
+            shares = self._requirements.met.copy()
+        sizes = np.array([reqs.n_pedestrians if r.pedestrians else len(s) for r, s in zip(reqs.requirements, reqs.samples)])
+        if not reqs.implicit:
+            shares = np.round(shares * sizes) / np.maximum(sizes, 1)
+        shares = np.clip(shares, 0.0, 1.0)
+        return RequirementReport(reqs.requirements, tuple(int(n) for n in sizes), tuple(float(x) for x in shares), None,
+                                 reqs.score_of(shares), reqs.implicit)
 
     def pedestrian_details(self) -> list[dict]:
         """Each pedestrian's best camera, box and Q_pr, Q_pv, Q_p now: ``evaluate --json``'s ``pedestrian_details``
@@ -188,22 +223,39 @@ class ServeState:
         old = dict(zip(self.names, self._indices))
         old_cams = dict(zip(self.names, self.cameras))
         changed = [i for i, c in enumerate(cameras) if old_cams.get(c.name) != c]
-        fresh = covered_in_frames([cameras[i] for i in changed], self.site.grid, self._problem.visibility, self.site.rho_min)
+        footprints, fresh = self._footprints([cameras[i] for i in changed])
         self.recomputed += len(changed)
-        by_index = dict(zip(changed, (f.indices for f in fresh)))
+        for i, fp in zip(changed, footprints):
+            if self._requirements.footprints[i] is not None:
+                self._requirements.lift(i)
+            self._requirements.place(i, fp)
+        by_index = dict(zip(changed, fresh))
         self._indices = [by_index[i] if i in by_index else old[c.name] for i, c in enumerate(cameras)]
         self.cameras = cameras
         self._counts = Coverage.from_indices(self._indices, self.site.grid.n_samples).counts
 
     def _replace(self, i: int, cam: PTZCamera) -> None:
         """Camera ``i`` becomes ``cam``: its samples leave the counts and its new ones join (no other camera is touched)."""
-        new = covered_in_frame(cam, self.site.grid, self._problem.visibility, self.site.rho_min).indices
+        (footprint,), (new,) = self._footprints([cam])
         self.recomputed += 1
         # X_ci holds each sample once, so plain fancy indexing counts it once.
         self._counts[self._indices[i]] -= 1
         self._counts[new] += 1
         self._indices[i] = new
+        self._requirements.lift(i)
+        self._requirements.place(i, footprint)
         self.cameras = self.cameras[:i] + (cam,) + self.cameras[i + 1:]
+
+    def _footprints(self, cameras: list[PTZCamera]) -> tuple[list[Footprint], list[np.ndarray]]:
+        """Each camera's footprint at the requirements' densities, and its X_ci at ``rho_min`` (module header)."""
+        if not cameras:
+            return [], []
+        footprints = self._requirements.cover_many(cameras)
+        if float(self._problem.requirements.levels[0]) == float(self.site.rho_min):
+            # The footprint's samples are those covered at levels[0] = rho_min, on the same line of sight: X_ci.
+            return footprints, [fp.indices for fp in footprints]
+        fresh = covered_in_frames(cameras, self.site.grid, self._problem.visibility, self.site.rho_min)
+        return footprints, [f.indices for f in fresh]
 
     # ------------------------------------------------------------------
     # saving
