@@ -2,7 +2,8 @@
 
 :func:`gather_report` gathers every number the report shows into a plain
 dict (the same metrics as ``ptz3d evaluate --json``: coverage, overlap,
-reachable, targets, pedestrians and ``pedestrian_details``, plus a camera
+reachable, targets, pedestrians and ``pedestrian_details``, the operational
+requirements with their shares and the requirement score, plus a camera
 table with DORI distances); :func:`write_report` draws the figures, renders
 each camera's view (and cuts it from the camera's panorama where it has one)
 and writes ``report.html`` and ``images/*.png`` into a folder. The HTML has no
@@ -45,12 +46,21 @@ class ReportData(NamedTuple):
     evaluation : Evaluation
     levels : (N,) int8
         Best DORI level per ground sample (:func:`ptz3d.dori.dori_levels`).
+    requirements : RequirementReport
+        How the cameras meet the scene's requirements (the implicit one without), reachable shares included.
+    requirement_samples : tuple of (n_r,) int64
+        Each requirement's sample numbers (``Problem.requirements.samples``).
+    requirement_met : list of (n_r,) bool
+        Which of them are met, or for a pedestrian requirement which pedestrians (``Problem.requirement_met``).
     """
 
     numbers: dict[str, Any]
     coverage: Any
     evaluation: Any
     levels: np.ndarray
+    requirements: Any
+    requirement_samples: tuple[np.ndarray, ...]
+    requirement_met: list[np.ndarray]
 
 
 def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
@@ -73,6 +83,8 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         Its ``numbers``: ``scene``, ``samples``, ``method``, ``versions``; ``metrics``: the keys of
         ``ptz3d evaluate --json`` (``coverage``, ``overlap``, ``reachable``, ...);
         ``dori``: share of samples at each DORI level or better;
+        ``requirements``, ``requirement_score``, ``requirements_implicit``: as
+        ``evaluate --json`` (:meth:`ptz3d.control.Problem.site_scores`);
         ``cameras``: one row per camera (degrees, metres, ``covered`` samples);
         ``pedestrian_details``: as ``evaluate --json``.
     """
@@ -85,7 +97,9 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     problem = Problem(site)
     cov = problem.coverage(scene.cameras)
     ev = evaluate_coverage(scene, site.grid, cov)
+    # What Problem.site_scores gives evaluate --json, kept as its two records: the figure draws the requirements.
     reach = reachable_share(site, scene.cameras, cov)
+    required = problem.requirement_score(scene.cameras, cov, reachable=True)
     levels = site_dori_levels(site, scene.cameras)
     metrics = {k: v for k, v in ev.to_dict().items() if k != "cameras"} | reach.to_dict()
     rows = []
@@ -103,9 +117,10 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
             "panorama": cam.panorama is not None,
         })
     numbers = {"scene": scene.name, "samples": ev.samples, "rho_min": float(site.rho_min), "method": method, "versions": dict(versions or {}),
-               "metrics": metrics, "dori": dori_coverage(levels), "cameras": rows,
-               "pedestrian_details": problem.pedestrian_details(scene.cameras)}
-    return ReportData(numbers, cov, ev, levels)
+               "metrics": metrics, "dori": dori_coverage(levels)} | required.to_dict() | {
+               "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras)}
+    return ReportData(numbers, cov, ev, levels, required, problem.requirements.samples,
+                      problem.requirement_met(scene.cameras))
 
 
 class Report(NamedTuple):
@@ -147,6 +162,8 @@ def write_report(folder: str | Path, site, cameras: Sequence[PTZCamera], data: R
                                           rho_min=site.rho_min), "overview.png")
     coverage = figure(viz.coverage_figure(scene, grid, cov, evaluation=ev), "coverage.png")
     dori = figure(viz.dori_figure(scene, grid, data.levels), "dori.png")
+    required = figure(viz.requirements_figure(scene, grid, data.requirements, data.requirement_samples,
+                                              data.requirement_met), "requirements.png")
     say(f"rendering {len(scene.cameras)} camera views...")
     views = render_views(scene, scene.cameras, site.mesh, backend=backend, grid=grid) if scene.cameras else []
     shown: dict[str, tuple[str, str | None]] = {}
@@ -163,7 +180,8 @@ def write_report(folder: str | Path, site, cameras: Sequence[PTZCamera], data: R
                              f"camera-{i + 1}-panorama.png", images)
         shown[cam.name] = (rendered, cut)
     used = views[0].backend if views else top.backend
-    page = report_html(data.numbers, {"overview": overview, "coverage": coverage, "dori": dori}, shown, used)
+    page = report_html(data.numbers, {"overview": overview, "coverage": coverage, "dori": dori,
+                                      "requirements": required}, shown, used)
     path = folder / "report.html"
     atomic_write_text(path, page)
     return Report(path, tuple(images), used)
@@ -222,7 +240,7 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]], names: int = 1) -
 
 def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, tuple[str, str | None]],
                 backend: str = "") -> str:
-    """The report's HTML: ``maps`` (overview, coverage, dori) and ``views`` (camera name -> render, cut) are image paths."""
+    """The report's HTML: ``maps`` (overview, coverage, dori, requirements) and ``views`` (camera name -> render, cut) are image paths."""
     m = numbers["metrics"]
     name = _e(numbers["scene"])
     method = numbers["method"]
@@ -233,7 +251,7 @@ def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, 
              + (f"chosen by <b>{_e(method)}</b>" if method else "as the scene file sets it") + ".</p>"]
     rows = [("coverage", _pct(m["coverage"])), ("overlap", _pct(m["overlap"])),
             ("reachable", _pct(m["reachable"])), ("coverage of reachable", _pct(m["coverage_of_reachable"])),
-            ("rho", f"{m['rho']:.4f}")]
+            ("rho", f"{m['rho']:.4f}"), ("requirement score", f"{numbers['requirement_score']:.4f}")]
     if m["targets"]:
         rows += [("target coverage", _pct(m["target_coverage"])),
                  ("targets that succeed", f"{m['target_successes']} / {m['targets']}")]
@@ -254,6 +272,7 @@ def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, 
               f'<figure><img src="{_e(maps["dori"])}" alt="DORI map"><figcaption>The best EN 62676-4 level any '
               "camera reaches at each ground sample.</figcaption></figure>",
               _table(("level", "density", "samples at it or better"), dori_rows)]
+    parts += requirements_html(numbers, maps.get("requirements"))
     cam_rows = []
     for c in numbers["cameras"]:
         x, y, z = c["position"]
@@ -297,6 +316,42 @@ def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, 
               _table(("package", "version"), [(_e(k), _e(v)) for k, v in vers.items()]) if vers else "",
               "</section></body></html>\n"]
     return "\n".join(parts)
+
+
+def requirements_html(numbers: dict[str, Any], figure: str | None = None) -> list[str]:
+    """The "Operational requirements" section: the score, its map (``figure``, an image path) and one row per requirement.
+
+    The rows are ``numbers["requirements"]`` (``evaluate --json``'s): name,
+    level, px/m, weight, min share, area, share, reachable share, met.
+    """
+    reqs = numbers["requirements"]
+    n_met = sum(r["met"] for r in reqs)
+    if numbers["requirements_implicit"]:
+        what = ("The scene names no <code>[[requirements]]</code>: the implicit one, every ground sample of the "
+                f"ROI seen at {reqs[0]['px_per_m']:g} px/m (the coverage model's density), weighted as in rho.")
+    else:
+        what = f"{n_met} of {len(reqs)} requirements met."
+    rows = []
+    for r in reqs:
+        area = f"{r['samples']} pedestrians" if r["area"] == "pedestrians" else f"{_e(r['area'])}, {r['samples']} samples"
+        rows.append((_e(r["name"]), _e(r["level"] or "-"), f"{r['px_per_m']:g}", f"{r['weight']:g}",
+                     _pct(r["min_share"]), area, _pct(r["share"]),
+                     "-" if r["reachable"] is None else _pct(r["reachable"]), "&#x2713; met" if r["met"] else "&#x2717; not met"))
+    parts = ["<h2>Operational requirements</h2>",
+             f"<p>Requirement score <b>{numbers['requirement_score']:.4f}</b>. {what}</p>"]
+    if figure:
+        parts.append(f'<figure><img src="{_e(figure)}" alt="requirements map"><figcaption>Each zone outlined, its '
+                     "samples met (green) or not (red) at its level; pedestrians of a pedestrian requirement "
+                     "ringed, filled green when met.</figcaption></figure>")
+    parts += [_table(("requirement", "level", "px/m", "weight", "min share", "area", "share", "reachable", "met"),
+                     rows, names=2),
+              '<p class="muted">A sample is met when some camera covers it at a pixel density (focal length in '
+              "pixels over the distance) of at least the level's; a pedestrian when its whole box is in some "
+              "camera's image, in sight, at least that many pixels per metre of its height. Share: the part of the "
+              "area met; reachable: the part some camera could meet at some pan, tilt and zoom. The score is "
+              "&sum; w min(share / min share, 1) / &sum; w, as <code>ptz3d evaluate --json</code>'s "
+              "<code>requirement_score</code>.</p>"]
+    return parts
 
 
 # --------------------------------------------------------------------------

@@ -9,6 +9,7 @@ frame as everywhere: x east (right on the map), y north (up), metres.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -167,7 +168,7 @@ def dori_figure(scene: Scene, grid: GroundGrid, levels: np.ndarray, title: str |
     return fig
 
 
-def requirement_cells(grid: GroundGrid, samples, met) -> np.ndarray:
+def requirement_cells(grid: GroundGrid, samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> np.ndarray:
     """(R, ny, nx) int8 per requirement and cell: 1 met, 0 unmet, -1 outside its area or off the ground.
 
     samples : sequence of (n_r,) int
@@ -192,7 +193,8 @@ def requirement_label(row: dict) -> str:
             f"share {100 * row['share']:.1f} % of {row['samples']} {area} (min {100 * row['min_share']:.0f} %)")
 
 
-def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met) -> None:
+def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport,
+                      samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> None:
     """Top-down requirements map: each zone outlined, its samples met or unmet, its pedestrians marked.
 
     report : RequirementReport
@@ -205,19 +207,22 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
         requirement which pedestrians (scene order), as ``Problem.requirement_met``.
 
     Each zone's met samples are tinted green and the unmet red, translucent, so
-    that where zones overlap both read; a polygon is outlined in its zone's
-    colour, a requirement over the whole ROI by the ROI border. A pedestrian
-    requirement rings each pedestrian in its colour, filled green (met) or red.
+    that where zones overlap both read (one image per zone, its ``gid``
+    ``"requirement:NAME"``, its cells :func:`requirement_cells`); a polygon is
+    outlined in its zone's colour, a requirement over the whole ROI by the ROI
+    border. A pedestrian requirement rings each pedestrian in its colour, filled
+    green (met, ``gid`` ``"pedestrians-met:NAME"``) or red (``"pedestrians-unmet:NAME"``).
+    Cameras are marked with their names and a line to their aim point.
     """
     base = np.where(grid.ground, 0, 1)
     ax.imshow(base, origin="lower", extent=_extent(grid), cmap=ListedColormap(REQUIREMENT_GROUND),
               vmin=-0.5, vmax=1.5, interpolation="nearest")
     cells = requirement_cells(grid, samples, met)
     palette = np.array(REQUIREMENT_COLOURS)
-    for layer in cells:
+    for req, layer in zip(report.requirements, cells):
         if (layer >= 0).any():
             ax.imshow(np.where((layer >= 0)[..., None], palette[np.maximum(layer, 0)], 0.0), origin="lower",
-                      extent=_extent(grid), interpolation="nearest")
+                      extent=_extent(grid), interpolation="nearest", gid=f"requirement:{req.name}")
     for cam in scene.cameras:  # where each points (footprints, at one density of several, would hide the zones)
         aim = cam.aim_point()
         if aim is not None:
@@ -235,8 +240,9 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
             ok = np.asarray(met[r], dtype=bool)
             size = max(13.0 - 3.0 * n_ped, 6.0)  # several pedestrian requirements: rings inside rings
             n_ped += 1
-            for mask, face in ((ok, REQUIREMENT_COLOURS[1]), (~ok, REQUIREMENT_COLOURS[0])):
-                ax.plot(peds[mask, 0], peds[mask, 1], "o", ms=size, mfc=face[:3], mec=colour, mew=1.8, ls="none")
+            for mask, face, what in ((ok, REQUIREMENT_COLOURS[1], "met"), (~ok, REQUIREMENT_COLOURS[0], "unmet")):
+                ax.plot(peds[mask, 0], peds[mask, 1], "o", ms=size, mfc=face[:3], mec=colour, mew=1.8, ls="none",
+                        gid=f"pedestrians-{what}:{req.name}")
             if n_ped == 1 and len(peds) <= MAX_LABELLED_CAMERAS:  # names once, beside the outer ring
                 for p in scene.pedestrians:
                     ax.annotate(p.name, p.position, xytext=(7, -9), textcoords="offset points", fontsize=7,
@@ -272,8 +278,8 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
               labelspacing=0.9)
 
 
-def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples, met,
-                        title: str | None = None) -> Figure:
+def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples: Sequence[np.ndarray],
+                        met: Sequence[np.ndarray], title: str | None = None) -> Figure:
     """One requirements map (``ptz3d plot --layer requirements``): :func:`plot_requirements` on a figure of its own."""
     fig = Figure(figsize=(10.4, 6.6), layout="constrained")
     ax = fig.subplots()

@@ -15,6 +15,7 @@ from ptz3d.files.scene_file import read_scene
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 INTERSECTION = ASSETS / "intersection.toml"
+REQUIREMENTS = ASSETS / "intersection_requirements.toml"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 pytestmark = pytest.mark.slow  # every report renders the overview and each camera's view
@@ -62,8 +63,8 @@ def test_report_names_every_camera_and_every_image_exists(reports, kind):
         assert f"<h2>Camera {cam.name}</h2>" in page
         assert f'<td class="name">{cam.name}</td>' in page  # its row of the camera table
     links = image_links(page)
-    # overview, coverage, DORI, and per camera its render and its panorama cut (every camera here has one)
-    assert len(links) == 3 + 2 * 4
+    # overview, coverage, DORI, requirements, and per camera its render and its panorama cut (every camera has one)
+    assert len(links) == 4 + 2 * 4
     for src in links:
         assert not src.startswith(("/", "http:", "https:", "file:")) and ".." not in src, src
         path = folder / src
@@ -101,8 +102,53 @@ def test_report_numbers_equal_evaluate_exactly(capsys, solved):
                 "rho", "samples"):
         assert data["metrics"][key] == pytest.approx(ev[key], abs=1e-12), key
     assert data["pedestrian_details"] == ev["pedestrian_details"]
+    assert data["requirements"] == ev["requirements"] and data["requirement_score"] == ev["requirement_score"]
     assert [c["covered"] for c in data["cameras"]] == [c["covered"] for c in ev["cameras"]]
     json.dumps(data)  # plain: JSON-ready as it is
+
+
+def requirement_row(r: dict) -> str:
+    """The report's table row of one of ``evaluate --json``'s ``requirements``."""
+    area = f"{r['samples']} pedestrians" if r["area"] == "pedestrians" else f"{r['area']}, {r['samples']} samples"
+    cells = [r["level"] or "-", f"{r['px_per_m']:g}", f"{r['weight']:g}", f"{100 * r['min_share']:.2f} %", area,
+             f"{100 * r['share']:.2f} %", f"{100 * r['reachable']:.2f} %", "&#x2713; met" if r["met"] else "&#x2717; not met"]
+    return (f'<tr><td class="name">{r["name"]}</td><td class="name">{cells[0]}</td>'
+            + "".join(f"<td>{c}</td>" for c in cells[1:]) + "</tr>")
+
+
+def section(page: str, title: str) -> str:
+    """The HTML from heading ``title`` to the next h2."""
+    start = page.index(f"<h2>{title}</h2>")
+    return page[start:page.index("<h2>", start + 1)]
+
+
+def test_report_requirements_table_is_evaluates(capsys, tmp_path):
+    """Each row of the requirements table is evaluate --json's, and the table stands above the camera table."""
+    ev = evaluate_json(capsys, REQUIREMENTS)
+    out = tmp_path / "out"
+    rc, stdout, err = run_main(capsys, "report", REQUIREMENTS, "-o", out, "--json")
+    assert rc == 0, err
+    doc = json.loads(stdout)
+    assert doc["requirements"] == ev["requirements"] and len(doc["requirements"]) == 5
+    assert doc["requirement_score"] == ev["requirement_score"] and doc["requirements_implicit"] is False
+    page = (out / "report.html").read_text(encoding="utf-8")
+    table = section(page, "Operational requirements")
+    for r in ev["requirements"]:
+        assert requirement_row(r) in table, requirement_row(r)
+    n_met = sum(r["met"] for r in ev["requirements"])
+    assert f"Requirement score <b>{ev['requirement_score']:.4f}</b>. {n_met} of 5 requirements met." in table
+    assert cell(page, "requirement score") == f"{ev['requirement_score']:.4f}"
+    assert page.index("<h2>Operational requirements</h2>") < page.index("<h2>Cameras</h2>")
+    assert 'src="images/requirements.png"' in table and (out / "images" / "requirements.png").is_file()
+
+
+def test_report_without_requirements_shows_the_implicit_one(capsys, reports):
+    ev = evaluate_json(capsys, INTERSECTION)
+    assert ev["requirements_implicit"] and [r["name"] for r in ev["requirements"]] == ["roi"]
+    table = section((reports["plain"] / "report.html").read_text(encoding="utf-8"), "Operational requirements")
+    (row,) = ev["requirements"]
+    assert requirement_row(row) in table, requirement_row(row)
+    assert "the implicit one" in table and f"<b>{ev['requirement_score']:.4f}</b>" in table
 
 
 HOSTILE_SCENE = """version = 1

@@ -190,3 +190,43 @@ def test_poles_on_open_ground_spread_out(tmp_path, capsys):
     assert abs(xy[0, 1] - 20.0) <= 0.75 and 19.0 <= xy[0, 0] <= 41.0
     gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(4, 1)]
     assert gaps.min() >= 10.0, xy
+
+
+def uncomment_requirement(text: str) -> str:
+    """The scene text with the leading ``# `` taken off every line of its example requirement block."""
+    head, block = text.split("# [[requirements]]\n")
+    lines = ["[[requirements]]"] + [line.removeprefix("# ") for line in block.splitlines()]
+    return head + "\n".join(lines) + "\n"
+
+
+def test_the_draft_carries_a_commented_requirement_that_reads_when_uncommented(tmp_path, capsys):
+    from ptz3d.control import Problem
+
+    town().export(tmp_path / "town.ply")
+    rc, _, err = run_main(capsys, "scene", "init", tmp_path / "town.ply", "-o", tmp_path / "town.toml")
+    assert rc == 0, err
+    text = (tmp_path / "town.toml").read_text()
+    # Commented out: the draft means what it did, no requirement, and still checks.
+    assert "\n# [[requirements]]\n" in text and "requirements" not in tomllib.loads(text)
+    assert read_scene(tmp_path / "town.toml").requirements == ()
+    rc, out, err = run_main(capsys, "scene", "check", tmp_path / "town.toml")
+    assert rc == 0 and "valid scene" in out, err
+    # One comment line before each key, saying what it means.
+    block = text.split("# [[requirements]]\n")[1].splitlines()
+    keys = [line[2:].split(" = ")[0] for line in block if not line.startswith("# # ")]
+    assert keys == ["name", "level", "weight", "min_share", "polygon"]
+    for i, line in enumerate(block):
+        if not line.startswith("# # "):
+            assert block[i - 1].startswith("# # "), line
+    # Uncommented: a valid scene whose requirement reads back with the block's values.
+    (tmp_path / "req.toml").write_text(uncomment_requirement(text))
+    scene = read_scene(tmp_path / "req.toml")
+    (req,) = scene.requirements
+    assert (req.name, req.level, req.px_per_m, req.weight, req.min_share) == ("entrance", "recognise", 125.0, 1.0, 0.9)
+    # The middle half of the 60 m x 40 m ROI.
+    assert req.polygon == ((15.0, 10.0), (45.0, 10.0), (45.0, 30.0), (15.0, 30.0))
+    assert req.area == "polygon" and not req.pedestrians
+    rc, out, err = run_main(capsys, "scene", "check", tmp_path / "req.toml")
+    assert rc == 0 and "valid scene" in out, err
+    reqs = Problem.from_scene(scene).requirements  # its zone holds ground samples: the scene evaluates
+    assert not reqs.implicit and len(reqs.samples[0]) > 0

@@ -67,7 +67,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 0
     m = data.numbers["metrics"]
     print(f"wrote {out}/report.html and {len(written.images)} images ({len(cams)} cameras; coverage "
-          f"{100 * m['coverage']:.2f} %, overlap {100 * m['overlap']:.2f} %)"
+          f"{100 * m['coverage']:.2f} %, overlap {100 * m['overlap']:.2f} %, requirement score "
+          f"{data.numbers['requirement_score']:.4f})"
           + (" and report.pdf" if pdf else ""))
     if pdf_note:
         print(pdf_note)

@@ -33,6 +33,41 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def requirement_example(size: tuple[float, float]) -> str:
+    """A commented-out ``[[requirements]]`` block for a draft scene of ROI ``size`` (metres), one comment per key.
+
+    Its lines are ``# key = value`` and ``# # what the key means``: taking the
+    leading ``# `` off every line from ``# [[requirements]]`` on leaves a
+    valid requirement (recognise over the middle half of the ROI, 90 % of
+    it) with its comments; left as it is, the scene means what it did.
+    """
+    from ptz3d.defaults import DORI_LEVELS
+
+    x0, x1 = float(round(size[0] / 4, 2)), float(round(3 * size[0] / 4, 2))
+    y0, y1 = float(round(size[1] / 4, 2)), float(round(3 * size[1] / 4, 2))
+    levels = ", ".join(f'"{k}" ({v:g})' for k, v in DORI_LEVELS.items())
+    lines = [
+        "",
+        "# Operational requirements (EN 62676-4): what must be seen where, and how well. Without any, the objective",
+        "# is detection over the whole ROI. To ask for one, take the '# ' off each line of the block below;",
+        "# copy it for each zone. `ptz3d evaluate` then scores them, and `ptz3d plot --layer requirements` maps them.",
+        "# [[requirements]]",
+        "# # The zone's name, unique in this file: letters, digits, '-', '_' or '.'.",
+        '# name = "entrance"',
+        "# # The pixel density the zone needs, px/m: a DORI level,",
+        f"# # {levels}, or a number.",
+        '# level = "recognise"',
+        "# # Its weight in the requirement score against the other requirements, > 0 (default 1).",
+        "# weight = 1.0",
+        "# # The share of the zone that must meet the level, in (0, 1] (default 1: all of it).",
+        "# min_share = 0.9",
+        "# # The zone: its [x, y] corners in metres in the ROI frame, in order around it. Instead, pedestrians = true",
+        "# # asks it of the scene's [[pedestrians]]; with neither, the requirement covers the whole ROI.",
+        f"# polygon = [[{x0!r}, {y0!r}], [{x1!r}, {y0!r}], [{x1!r}, {y1!r}], [{x0!r}, {y1!r}]]",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def cmd_init(args: argparse.Namespace) -> int:
     from rich.console import Console
 
@@ -47,7 +82,7 @@ def cmd_init(args: argparse.Namespace) -> int:
         raise UsageError(f"--cameras: {args.cameras} is negative; give a number of cameras >= 0")
     with Console(stderr=True).status(f"reading {mesh.name} and its heightmap..."):
         draft = draft_scene(mesh, out, cameras=args.cameras)
-    atomic_write_text(out, draft.text)
+    atomic_write_text(out, draft.text + requirement_example(draft.size))
     print(f"wrote {out}: a draft scene for {mesh.name} (up {draft.up}, units {draft.units:g}, "
           f"ROI {draft.size[0]:g} m x {draft.size[1]:g} m at interval {draft.interval:g} m, {len(draft.mounts)} cameras)")
     print(f"  check the guesses in its comments, then: ptz3d scene check {out}")
