@@ -297,3 +297,43 @@ def test_evaluate_json_lists_every_requirement(capsys):
     assert rows[4]["samples"] == 4 and rows[1]["level"] == "identify" and rows[1]["px_per_m"] == 250.0
     assert all(0.0 <= r["share"] <= r["reachable"] + 1e-12 <= 1.0 + 1e-12 for r in rows)
     assert all(r["met"] == (r["share"] >= r["min_share"]) for r in rows)
+
+
+# --------------------------------------------------------------------------
+# the experiment (reduced; docs/results/requirements is the full run)
+# --------------------------------------------------------------------------
+
+def test_protocol_zones_are_seeded_and_off_the_buildings():
+    from ptz3d.experiments.protocol import protocol_scene
+    from ptz3d.experiments.requirements import protocol_requirements
+
+    scene = protocol_scene("buildings", 3)
+    zones = protocol_requirements(scene, 3)
+    assert zones == protocol_requirements(scene, 3)
+    assert [z.level for z in zones] == ["identify", "recognise", "observe", "detect"]
+    for z in zones[:3]:
+        (x0, y0), (x1, y1) = z.polygon[0], z.polygon[2]
+        for b in scene.buildings:
+            bx, by = b.corner
+            assert x1 <= bx or bx + b.size[0] <= x0 or y1 <= by or by + b.size[1] <= y0, z.name
+
+
+@pytest.mark.slow
+def test_experiment_requirements_writes_its_tables(tmp_path, capsys):
+    import csv
+
+    out = tmp_path / "req"
+    rc, stdout, _ = run_main(capsys, "experiment", "requirements", "--kinds", "empty", "--seeds", "1",
+                             "--iterations", "2", "-o", out)
+    assert rc == 0 and "local-search / today" in stdout
+    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {"runs.csv", "tables.md", "scores.png"}
+    with open(out / "runs.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["scene"], r["method"]) for r in rows] == [
+        (s, m) for s in ("sample-intersection-requirements", "protocol-empty-0")
+        for m in ("today", "local-search", "greedy", "pq-vpf")]
+    for r in rows:
+        shares = [float(v) for k, v in r.items() if k.startswith("share:") and v]
+        assert shares and all(0.0 <= x <= 1.0 for x in shares)
+    tables = (out / "tables.md").read_text()
+    assert "## Each requirement against its ceiling" in tables and "| protocol-empty-0 | gate | identify |" in tables

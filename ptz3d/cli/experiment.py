@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ptz3d.cli.common import non_negative_int, output_folder, parse_options, positive_float, print_json
+from ptz3d.cli.common import non_negative_int, output_folder, parse_options, positive_float, positive_int, print_json
 from ptz3d.control import options_for
 from ptz3d.errors import UsageError
 from ptz3d.experiments import acquisition, pedestrians
@@ -70,6 +70,7 @@ def _add_requirements(esub) -> None:
     rq.add_argument("--seeds", type=non_negative_int, default=5, help="protocol scenes per kind: seeds 0..N-1 (default 5)")
     rq.add_argument("--no-intersection", action="store_true", help="leave out the bundled intersection")
     rq.add_argument("--iterations", type=int, default=50, help="iterations of every method (default 50)")
+    rq.add_argument("--repeats", type=positive_int, default=1, help="runs of every method per scene, the least time kept (default 1)")
     rq.add_argument("-o", "--output", required=True, type=output_folder, metavar="OUT", help="folder for runs.csv, tables.md and scores.png")
     rq.set_defaults(func=cmd_experiment_requirements)
 
@@ -93,7 +94,7 @@ def cmd_experiment_requirements(args: argparse.Namespace) -> int:
     out = Path(args.output)
     with Progress(transient=True) as bar, output_set(out, "experiment-requirements") as stage:
         task = bar.add_task(f"{len(scenes)} scenes", total=len(scenes))
-        rows = requirements.run_requirements(stage, scenes, iterations=args.iterations,
+        rows = requirements.run_requirements(stage, scenes, iterations=args.iterations, repeats=args.repeats,
                                              progress=lambda k, n: bar.update(task, completed=k))
     print(requirements.goal_table(rows))
     print(f"wrote {out}/runs.csv, tables.md, scores.png")

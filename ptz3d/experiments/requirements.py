@@ -88,19 +88,28 @@ def requirement_scenes(kinds: Sequence[str] = KINDS, seeds: int = 5, intersectio
     return scenes
 
 
-def run_requirement_scene(scene: Scene, methods: Sequence[str] = METHODS, iterations: int = 50) -> list[dict[str, Any]]:
-    """One row per method: time, requirement score, coverage, overlap and each requirement's share and reachable."""
+def run_requirement_scene(scene: Scene, methods: Sequence[str] = METHODS, iterations: int = 50,
+                          repeats: int = 1) -> list[dict[str, Any]]:
+    """One row per method: time, requirement score, coverage, overlap and each requirement's share and reachable.
+
+    Each run is on a site of its own, its line of sight cast afresh, so that
+    the times compare; ``time_s`` is the least of ``repeats`` runs (the
+    methods take turns, so a busy spell of the machine falls on all alike).
+    """
     site = Site.from_scene(scene)
     problem = Problem(site)
     reachable = problem.requirement_reachable()
+    results, times = {}, {m: [] for m in methods}
+    for _ in range(repeats):
+        for method in methods:
+            own = scene if method != "today" else dataclasses.replace(scene, requirements=())
+            on = Problem(Site.from_scene(own, mesh=site.mesh))
+            t0 = time.perf_counter()
+            results[method] = solve(on, "local-search" if method == "today" else method, iterations=iterations)
+            times[method].append(time.perf_counter() - t0)
     rows = []
     for method in methods:
-        # Each run on a site of its own, its line of sight cast afresh, so that the times compare.
-        own = scene if method != "today" else dataclasses.replace(scene, requirements=())
-        on = Problem(Site.from_scene(own, mesh=site.mesh))
-        t0 = time.perf_counter()
-        result = solve(on, "local-search" if method == "today" else method, iterations=iterations)
-        elapsed = time.perf_counter() - t0
+        result, elapsed = results[method], min(times[method])
         report = problem.requirement_score(result.cameras)
         row = {"scene": scene.name, "method": method, "score": report.score, "coverage": result.evaluation.coverage,
                "overlap": result.evaluation.overlap, "time_s": elapsed}
@@ -116,7 +125,7 @@ def run_requirement_scene(scene: Scene, methods: Sequence[str] = METHODS, iterat
 # --------------------------------------------------------------------------
 
 def run_requirements(out: str | Path, scenes: Sequence[Scene], methods: Sequence[str] = METHODS, iterations: int = 50,
-                     progress=None) -> list[dict[str, Any]]:
+                     repeats: int = 1, progress=None) -> list[dict[str, Any]]:
     """Run every method on every scene; write ``runs.csv``, ``tables.md`` and ``scores.png`` into ``out``."""
     from ptz3d.files.atomic import atomic_write_text
     from ptz3d.viz import save_figure
@@ -124,7 +133,7 @@ def run_requirements(out: str | Path, scenes: Sequence[Scene], methods: Sequence
     out = Path(out)
     rows: list[dict[str, Any]] = []
     for k, scene in enumerate(scenes):
-        rows += run_requirement_scene(scene, methods, iterations)
+        rows += run_requirement_scene(scene, methods, iterations, repeats)
         if progress is not None:
             progress(k + 1, len(scenes))
     write_rows_csv(out / "runs.csv", rows, ["scene", "method", "score", "coverage", "overlap", "time_s"])
@@ -185,7 +194,7 @@ def tables(rows: Sequence[dict[str, Any]], scenes: Sequence[Scene]) -> str:
             "Each method's pointing scored under the scene's requirements (the requirement score, "
             "sum w_r min(share_r / m_r, 1) / sum w_r). `today`: local-search on the scene without its requirements "
             "(detect over the ROI), scored under them. Times are whole `solve` runs, each on a site of its own, "
-            "measured in one run.", "",
+            "measured in one run (the least of its repeats, the methods taking turns).", "",
             f"- local-search / today: min {min(ratios):.2f}x, mean {np.mean(ratios):.2f}x over {len(ratios)} scenes",
             ]
     if times:
