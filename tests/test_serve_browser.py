@@ -8,17 +8,20 @@ Playwright's own browser download does not work here, so it is driven through
 from __future__ import annotations
 
 import io
+import json
 import re
 import shutil
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ptz3d.control import DEFAULT_METHOD
+from ptz3d.control import DEFAULT_METHOD, Problem
 from ptz3d.files.scene_file import read_scene
 from ptz3d.metrics import evaluate
 
+REQUIREMENTS = Path(__file__).resolve().parents[1] / "assets" / "intersection_requirements.toml"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # Software WebGL: no GPU here.
 CHROMIUM_ARGS = ["--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
@@ -128,3 +131,85 @@ def test_two_clients_see_one_state(browser, page):
         assert shown_coverage(page) == shown_coverage(other) == pytest.approx(100 * page.app.state.evaluation().coverage, abs=0.005)
     finally:
         other.close()
+
+
+@pytest.fixture(scope="module")
+def requirements_app(tmp_path_factory):
+    """The page of the sample intersection with its operational requirements (four zones and the pedestrians)."""
+    from ptz3d.serve.app import ServeApp, free_port
+    from ptz3d.serve.state import ServeState
+    from ptz3d.site import Site
+
+    app = ServeApp(ServeState(Site.from_scene(read_scene(REQUIREMENTS))), tmp_path_factory.mktemp("serve") / "out",
+                   port=free_port())
+    yield app
+    app.close()
+
+
+def requirements_text(page) -> str:
+    """The whole metrics panel: the score's paragraph and the tables after it (tab-separated rows)."""
+    return page.get_by_text("requirement score").first.locator("xpath=../..").inner_text()
+
+
+def shown_requirements(page) -> dict[str, tuple[float, str]]:
+    """Each requirement row of the panel: its share (a fraction, from the page's percent) and its met mark."""
+    rows = re.finditer(r"^(\S+)\s+\S+\s+([0-9.]+) %\s+[0-9.]+ %\s+([✓✗])\s*$", requirements_text(page), re.M)
+    return {m.group(1): (float(m.group(2)) / 100, m.group(3)) for m in rows}
+
+
+def assert_shown(page, report) -> None:
+    shown = shown_requirements(page)
+    assert list(shown) == [r.name for r in report.requirements]
+    for r, share, met in zip(report.requirements, report.shares, report.met):
+        assert shown[r.name][0] == pytest.approx(share, abs=5e-5), r.name  # the page writes 2 decimals of a percent
+        assert shown[r.name][1] == ("✓" if met else "✗"), r.name
+    assert f"requirement score {report.score:.4f}" in requirements_text(page)
+
+
+def zone_pixels(page, colour) -> float:
+    """The share of the 3D view's pixels in a zone's outline colour."""
+    from PIL import Image
+
+    shot = np.asarray(Image.open(io.BytesIO(page.locator("canvas").first.screenshot())).convert("RGB"), dtype=float)
+    return float((np.abs(shot - colour).max(axis=-1) < 30).mean())
+
+
+def test_the_requirements_show_in_the_panel_and_on_the_ground_and_follow_a_moved_camera(browser, requirements_app, capsys):
+    """The five requirements' shares as ``evaluate --json`` gives them; a camera turned to the door from the page's
+    entries: the shares become Problem.requirement_score's of the moved cameras, the door met."""
+    from ptz3d.cli import main
+    from ptz3d.serve.app import ZONE_MET, ZONE_UNMET
+
+    app = requirements_app
+    page = open_page(browser, app)
+    try:
+        capsys.readouterr()
+        assert main(["evaluate", str(REQUIREMENTS), "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        wait_for(lambda: len(shown_requirements(page)) == 5)
+        shown = shown_requirements(page)
+        assert list(shown) == [r["name"] for r in doc["requirements"]]
+        for r in doc["requirements"]:
+            assert shown[r["name"]] == (pytest.approx(r["share"], abs=5e-5), "✓" if r["met"] else "✗")
+        assert f"requirement score {doc['requirement_score']:.4f} (0 of 5 met)" in requirements_text(page)
+        time.sleep(2.0)  # the first frames with every node
+        assert zone_pixels(page, ZONE_UNMET) > 5e-4  # the zones' outlines are on the ground
+
+        # Pick C4 in the camera list, then turn it to the door with the entries beside the sliders.
+        page.locator("input:visible").first.click()
+        page.get_by_role("option", name="C4").click()
+        wait_for(lambda: app.state.selected == "C4")
+        for index, value in ((0, "84"), (1, "19"), (2, "3")):
+            before = requirements_text(page)
+            box = number_input(page, index)
+            box.fill(value)
+            box.press("Enter")
+            wait_for(lambda: requirements_text(page) != before)
+        cam = app.state.camera("C4")
+        assert (np.degrees(cam.pan), np.degrees(cam.tilt), cam.zoom) == (pytest.approx(84.0), pytest.approx(19.0), 3.0)
+        report = Problem(app.state.site).requirement_score(app.state.cameras)  # from scratch, not the page's counts
+        assert report.met[1] and shown_requirements(page)["door"][1] == "✓"
+        assert_shown(page, report)
+        assert app.zone_colours()["door"] == ZONE_MET
+    finally:
+        page.close()

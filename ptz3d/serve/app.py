@@ -6,12 +6,17 @@ to all connected browsers, so two clients see one state. The page shows:
 * the scene mesh, and the ground samples coloured as ``map.png`` colours them
   (grey never covered, green once, orange twice or more); targets, and the
   pedestrians, which walk their paths while Play is on;
+* the operational requirements' zones (``[[requirements]]`` polygons), each
+  filled see-through a little above the ground, draped on the terrain, and
+  outlined, blue while its share reaches its ``min_share`` and magenta while
+  it does not, and labelled with its name, its level and met (✓) or not (✗);
 * each camera as a frustum with its ground footprint (before occlusion),
   outlined and filled see-through, and its name: yellow, the selected one
   red (the 2026 paper's Figure 10). On a site of more than LABELS_MAX
   cameras only the selected one is named;
 * a panel: the camera list, pan / tilt / zoom sliders within the camera's
-  limits, the metrics of ``ptz3d evaluate``, the selected camera's view
+  limits, the metrics of ``ptz3d evaluate`` with each requirement's share
+  and the requirement score, the selected camera's view
   (rendered offscreen at a preview size, or cut from its panorama when the
   scene names one) with the pedestrians it sees outlined with their Q_p and
   counted, Reset, Undo and Save;
@@ -21,7 +26,8 @@ to all connected browsers, so two clients see one state. The page shows:
   end the cameras take the result, and a slider steps through its history.
 
 A slider move recomputes the moved camera only (:meth:`ServeState.move`) and
-redraws its frustum and footprint and the sample colours. Offscreen rendering
+redraws its frustum and footprint, the sample colours, and the requirements'
+shares and zone colours (kept move by move in the state). Offscreen rendering
 runs in one worker thread: an OpenGL context belongs to the thread that made it.
 
 Frames: the world is ptz3d's (x east, y north, z up, metres); viser's camera
@@ -40,10 +46,13 @@ import threading
 from pathlib import Path
 
 import numpy as np
+import shapely
 from scipy.spatial.transform import Rotation
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, footprint_polygon
+from ptz3d.grid import GroundGrid
+from ptz3d.requirements import RequirementReport
 from ptz3d.serve.state import ServeState
 from ptz3d.serve.samples import SampleTiles
 
@@ -58,6 +67,13 @@ LABELS_MAX = 40                  # with more cameras than this, only the selecte
 FRUSTUM_LINE = 3.0               # screen pixels, the width of a frustum's and a footprint's lines
 FOOTPRINT_OPACITY = 0.3          # a footprint is filled in its camera's colour, see-through to the coverage below
 SAMPLE_LIFT = 0.05               # metres above the ground at which samples are drawn (over the mesh's ground)
+SAMPLE_SIZE = 0.9                # a sample's square, in grid intervals
+ZONE_MET = (0, 170, 255)         # a requirement zone whose share reaches its min_share: sky blue,
+ZONE_UNMET = (230, 0, 230)       # and one whose share does not yet: magenta (no sample's, footprint's or target's colour)
+ZONE_OPACITY = 0.3               # a zone is filled see-through, so the sample colours show under it
+ZONE_LINE = 5.0                  # screen pixels, the width of a zone's outline
+ZONE_PIECES = 4096               # at most about this many squares of the grid drape a zone's fill on the terrain
+ZONE_LABEL_HEIGHT = 1.0          # metres above a zone's fill of its label
 
 
 class _Cancelled(Exception):
@@ -106,6 +122,93 @@ def footprint_fill(segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
+def zone_shape(polygon, roi_size) -> shapely.Geometry:
+    """A requirement's polygon ((x, y), ... metres) as drawn: clipped to the scene's rectangle, where the grid is."""
+    return shapely.intersection(shapely.Polygon(polygon), shapely.box(0.0, 0.0, float(roi_size[0]), float(roi_size[1])))
+
+
+def zone_lift(grid: GroundGrid) -> float:
+    """Metres above the ground of a zone's fill: over the samples' squares, whatever the view.
+
+    A sample is drawn as a square facing the viewer, SAMPLE_SIZE intervals
+    wide, its centre SAMPLE_LIFT up, at its centre's depth: seen obliquely it
+    stands up to half its size above that, and hides what lies lower just
+    behind it. Its outline is one SAMPLE_LIFT higher still.
+    """
+    return 2 * SAMPLE_LIFT + 0.5 * SAMPLE_SIZE * float(grid.interval)
+
+
+def zone_step(shape: shapely.Geometry, grid: GroundGrid) -> float:
+    """The side, metres, of the squares that drape a zone on the terrain: whole grid cells, at most ZONE_PIECES of them."""
+    x0, y0, x1, y1 = shape.bounds
+    cells = max(1, math.ceil(math.sqrt((x1 - x0) * (y1 - y0) / ZONE_PIECES) / grid.interval))
+    return cells * grid.interval
+
+
+def zone_fill(shape: shapely.Geometry, grid: GroundGrid) -> tuple[np.ndarray, np.ndarray]:
+    """(3t, 3) float vertices and (t, 3) int32 faces: a zone's area as triangles, :func:`zone_lift` over the ground.
+
+    The zone is cut into squares of :func:`zone_step` on the grid's cell
+    lattice, each piece triangulated (constrained Delaunay, so a concave zone
+    keeps its shape), and every vertex raised to the ground under it
+    (:meth:`GroundGrid.ground_height`) plus :func:`zone_lift`: on a terrain the fill
+    follows the hills instead of cutting through them. The triangles cover
+    exactly the zone's area.
+    """
+    step = zone_step(shape, grid)
+    x0, y0, x1, y1 = shape.bounds
+    gx = np.arange(math.floor(x0 / step), math.ceil(x1 / step)) * step
+    gy = np.arange(math.floor(y0 / step), math.ceil(y1 / step)) * step
+    cx, cy = (a.ravel() for a in np.meshgrid(gx, gy))
+    pieces = shapely.intersection(shape, shapely.box(cx, cy, cx + step, cy + step))
+    triangles = shapely.get_parts(shapely.constrained_delaunay_triangles(pieces[~shapely.is_empty(pieces)]))
+    triangles = triangles[shapely.area(triangles) > 0]
+    if not len(triangles):
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int32)
+    xy = shapely.get_coordinates(shapely.get_exterior_ring(triangles)).reshape(len(triangles), 4, 2)[:, :3].reshape(-1, 2)
+    vertices = np.column_stack([xy, grid.ground_height(xy) + zone_lift(grid)])
+    return vertices, np.arange(len(vertices), dtype=np.int32).reshape(-1, 3)
+
+
+def zone_outline(shape: shapely.Geometry, grid: GroundGrid) -> np.ndarray:
+    """(k, 2, 3) float: a zone's border as line segments, one SAMPLE_LIFT over its fill, in pieces of :func:`zone_step`."""
+    rings = shapely.segmentize(shapely.get_rings(shapely.get_parts(shape)), zone_step(shape, grid))
+    segments = []
+    for ring in np.atleast_1d(rings):
+        xy = shapely.get_coordinates(ring)
+        pts = np.column_stack([xy, grid.ground_height(xy) + zone_lift(grid) + SAMPLE_LIFT])
+        segments.append(np.stack([pts[:-1], pts[1:]], axis=1))
+    return np.concatenate(segments) if segments else np.zeros((0, 2, 3))
+
+
+def level_text(px_per_m: float, level: str | None) -> str:
+    """A requirement's density as the page writes it: its DORI level's name, or the number in px/m."""
+    return level or f"{px_per_m:g} px/m"
+
+
+def zone_label(name: str, px_per_m: float, level: str | None, met: bool) -> str:
+    """The label of a zone on the ground: name, level, and met or not (the panel gives the shares: short labels
+    of neighbouring zones overlap less)."""
+    return f"{name} · {level_text(px_per_m, level)} {'✓' if met else '✗'}"
+
+
+def requirements_markdown(report: RequirementReport) -> list[str]:
+    """The panel's lines of the requirements: the requirement score, and each requirement's level, share, min share, met.
+
+    Without ``[[requirements]]``, the one line of the score of the implicit
+    requirement (what ``ptz3d evaluate`` calls it); its share is the
+    rho-weighted coverage, which the lines above already give.
+    """
+    if report.implicit:
+        return [f"**requirement score** {report.score:.4f} (implicit: detect over the ROI, weighted as rho)  "]
+    lines = [f"**requirement score** {report.score:.4f} ({sum(report.met)} of {len(report.met)} met)", "",
+             "| requirement | level | share | min | met |", "|---|---|---|---|---|"]
+    for r, share, met in zip(report.requirements, report.shares, report.met):
+        lines.append(f"| {r.name} | {level_text(r.px_per_m, r.level)} | {100 * share:.2f} % | {100 * r.min_share:g} % "
+                     f"| {'✓' if met else '✗'} |")
+    return lines
+
+
 def outline_pedestrians(image: np.ndarray, boxes: np.ndarray, quality: np.ndarray) -> np.ndarray:
     """A copy of ``image`` with each seen pedestrian's box (x, y, w, h pixels) outlined and labelled with its Q_p.
 
@@ -126,14 +229,19 @@ def outline_pedestrians(image: np.ndarray, boxes: np.ndarray, quality: np.ndarra
     return np.asarray(out)
 
 
-def metrics_markdown(state: ServeState) -> str:
-    """The metrics panel: what ``ptz3d evaluate`` prints, as Markdown."""
+def metrics_markdown(state: ServeState, report: RequirementReport | None = None) -> str:
+    """The metrics panel: what ``ptz3d evaluate`` prints, as Markdown.
+
+    ``report``: the state's :meth:`~ServeState.requirement_report`, when the caller has it already.
+    """
     ev = state.evaluation()
+    report = state.requirement_report() if report is None else report
     lines = [f"**coverage** {100 * ev.coverage:.2f} %  ", f"**overlap** {100 * ev.overlap:.2f} %  ", f"**rho** {ev.rho:.4f}  "]
     if ev.targets:
         lines.append(f"**targets** {ev.target_successes}/{ev.targets} found  ")
     if ev.pedestrians:
         lines.append(f"**pedestrians** {100 * ev.pedestrian_coverage:.1f} % of {ev.pedestrians} covered  ")
+    lines += requirements_markdown(report)
     lines.append("")
     lines.append("| camera | pan | tilt | zoom | covered |")
     lines.append("|---|---|---|---|---|")
@@ -221,12 +329,56 @@ class ServeApp:
             pts = np.column_stack([t.position[0] + t.radius * np.cos(ring), t.position[1] + t.radius * np.sin(ring), np.full(49, z)])
             scene.add_line_segments(f"/site/targets/{t_i}", np.stack([pts[:-1], pts[1:]], axis=1), colors=(200, 30, 30),
                                     thickness=2.0, thickness_units="screen")
+        self._draw_zones()
         self._pedestrians = {}
         for p in site.scene.pedestrians:
             self._pedestrians[p.name] = scene.add_box(f"/site/pedestrians/{p.name}", dimensions=(p.width, p.width, p.height),
                                                       color=(40, 90, 200), position=self._body_centre(p))
         self._labels: dict[str, object] = {}
         self._frustum_size = frustum_size([c.position for c in self.state.cameras], site.scene.size)
+
+    def _draw_zones(self) -> None:
+        """Draw each polygon requirement's zone: a see-through fill over the ground, its outline and its label.
+
+        A requirement of the pedestrians or of the whole ROI has no zone of
+        its own to draw; the panel lists it. :meth:`_show_zones` colours them.
+        """
+        scene, site = self.server.scene, self.state.site
+        self._zones: dict[int, tuple] = {}
+        self._zones_shown: dict[int, tuple[bool, str]] = {}
+        for r, req in enumerate(self.state.requirement_report().requirements):
+            if not req.polygon:
+                continue
+            shape = zone_shape(req.polygon, site.scene.size)
+            vertices, faces = zone_fill(shape, site.grid)
+            segments = zone_outline(shape, site.grid)
+            spot = np.asarray(shapely.get_coordinates(shapely.point_on_surface(shape))[0])
+            z = float(site.grid.ground_height(spot[None, :])[0]) + zone_lift(site.grid) + ZONE_LABEL_HEIGHT
+            self._zones[r] = (
+                scene.add_mesh_simple(f"/site/requirements/{r}/fill", vertices, faces, color=ZONE_UNMET, opacity=ZONE_OPACITY,
+                                      side="double", cast_shadow=False, receive_shadow=False),
+                scene.add_line_segments(f"/site/requirements/{r}/outline", segments, colors=ZONE_UNMET, thickness=ZONE_LINE,
+                                        thickness_units="screen"),
+                scene.add_label(f"/site/requirements/{r}/label", req.name, position=(float(spot[0]), float(spot[1]), z),
+                                anchor="bottom-center"))  # above its spot: a small zone stays in sight
+
+    def _show_zones(self, report: RequirementReport) -> None:
+        """Colour each zone by met or not, and say so on its label; a zone whose look did not change is not resent."""
+        for r, (fill, outline, label) in self._zones.items():
+            req, met = report.requirements[r], report.met[r]
+            look = (met, zone_label(req.name, req.px_per_m, req.level, met))
+            if self._zones_shown.get(r) == look:
+                continue
+            colour = ZONE_MET if met else ZONE_UNMET
+            fill.color = colour
+            outline.colors = np.broadcast_to(np.array(colour, dtype=np.uint8), outline.colors.shape).copy()
+            label.text = look[1]
+            self._zones_shown[r] = look
+
+    def zone_colours(self) -> dict[str, tuple[int, int, int]]:
+        """The colour each zone has on the page, by requirement name (its fill's; its outline's is the same)."""
+        names = [r.name for r in self.state.requirement_report().requirements]
+        return {names[r]: tuple(int(v) for v in np.ravel(fill.color)[:3]) for r, (fill, _, _) in self._zones.items()}
 
     def _body_centre(self, p) -> tuple[float, float, float]:
         z = float(self.state.site.grid.ground_height(np.array([p.position]))[0])
@@ -275,7 +427,7 @@ class ServeApp:
 
     def _show_coverage(self) -> None:
         """Send the colours of the sample tiles whose coverage changed since the last call (all, the first time)."""
-        tiles, size = self._tiles, float(self.state.site.grid.interval) * 0.9
+        tiles, size = self._tiles, float(self.state.site.grid.interval) * SAMPLE_SIZE
         for t in tiles.changed(self.state.coverage().counts):
             if self._samples[t] is None:
                 self._samples[t] = self.server.scene.add_point_cloud(
@@ -298,7 +450,9 @@ class ServeApp:
             for cam in self.state.cameras:
                 if names is None or cam.name in names:
                     self._draw_camera(cam)
-            self._metrics.content = metrics_markdown(self.state)
+            report = self.state.requirement_report()
+            self._metrics.content = metrics_markdown(self.state, report)
+            self._show_zones(report)
             self._show_selected()
         self._render_view()
 
@@ -437,8 +591,9 @@ class ServeApp:
         self._history.max = len(poses) - 1
         self._history.value = len(poses) - 1
         self._history.disabled = False
-        ev = result.evaluation
-        self._status.content = (f"{method}: coverage {100 * ev.coverage:.2f} %, overlap {100 * ev.overlap:.2f} % "
+        ev, report = result.evaluation, self.state.requirement_report()
+        score = "" if report.implicit else f", requirement score {report.score:.4f} ({sum(report.met)} of {len(report.met)} met)"
+        self._status.content = (f"{method}: coverage {100 * ev.coverage:.2f} %, overlap {100 * ev.overlap:.2f} %{score} "
                                 f"in {result.time_s:.2f} s ({result.iterations} iterations)")
         self.redraw()
 
