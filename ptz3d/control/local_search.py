@@ -197,7 +197,7 @@ class LocalSearch(Controller):
         steps = np.array([math.radians(options.step_pan_deg), math.radians(options.step_tilt_deg), options.step_log2_zoom])
         moves = {"re-aim": 0, "pattern": 0, "swap": 0}
         neighbours = _nearest_neighbours(cams)
-        stale = _Stale(cams, reach_rho, max(options.zooms), neighbours)
+        stale = _Stale(cams, reach_rho, _candidate_reach(problem, cands.set), neighbours)
         sweep = 0
         while sweep < options.iterations and steps[0] >= math.radians(options.min_step_deg):
             sweep += 1
@@ -278,12 +278,24 @@ def _random_starts(starts: dict, problem: Problem, cands: CandidateSet, options:
     return picks
 
 
+def _candidate_reach(problem: Problem, cands: CandidateSet) -> np.ndarray:
+    """(n_cameras,) the horizontal distance from each camera to the farthest sample of its candidates, metres."""
+    a = cands.incidence
+    owner = cands.camera[np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))]
+    xy = np.array([c.position[:2] for c in problem.cameras], dtype=float)
+    d = np.hypot(*(problem.grid.points[a.indices, :2] - xy[owner]).T)
+    out = np.zeros(len(xy))
+    np.maximum.at(out, owner, d)
+    return out * (1.0 + 1e-9)                      # a hair out, as the range tests are inclusive
+
+
 class _Stale:
     """Which cameras, and which neighbour pairs, must be tried again in a sweep.
 
     A camera's trials (its re-aim candidates and pattern steps) depend only on
     the counts of the samples their poses can cover, all within its *reach*:
-    the horizontal radius R at the largest zoom it tries. A move changes
+    the horizontal radius R at the largest zoom its pattern steps try, or the
+    farthest sample of its grid candidates (``candidate_reach``). A move changes
     counts only within the mover's old and new coverage, inside R at the
     larger of its two zooms. So a camera that found no move, with no move since
     whose disc meets its reach, would find none again: skipping it changes no
@@ -291,13 +303,13 @@ class _Stale:
     swap, within the two cameras' reaches. Halving the steps makes every trial new.
     """
 
-    def __init__(self, cams: list[PTZCamera], rho_min: float, grid_zoom: float, pairs: list[tuple[int, int]]):
+    def __init__(self, cams: list[PTZCamera], rho_min: float, candidate_reach: np.ndarray, pairs: list[tuple[int, int]]):
         self.xy = np.array([c.position[:2] for c in cams], dtype=float)
         # R(L) = L R(1) (ptz3d.camera.max_range), so each reach is R(1) times the largest zoom tried.
         self.unit = np.array([c.range(rho_min, zoom=1.0) for c in cams])
         self.zoom = np.array([c.zoom for c in cams], dtype=float)
         self.zoom_max = np.array([c.zoom_range[1] for c in cams], dtype=float)
-        self.grid_zoom = float(grid_zoom)
+        self.candidate_reach = np.asarray(candidate_reach, dtype=float)   # (n,) metres
         self.pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         self.camera = np.ones(len(cams), dtype=bool)
         self.pair = np.ones(len(self.pairs), dtype=bool)
@@ -317,8 +329,9 @@ class _Stale:
             self.all()
         self.zoom[i] = after.zoom
         changed = self.unit[i] * max(before.zoom, after.zoom)
-        tried = np.maximum(np.minimum(self.zoom * 2.0 ** steps[2], self.zoom_max), np.maximum(self.zoom, self.grid_zoom))
-        hit = np.linalg.norm(self.xy - self.xy[i], axis=1) <= self.unit * tried + changed
+        tried = np.maximum(np.minimum(self.zoom * 2.0 ** steps[2], self.zoom_max), self.zoom)
+        reach = np.maximum(self.unit * tried, self.candidate_reach)
+        hit = np.linalg.norm(self.xy - self.xy[i], axis=1) <= reach + changed
         self.camera |= hit
         if len(self.pairs):
             self.pair |= hit[self.pairs[:, 0]] | hit[self.pairs[:, 1]]

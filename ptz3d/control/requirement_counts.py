@@ -197,8 +197,10 @@ class RequirementCounts:
         """What ``fp`` would add to F given the counts."""
         add = np.zeros(len(self.met))
         twice = 0.0
+        full = self.met >= self.min_share            # capped: more of it adds nothing to the score
         for k, rows in self.by_level:
-            if not len(rows) and k != self.k_overlap:
+            rows = [g for g in rows if not full[self.ground[g]]]
+            if not rows and k != self.k_overlap:
                 continue
             s = fp.indices if k == 0 else fp.indices[fp.level > k]    # every sample reaches level 1
             for g in rows:
@@ -223,12 +225,15 @@ class RequirementCounts:
         parts = cands.parts(self)
         add = np.zeros((m, len(self.met)))
         twice = np.zeros(m)
-        for indptr, indices, members in parts:
-            # One gather per value vector; requirements with the same entries (an ROI-wide one at
-            # rho_min and the overlap) share the pattern.
-            values = np.stack([self.once if g < 0 else self.open[g] for g in members])
-            sums = _row_sums(indptr, indices, lo, hi, values)
-            for g, row in zip(members, sums):
+        full = self.met >= self.min_share            # capped: more of it adds nothing to the score
+        for indptr, indices, owner, members in parts:
+            members = [g for g in members if g < 0 or not full[self.ground[g]]]
+            if not members:
+                continue
+            a, b = indptr[lo], indptr[hi]
+            rows, cols = owner[a:b] - lo, indices[a:b]
+            for g in members:
+                row = np.bincount(rows, weights=(self.once if g < 0 else self.open[g])[cols], minlength=m)
                 if g < 0:
                     twice = row
                 else:
@@ -243,15 +248,6 @@ class RequirementCounts:
         k = self.k_overlap
         indices = tuple(fp.indices[fp.level > k] for fp in self.footprints)
         return Coverage(indices, self.counts[k].astype(np.int64))
-
-
-def _row_sums(indptr: np.ndarray, indices: np.ndarray, lo: int, hi: int, values: np.ndarray) -> np.ndarray:
-    """(j, hi - lo) per row ``lo..hi-1`` of a CSR pattern, the sums of each of ``values`` ((j, N)) over its columns."""
-    a, b = indptr[lo], indptr[hi]
-    cum = np.zeros((len(values), b - a + 1))
-    np.cumsum(values[:, indices[a:b]], axis=1, out=cum[:, 1:])
-    ends = indptr[lo:hi + 1] - a
-    return cum[:, ends[1:]] - cum[:, ends[:-1]]
 
 
 class LevelCandidates:
@@ -273,8 +269,8 @@ class LevelCandidates:
         lo, hi = a.indptr[c], a.indptr[c + 1]
         return Footprint(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c])
 
-    def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray, list[int]]]:
-        """The incidence split by what an entry counts for: CSR patterns ``(indptr, indices, members)``.
+    def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]]:
+        """The incidence split by what an entry counts for: CSR patterns ``(indptr, indices, row, members)``.
 
         An entry counts for ground requirement ``g`` of ``state`` when it lies
         in its area at its density or more, and for the overlap (member -1)
@@ -296,7 +292,7 @@ class LevelCandidates:
             self._parts = []
             for keep, members in groups:
                 indptr = np.concatenate([[0], np.cumsum(np.bincount(owner[keep], minlength=a.shape[0]))])
-                self._parts.append((indptr, a.indices[keep].astype(np.int64), members))
+                self._parts.append((indptr, a.indices[keep].astype(np.int64), owner[keep], members))
         return self._parts
 
 
