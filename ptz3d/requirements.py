@@ -205,8 +205,9 @@ def level_footprints(cameras: Sequence[PTZCamera], grid: GroundGrid, visibility,
     out = []
     for cam, cc in zip(cameras, covered_in_frames(cameras, grid, visibility, float(levels[0]))):
         d2 = np.einsum("ij,ij->i", cc.frame, cc.frame)
-        limits = (cam.focal_px / levels) ** 2 * slack                     # (K,) decreasing
-        level = np.maximum((d2[:, None] <= limits[None, :]).sum(axis=1), 1).astype(np.int8)
+        limits = (cam.focal_px / levels[::-1]) ** 2 * slack               # (K,) increasing
+        # The levels reached: K less the limits below d^2 (at least 1, covered at levels[0]).
+        level = np.maximum(len(levels) - np.searchsorted(limits, d2, side="left"), 1).astype(np.int8)
         out.append(LevelFootprint(cc.indices, level))
     return out
 

@@ -112,6 +112,8 @@ class Problem:
         self.weights = weights
         self.box_source = box_source
         self.time = float(time)
+        self._visibility_at: dict[float, Visibility | OccludedVisibility] = {}   # by density (visibility_at)
+        self._sight: dict[tuple, np.ndarray] = {}                               # by camera position (pedestrian_sight)
 
     @classmethod
     def from_scene(cls, scene: Scene, rho_min: float = defaults.RHO_MIN, mesh=None,
@@ -288,11 +290,10 @@ class Problem:
         """The coverage model's line of sight (:attr:`visibility`) reaching out to density ``rho``, px/m."""
         if rho >= self.rho_min:
             return self.visibility
-        cache = self.__dict__.setdefault("_visibility_at", {})
-        if rho not in cache:
-            cache[rho] = pedestrian_visibility(self.site.at_density(rho).visibility, self.pedestrians,
-                                               self.site.scene.pedestrians_occlude, self.pedestrian_ground)
-        return cache[rho]
+        if rho not in self._visibility_at:
+            self._visibility_at[rho] = pedestrian_visibility(self.site.at_density(rho).visibility, self.pedestrians,
+                                                             self.site.scene.pedestrians_occlude, self.pedestrian_ground)
+        return self._visibility_at[rho]
 
     def level_footprints(self, cameras) -> list[LevelFootprint]:
         """Each camera's samples at the requirements' densities (:func:`ptz3d.requirements.level_footprints`)."""
@@ -313,7 +314,7 @@ class Problem:
         """
         from ptz3d.raycast import line_of_sight
 
-        cache = self.__dict__.setdefault("_pedestrian_sight", {})
+        cache = self._sight
         out = np.zeros((len(cameras), len(self.pedestrians)), dtype=bool)
         if not len(self.pedestrians):
             return out

@@ -400,7 +400,7 @@ def _try_swap(state: CoverageCounts, cams: list[PTZCamera], i: int, j: int) -> b
     old_i, old_j = state.indices[i], state.indices[j]
     state.lift(i)
     state.lift(j)
-    new_i, new_j = state.cover(ti), state.cover(tj)
+    new_i, new_j = state.cover_many([ti, tj])
     if state.pair_gain(new_i, new_j) > state.pair_gain(old_i, old_j) + GAIN_TOL:
         cams[i], cams[j] = ti, tj
         state.place(i, new_i)

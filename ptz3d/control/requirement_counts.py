@@ -9,9 +9,10 @@ really gives: a sample 40 m away counts for a detect zone and not for an
 identify zone.
 
 :class:`RequirementCounts` has the interface of local-search's
-``CoverageCounts`` (``cover``, ``gain``, ``pair_gain``, ``lift``, ``place``,
-``objective``, ``coverage``, ``row_gains``, ``row_footprint``), so the one
-search runs on either objective. It holds, per density level ``k`` and
+``CoverageCounts`` (``cover``, ``cover_many``, ``gain``, ``pair_gain``,
+``lift``, ``place``, ``objective``, ``coverage``, ``row_gains``,
+``candidate_footprint``, ``seen_pedestrians``), so the one search runs on
+either objective. It holds, per density level ``k`` and
 sample ``j``, how many cameras reach ``j`` at that density, per pedestrian
 requirement and pedestrian how many cameras meet it, and each requirement's
 share met. A camera's :class:`Footprint` is its samples with the level each
@@ -32,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ptz3d.budget import human, memory_budget
-from ptz3d.camera import PTZCamera
+from ptz3d.camera import PTZCamera, look_at
 from ptz3d.control.base import Problem
 from ptz3d.control.candidates import CANDIDATE_BYTES_PER_NONZERO, CandidateOptions, CandidateSet, candidate_poses
 from ptz3d.coverage import Coverage
@@ -310,7 +311,7 @@ def aim_points(grid, samples: np.ndarray, per_zone: int = AIM_POINTS_PER_ZONE) -
     return grid.points[samples[np.sort(first)]]
 
 
-def aimed_poses(problem: Problem, cam: PTZCamera) -> np.ndarray:
+def aimed_poses(problem: Problem, cam: PTZCamera, zone_points: dict[int, np.ndarray]) -> np.ndarray:
     """(m, 3) poses ``(pan, tilt, zoom)`` of one camera aimed at what asks more than the lowest density.
 
     For every zone whose density ``rho`` is above the lowest level, the
@@ -320,24 +321,19 @@ def aimed_poses(problem: Problem, cam: PTZCamera) -> np.ndarray:
     its box is ``AIM_MARGIN x rho x height`` tall (about ``f_px height / d``).
     The candidate grid alone has one zoom: these give each level poses
     sized for it (zoom steps of x 1.41 seldom climb to an identify zone).
+    ``zone_points`` : {requirement number: (m, 3)} the zones' aim points.
     """
-    from ptz3d.camera import look_at
-
     reqs = problem.requirements
-    base = float(reqs.levels[0])
     grid = problem.grid
     f1 = cam.focal_px / cam.zoom
     targets, densities = [], []
-    cache = problem.__dict__.setdefault("_aim_points", {})
     for r, req in enumerate(reqs.requirements):
         if req.pedestrians:
             sight = problem.pedestrian_sight([cam])[0]
             targets.append(problem.pedestrian_centres[sight])
             densities.append(np.full(int(sight.sum()), req.px_per_m))
-        elif req.px_per_m > base:
-            if r not in cache:
-                cache[r] = aim_points(grid, reqs.samples[r])
-            pts = cache[r]
+        elif r in zone_points:
+            pts = zone_points[r]
             rows, cols = grid.cell_of(pts[:, :2])
             pts = pts[problem.visibility.visible_cells(cam, rows, cols)]
             targets.append(pts)
@@ -363,11 +359,14 @@ def level_candidates(problem: Problem, state: RequirementCounts, options: Candid
     with nothing left keeps its starting pose as its one candidate).
     """
     n = problem.grid.n_samples
+    reqs = problem.requirements
+    zone_points = {r: aim_points(problem.grid, reqs.samples[r]) for r, req in enumerate(reqs.requirements)
+                   if not req.pedestrians and req.px_per_m > reqs.levels[0]}
     camera, poses, rows = [], [], []
     nonzeros = 0
     for i, cam in enumerate(problem.cameras):
         cam_poses = np.concatenate([candidate_poses(cam, options.pan_step_deg, options.tilt_values_deg, options.zooms),
-                                    aimed_poses(problem, cam)])
+                                    aimed_poses(problem, cam, zone_points)])
         fps = state.cover_many([cam.with_ptz(*p) for p in cam_poses])
         keep = [k for k, fp in enumerate(fps) if len(fp.indices) or fp.pedestrians.any()]
         if not keep:
