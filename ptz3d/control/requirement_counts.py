@@ -35,7 +35,9 @@ import scipy.sparse as sp
 from ptz3d.budget import human, memory_budget
 from ptz3d.camera import PTZCamera, look_at
 from ptz3d.control.base import Problem
-from ptz3d.control.candidates import CANDIDATE_BYTES_PER_NONZERO, CandidateOptions, CandidateSet, candidate_poses
+from ptz3d.control.candidates import (
+    CANDIDATE_BYTES_PER_NONZERO, CandidateOptions, CandidateSet, candidate_poses, identical_rows,
+)
 from ptz3d.coverage import Coverage
 from ptz3d.errors import BudgetError
 from ptz3d.requirements import meets
@@ -356,7 +358,8 @@ def level_candidates(problem: Problem, state: RequirementCounts, options: Candid
 
     The poses are the grid of ``greedy`` and the :func:`aimed_poses`.
     A pose that covers nothing and meets no pedestrian is dropped (a camera
-    with nothing left keeps its starting pose as its one candidate).
+    with nothing left keeps its starting pose as its one candidate), and so
+    is a copy of another (:func:`_distinct`), as ``greedy``'s grid drops them.
     """
     n = problem.grid.n_samples
     reqs = problem.requirements
@@ -385,8 +388,20 @@ def level_candidates(problem: Problem, state: RequirementCounts, options: Candid
     data = np.concatenate([fp.level for fp in rows]).astype(float) if rows else np.zeros(0)
     incidence = sp.csr_matrix((data, indices, indptr), shape=(len(rows), n))
     dens = np.array([fp.pedestrians for fp in rows]).reshape(len(rows), len(problem.pedestrians))
-    cands = CandidateSet(np.concatenate(camera), np.concatenate(poses), incidence, sum(len(p) for p in poses))
-    return LevelCandidates(cands, dens)
+    camera, poses = np.concatenate(camera), np.concatenate(poses)
+    keep = _distinct(incidence, camera, poses[:, 2], dens)
+    cands = CandidateSet(camera[keep], poses[keep], incidence[keep], len(poses))
+    return LevelCandidates(cands, dens[keep])
+
+
+def _distinct(incidence: sp.csr_matrix, camera: np.ndarray, zoom: np.ndarray, pedestrians: np.ndarray) -> np.ndarray:
+    """(m,) the candidates to keep: of two of one camera at one zoom that cover the same samples and give
+    the pedestrians the same densities, the first (the levels follow: a sample's depends on its distance
+    and the zoom only)."""
+    _, zoom_class = np.unique(zoom, return_inverse=True)
+    first, label = identical_rows(incidence, group=camera * (zoom_class.max() + 1 if len(zoom) else 1) + zoom_class)
+    same = np.all(pedestrians == pedestrians[first[label]], axis=1)
+    return np.flatnonzero((np.arange(len(label)) == first[label]) | ~same)
 
 
 def requirement_greedy(problem: Problem, cands: LevelCandidates, overlap_weight: float) -> tuple[np.ndarray, list, list]:
