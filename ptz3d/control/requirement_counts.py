@@ -52,11 +52,20 @@ class Footprint(NamedTuple):
         How many of the levels (increasing) each reaches, at least 1.
     pedestrians : (n_ped,) float
         The density it gives each pedestrian's box, px/m (0: none).
+    by_level : tuple of (k_l,) int64
+        Per level, the samples that reach it (:meth:`make` splits them once;
+        the counts and gains read them many times).
     """
 
     indices: np.ndarray
     level: np.ndarray
     pedestrians: np.ndarray
+    by_level: tuple[np.ndarray, ...] = ()
+
+    @classmethod
+    def make(cls, indices: np.ndarray, level: np.ndarray, pedestrians: np.ndarray, n_levels: int) -> "Footprint":
+        """A footprint with ``by_level[k]``, the samples that reach level ``k + 1`` (``indices`` for k = 0), split once."""
+        return cls(indices, level, pedestrians, (indices,) + tuple(indices[level > k] for k in range(1, n_levels)))
 
 
 class RequirementCounts:
@@ -94,10 +103,13 @@ class RequirementCounts:
         for g, r in enumerate(self.ground):
             self.weights[g, reqs.samples[r]] = reqs.weights[r]
         self.level_of = reqs.level_index[self.ground]
-        self.by_level = [(k, np.flatnonzero(self.level_of == k)) for k in range(len(self.levels))]
+        # Per level, the ground requirements counted there: (g, its number among all requirements).
+        self.by_level = [(k, [(int(g), int(self.ground[g])) for g in np.flatnonzero(self.level_of == k)])
+                         for k in range(len(self.levels))]
         w = np.array([r.weight for r in reqs.requirements], dtype=float)
         self.coef = w / w.sum()
         self.min_share = np.array([r.min_share for r in reqs.requirements], dtype=float)
+        self._coef, self._min_share = self.coef.tolist(), self.min_share.tolist()   # for the scalar gain
         self.counts = np.zeros((len(self.levels), n), dtype=np.int32)
         self.open = self.weights.copy()
         self.once = np.zeros(n)
@@ -123,7 +135,8 @@ class RequirementCounts:
             dens = self.problem.pedestrian_densities(cams)
         else:
             dens = np.zeros((len(cams), len(self.problem.pedestrians)))
-        return [Footprint(fp.indices, fp.level, d) for fp, d in zip(fps, dens)]
+        k = len(self.levels)
+        return [Footprint.make(fp.indices, fp.level, d, k) for fp, d in zip(fps, dens)]
 
     def candidate_footprint(self, cands: "LevelCandidates", c: int) -> Footprint:
         return cands.footprint(c)
@@ -141,7 +154,7 @@ class RequirementCounts:
     def _add(self, fp: Footprint, sign: int) -> None:
         """Count ``fp`` in (+1) or out (-1), updating the shares met, ``open``, ``once`` and the overlapped samples."""
         for k, rows in self.by_level:
-            s = fp.indices if k == 0 else fp.indices[fp.level > k]
+            s = fp.by_level[k]
             if not len(s):
                 continue
             if sign > 0:
@@ -156,8 +169,8 @@ class RequirementCounts:
                     self.overlapped -= int(np.count_nonzero(self.counts[k, s] == 1))
             if k == self.k_overlap:
                 self.once[s] = self.counts[k, s] == 1
-            for g in rows:
-                self.met[self.ground[g]] += sign * float(self.weights[g, fresh].sum())
+            for g, r in rows:
+                self.met[r] += sign * float(self.weights[g, fresh].sum())
                 self.open[g, fresh] = 0.0 if sign > 0 else self.weights[g, fresh]
         for p, r in enumerate(self.peds):
             hit = meets(fp.pedestrians, self.ped_rho[p])
@@ -197,22 +210,24 @@ class RequirementCounts:
         return float(self._score(self.met)) - self.overlap_weight * self.overlapped / max(self.n_samples, 1)
 
     def gain(self, fp: Footprint) -> float:
-        """What ``fp`` would add to F given the counts."""
-        add = np.zeros(len(self.met))
-        twice = 0.0
-        full = self.met >= self.min_share            # capped: more of it adds nothing to the score
+        """What ``fp`` would add to F given the counts (in plain floats: a handful of requirements)."""
+        delta = 0.0
+        coef, shares = self._coef, self._min_share
         for k, rows in self.by_level:
-            rows = [g for g in rows if not full[self.ground[g]]]
-            if not rows and k != self.k_overlap:
-                continue
-            s = fp.indices if k == 0 else fp.indices[fp.level > k]    # every sample reaches level 1
-            for g in rows:
-                add[self.ground[g]] = self.open[g, s].sum()
-            if k == self.k_overlap:
-                twice = float(self.once[s].sum())
+            for g, r in rows:
+                m, have = shares[r], float(self.met[r])
+                if have >= m:
+                    continue                          # capped: more of it adds nothing to the score
+                more = float(self.open[g, fp.by_level[k]].sum())
+                if more > 0.0:
+                    delta += coef[r] * (min((have + more) / m, 1.0) - have / m)
         for p, r in enumerate(self.peds):
-            add[r] = np.count_nonzero(meets(fp.pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)) / self.n_pedestrians
-        return float(self._value(add, twice))
+            m, have = shares[r], float(self.met[r])
+            if have < m:
+                more = np.count_nonzero(meets(fp.pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)) / self.n_pedestrians
+                delta += coef[r] * (min((have + more) / m, 1.0) - have / m)
+        twice = float(self.once[fp.by_level[self.k_overlap]].sum())
+        return float(delta - self.overlap_weight * twice / max(self.n_samples, 1))
 
     def pair_gain(self, first: Footprint, second: Footprint) -> float:
         """What two lifted cameras with footprints ``first`` and ``second`` would add to F together."""
@@ -262,15 +277,17 @@ class LevelCandidates:
         The density each candidate gives each pedestrian, px/m.
     """
 
-    def __init__(self, cands: CandidateSet, pedestrians: np.ndarray):
+    def __init__(self, cands: CandidateSet, pedestrians: np.ndarray, n_levels: int = 1):
         self.set = cands
         self.pedestrians = pedestrians
+        self.n_levels = n_levels
         self._parts: list | None = None
 
     def footprint(self, c: int) -> Footprint:
         a = self.set.incidence
         lo, hi = a.indptr[c], a.indptr[c + 1]
-        return Footprint(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c])
+        return Footprint.make(a.indices[lo:hi].astype(np.int64), a.data[lo:hi].astype(np.int8), self.pedestrians[c],
+                              self.n_levels)
 
     def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]]:
         """The incidence split by what an entry counts for: CSR patterns ``(indptr, indices, row, members)``.
@@ -391,7 +408,7 @@ def level_candidates(problem: Problem, state: RequirementCounts, options: Candid
     camera, poses = np.concatenate(camera), np.concatenate(poses)
     keep = _distinct(incidence, camera, poses[:, 2], dens)
     cands = CandidateSet(camera[keep], poses[keep], incidence[keep], len(poses))
-    return LevelCandidates(cands, dens[keep])
+    return LevelCandidates(cands, dens[keep], len(state.levels))
 
 
 def _distinct(incidence: sp.csr_matrix, camera: np.ndarray, zoom: np.ndarray, pedestrians: np.ndarray) -> np.ndarray:
