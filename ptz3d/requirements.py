@@ -271,15 +271,20 @@ def requirement_shares(reqs: RequirementSet, best: np.ndarray, pedestrian_best: 
     best : (N,) int, :func:`best_levels` over ``reqs.levels``.
     pedestrian_best : (n_ped,) float, the highest density any camera gives each pedestrian.
     """
+    return _area_shares(reqs, lambda r: best[reqs.samples[r]] > reqs.level_index[r], pedestrian_best)
+
+
+def _area_shares(reqs: RequirementSet, met, pedestrian_density: np.ndarray) -> np.ndarray:
+    """(R,) per requirement, the share of its area that ``met(r)`` ((n_r,) bool over ``reqs.samples[r]``)
+    says is met, or for a pedestrian requirement the share of pedestrians whose density meets its own."""
     out = np.zeros(reqs.n)
     for r, req in enumerate(reqs.requirements):
         if req.pedestrians:
-            out[r] = float(np.count_nonzero(meets(pedestrian_best, req.px_per_m))) / max(reqs.n_pedestrians, 1)
+            out[r] = float(np.count_nonzero(meets(pedestrian_density, req.px_per_m))) / max(reqs.n_pedestrians, 1)
         else:
-            s = reqs.samples[r]
-            met = best[s] > reqs.level_index[r]
+            hit = met(r)
             # An explicit area's samples weigh alike: count them, so a share is exactly k / n.
-            out[r] = float(reqs.weights[r] @ met) if reqs.implicit else np.count_nonzero(met) / max(len(s), 1)
+            out[r] = float(reqs.weights[r] @ hit) if reqs.implicit else np.count_nonzero(hit) / max(len(hit), 1)
     return out
 
 
@@ -335,15 +340,7 @@ def reachable_shares(reqs: RequirementSet, reachable_at: dict[float, np.ndarray]
     pedestrian_reach : (n_ped,) float, the highest density at which some
         camera reaches each pedestrian's body centre (0: none).
     """
-    out = np.zeros(reqs.n)
-    for r, req in enumerate(reqs.requirements):
-        if req.pedestrians:
-            out[r] = float(np.count_nonzero(meets(pedestrian_reach, req.px_per_m))) / max(reqs.n_pedestrians, 1)
-        else:
-            s = reqs.samples[r]
-            reach = reachable_at[req.px_per_m][s]
-            out[r] = float(reqs.weights[r] @ reach) if reqs.implicit else np.count_nonzero(reach) / max(len(s), 1)
-    return out
+    return _area_shares(reqs, lambda r: reachable_at[reqs.requirements[r].px_per_m][reqs.samples[r]], pedestrian_reach)
 
 
 def pedestrian_reach_density(cameras: Sequence[PTZCamera], centres: np.ndarray, sight: np.ndarray) -> np.ndarray:

@@ -82,10 +82,7 @@ def cmd_experiment_requirements(args: argparse.Namespace) -> int:
     from ptz3d.experiments import requirements
     from ptz3d.files.output_set import output_set
 
-    try:
-        kinds = check_kinds(_names(args.kinds))
-    except ValueError as err:
-        raise UsageError(f"--kinds: {err} (comma-separated)") from None
+    kinds = _kinds(args.kinds)
     if args.iterations < 1:
         raise UsageError(f"--iterations: {args.iterations} is below 1; give at least 1")
     scenes = requirements.requirement_scenes(kinds, args.seeds, intersection=not args.no_intersection)
@@ -124,6 +121,14 @@ def _names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _kinds(text: str) -> tuple[str, ...]:
+    """The ``--kinds`` of a command, checked: a bad one is a usage error."""
+    try:
+        return check_kinds(_names(text))
+    except ValueError as err:
+        raise UsageError(f"--kinds: {err} (comma-separated)") from None
+
+
 def _importable(method: str) -> bool:
     """Whether a method's module imports (its options are checked elsewhere)."""
     try:
@@ -143,10 +148,7 @@ def cmd_experiment_scene_coverage(args: argparse.Namespace) -> int:
         if not dot or not option:
             raise UsageError(f"--set: {key!r} does not name METHOD.KEY; write for example --set milp.time_limit=20")
         method_options.setdefault(method, {})[option] = value
-    try:
-        kinds = check_kinds(_names(args.kinds))
-    except ValueError as err:
-        raise UsageError(f"--kinds: {err} (comma-separated)") from None
+    kinds = _kinds(args.kinds)
     if args.seeds < 1:
         raise UsageError(f"--seeds: {args.seeds} is below 1; give the number of scenes per kind (seeds 0..N-1), at least 1")
     if args.workers < 1:
