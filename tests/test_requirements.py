@@ -337,3 +337,13 @@ def test_experiment_requirements_writes_its_tables(tmp_path, capsys):
         assert shares and all(0.0 <= x <= 1.0 for x in shares)
     tables = (out / "tables.md").read_text()
     assert "## Each requirement against its ceiling" in tables and "| protocol-empty-0 | gate | identify |" in tables
+
+
+def test_scene_check_lists_the_requirements_and_refuses_an_empty_zone(tmp_path, capsys):
+    rc, out, _ = run_main(capsys, "scene", "check", INTERSECTION)
+    assert rc == 0
+    assert ("5 requirements: crossing (recognise, 400 samples), door (identify, 36 samples), north-street "
+            "(observe, 1200 samples), east-street (detect, 2000 samples), pedestrians (recognise, 4 pedestrians)") in out
+    path = write_doc(tmp_path, _req_doc(polygon=[[10.5, 2.5], [13.5, 2.5], [13.5, 5.5]]), "toml")
+    rc, out, err = run_main(capsys, "scene", "check", path)
+    assert_bad_input(rc, err, "requirements[0].polygon", "no ground sample")

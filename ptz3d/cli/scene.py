@@ -110,7 +110,24 @@ def scene_summary(scene) -> dict:
         "mesh": str(scene.mesh) if scene.mesh else None,
         "heightmap": str(scene.heightmap) if scene.heightmap else None,
         "mesh_faces": int(len(mesh.faces)) if mesh is not None else 0,
+        "requirements": _requirement_summary(site),
     }
+
+
+def _requirement_summary(site) -> list[dict]:
+    """Each ``[[requirements]]`` entry with the ground samples (or pedestrians) of its area on this grid.
+
+    Building the areas is the last check of a scene's requirements: a polygon
+    with no ground sample is refused here (one line), not at the first solve.
+    """
+    if not site.scene.requirements:
+        return []
+    from ptz3d.control import Problem
+
+    reqs = Problem(site).requirements
+    return [{"name": r.name, "level": r.level, "px_per_m": r.px_per_m, "area": r.area,
+             "samples": reqs.n_pedestrians if r.pedestrians else int(len(s))}
+            for r, s in zip(reqs.requirements, reqs.samples)]
 
 
 def cmd_scene_check(args: argparse.Namespace) -> int:
@@ -141,6 +158,10 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
     if summary["heightmap"]:
         print(f"  heightmap {summary['heightmap']}")
     print(f"  {summary['mesh_faces']} occluder triangles (buildings and mesh)")
+    if summary["requirements"]:
+        described = [f"{r['name']} ({r['level'] or format(r['px_per_m'], 'g') + ' px/m'}, {r['samples']} "
+                     f"{'pedestrians' if r['area'] == 'pedestrians' else 'samples'})" for r in summary["requirements"]]
+        print(f"  {len(described)} requirements: " + ", ".join(described))
     return 0
 
 
