@@ -281,10 +281,18 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
 def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples: Sequence[np.ndarray],
                         met: Sequence[np.ndarray], title: str | None = None) -> Figure:
     """One requirements map (``ptz3d plot --layer requirements``): :func:`plot_requirements` on a figure of its own."""
-    fig = Figure(figsize=(10.4, 6.6), layout="constrained")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=(10.4, 6.6))
     ax = fig.subplots()
     plot_requirements(ax, scene, grid, report, samples, met)
     ax.set_title(title or f"{scene.name}: operational requirements (EN 62676-4)")
+    # The legend's width is known once drawn: keep that much room on the right (the constrained
+    # layout leaves a wide ROI's equal-aspect map no room for it), and room for the axis labels on the left.
+    FigureCanvasAgg(fig).draw()
+    legend = ax.get_legend().get_window_extent().width / fig.dpi
+    width = fig.get_figwidth()
+    fig.subplots_adjust(left=0.8 / width, right=1.0 - (legend + 0.3) / width, bottom=0.08, top=0.93)
     return fig
 
 
