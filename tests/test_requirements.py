@@ -347,3 +347,35 @@ def test_scene_check_lists_the_requirements_and_refuses_an_empty_zone(tmp_path, 
     path = write_doc(tmp_path, _req_doc(polygon=[[10.5, 2.5], [13.5, 2.5], [13.5, 5.5]]), "toml")
     rc, out, err = run_main(capsys, "scene", "check", path)
     assert_bad_input(rc, err, "requirements[0].polygon", "no ground sample")
+
+
+def _long_street(seed: int = 0) -> Scene:
+    """Six cameras 55 m apart along a 480 m street: far enough that most cannot see each other's ground."""
+    rng = np.random.default_rng(seed)
+    cams = tuple(PTZCamera(name=f"C{i}", position=(20.0 + 55.0 * i, float(rng.uniform(5, 35)), 6.0),
+                           tilt=math.radians(30), pan=float(rng.uniform(0, 2 * np.pi))) for i in range(6))
+    reqs = (Requirement(name="all", px_per_m=25.0, level="detect", min_share=0.32),
+            Requirement(name="a", px_per_m=62.5, level="observe", polygon=((100, 5), (180, 5), (180, 30), (100, 30))),
+            Requirement(name="b", px_per_m=125.0, level="recognise", polygon=((300, 10), (330, 10), (330, 30), (300, 30))))
+    return Scene("long", (480.0, 40.0), 1.0, cameras=cams, requirements=reqs)
+
+
+def test_share_reach_bounds_what_any_pose_of_a_camera_adds():
+    problem = _problem(_long_street())
+    state = RequirementCounts(problem, [None] * len(problem.cameras), 0.5)
+    bound = state.share_reach(problem.cameras)
+    rng = np.random.default_rng(1)
+    for i, cam in enumerate(problem.cameras):
+        for _ in range(8):
+            pose = cam.with_ptz(pan=rng.uniform(0, 2 * np.pi), tilt=rng.uniform(0.02, 1.5), zoom=rng.uniform(1, 20))
+            shares = problem.requirement_score([pose]).shares
+            assert np.all(np.array(shares) <= bound[i] + 1e-12), (cam.name, shares, bound[i])
+    # C1 at x = 20 m, full zoom: detect reaches 886 m (the whole street), observe 354 m (zone a), recognise 177 m (not zone b).
+    assert bound[0].tolist() == [1.0, 1.0, 0.0]
+
+
+def test_skipping_settled_cameras_is_exact_on_a_long_street():
+    problem = _problem(_long_street())
+    a = solve(problem, "local-search")
+    b = solve(problem, "local-search", skip_settled=False)
+    assert [(c.pan, c.tilt, c.zoom) for c in a.cameras] == [(c.pan, c.tilt, c.zoom) for c in b.cameras]

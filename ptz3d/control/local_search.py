@@ -158,6 +158,10 @@ class CoverageCounts:
         """Nothing: this objective counts pedestrians through their samples, within every camera's reach."""
         return None
 
+    def share_snapshot(self) -> None:
+        """Nothing: this objective's gains depend on the counts alone, not on shares met."""
+        return None
+
     def lift(self, i: int) -> None:
         self.counts[self.indices[i]] -= 1
 
@@ -198,6 +202,8 @@ class LocalSearch(Controller):
         moves = {"re-aim": 0, "pattern": 0, "swap": 0}
         neighbours = _nearest_neighbours(cams)
         stale = _Stale(cams, reach_rho, _candidate_reach(problem, cands.set), neighbours)
+        if isinstance(state, RequirementCounts):
+            stale.watch_shares(state.share_reach(cams), state.min_share)
         sweep = 0
         while sweep < options.iterations and steps[0] >= math.radians(options.min_step_deg):
             sweep += 1
@@ -206,12 +212,13 @@ class LocalSearch(Controller):
                 if options.skip_settled and not stale.camera[i]:
                     continue  # nothing it could see changed since it last found no move: it would find none again
                 before = cams[i]
-                seen = state.seen_pedestrians(i)
+                seen, shares = state.seen_pedestrians(i), state.share_snapshot()
                 kind = _improve_camera(state, cams, i, cands, bounds, steps)
                 if kind:
                     moves[kind] += 1
                     moved += 1
-                    stale.moved(i, before, cams[i], steps, pedestrians=state.seen_pedestrians(i) != seen)
+                    stale.moved(i, before, cams[i], steps, pedestrians=state.seen_pedestrians(i) != seen,
+                                shares=(shares, state.share_snapshot()))
                 else:
                     stale.camera[i] = False
             if options.swaps:
@@ -219,13 +226,14 @@ class LocalSearch(Controller):
                     if options.skip_settled and not stale.pair[k]:
                         continue
                     before_i, before_j = cams[i], cams[j]
-                    seen = state.seen_pedestrians(i), state.seen_pedestrians(j)
+                    seen, shares = (state.seen_pedestrians(i), state.seen_pedestrians(j)), state.share_snapshot()
                     if _try_swap(state, cams, i, j):
                         moves["swap"] += 1
                         moved += 1
                         changed = seen != (state.seen_pedestrians(i), state.seen_pedestrians(j))
-                        stale.moved(i, before_i, cams[i], steps, pedestrians=changed)
-                        stale.moved(j, before_j, cams[j], steps, pedestrians=changed)
+                        after = (shares, state.share_snapshot())
+                        stale.moved(i, before_i, cams[i], steps, pedestrians=changed, shares=after)
+                        stale.moved(j, before_j, cams[j], steps, pedestrians=changed, shares=after)
                     else:
                         stale.pair[k] = False
             if not moved:
@@ -313,20 +321,44 @@ class _Stale:
         self.pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         self.camera = np.ones(len(cams), dtype=bool)
         self.pair = np.ones(len(self.pairs), dtype=bool)
+        self.share_reach: np.ndarray | None = None
+        self.min_share: np.ndarray | None = None
+
+    def watch_shares(self, share_reach: np.ndarray, min_share: np.ndarray) -> None:
+        """Also mark the cameras whose gains a change of a share met may change (the requirement objective).
+
+        A requirement's term ``min(share / m, 1)`` is linear below its cap and
+        flat above it, so a camera's gains do not depend on the share while it
+        stays where the most that camera can add (``share_reach``, (n, R))
+        keeps below the cap, or while it stays at or above the cap; a change
+        across marks the camera stale wherever it stands.
+        """
+        self.share_reach, self.min_share = np.asarray(share_reach, dtype=float), np.asarray(min_share, dtype=float)
 
     def all(self) -> None:
         self.camera[:] = True
         self.pair[:] = True
 
-    def moved(self, i: int, before: PTZCamera, after: PTZCamera, steps: np.ndarray, pedestrians: bool = False) -> None:
+    def moved(self, i: int, before: PTZCamera, after: PTZCamera, steps: np.ndarray, pedestrians: bool = False,
+              shares: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Camera ``i`` went from ``before`` to ``after``: every camera and pair that can see the change is stale.
 
         ``pedestrians``: the move changed which pedestrians the camera meets,
         which any camera may see from afar (a box's height is not bounded by
         the range at the ground's density): every camera is stale.
+        ``shares``: the shares met before and after (:meth:`watch_shares`).
         """
         if pedestrians:
             self.all()
+        if shares is not None and shares[0] is not None and self.share_reach is not None:
+            old, new = shares
+            for r in np.flatnonzero(old != new):
+                m, a = self.min_share[r], self.share_reach[:, r]
+                # A hair inside the cap, so that float rounding never puts a camera on the wrong side.
+                steady = ((old[r] + a <= m - 1e-9) & (new[r] + a <= m - 1e-9)) | ((old[r] >= m) & (new[r] >= m))
+                self.camera |= ~steady
+                if len(self.pairs):
+                    self.pair |= ~steady[self.pairs[:, 0]] | ~steady[self.pairs[:, 1]]
         self.zoom[i] = after.zoom
         changed = self.unit[i] * max(before.zoom, after.zoom)
         tried = np.maximum(np.minimum(self.zoom * 2.0 ** steps[2], self.zoom_max), self.zoom)

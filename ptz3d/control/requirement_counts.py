@@ -11,8 +11,8 @@ identify zone.
 :class:`RequirementCounts` has the interface of local-search's
 ``CoverageCounts`` (``cover``, ``cover_many``, ``gain``, ``pair_gain``,
 ``lift``, ``place``, ``objective``, ``coverage``, ``row_gains``,
-``candidate_footprint``, ``seen_pedestrians``), so the one search runs on
-either objective. It holds, per density level ``k`` and
+``candidate_footprint``, ``seen_pedestrians``, ``share_snapshot``), so the
+one search runs on either objective. It holds, per density level ``k`` and
 sample ``j``, how many cameras reach ``j`` at that density, per pedestrian
 requirement and pedestrian how many cameras meet it, and each requirement's
 share met. A camera's :class:`Footprint` is its samples with the level each
@@ -180,6 +180,38 @@ class RequirementCounts:
             else:
                 self.ped_counts[p, hit] -= 1
                 self.met[r] -= np.count_nonzero(hit & (self.ped_counts[p] == 0)) / self.n_pedestrians
+
+    def share_snapshot(self) -> np.ndarray:
+        """(R,) a copy of the shares met now (local-search compares them before and after a move)."""
+        return self.met.copy()
+
+    def share_reach(self, cameras: Sequence[PTZCamera]) -> np.ndarray:
+        """(n_cam, R) an upper bound on the share of each ground requirement one camera can add at any pose.
+
+        Its zone's samples within the box of the camera's range at that
+        density and full zoom (a sample it meets lies within it), over the
+        zone's samples: counted on a summed-area table of the zone. 0 for
+        pedestrian requirements (their shares change only with the
+        pedestrians a camera meets, which marks every camera stale).
+        """
+        grid = self.problem.grid
+        reqs = self.problem.requirements
+        rows, cols = np.nonzero(grid.ground)               # row-major: position k holds sample number k
+        out = np.zeros((len(cameras), reqs.n))
+        for g, r in enumerate(self.ground):
+            member = np.zeros((grid.shape[0] + 1, grid.shape[1] + 1), dtype=np.int64)
+            s = reqs.samples[r]
+            np.add.at(member, (rows[s] + 1, cols[s] + 1), 1)
+            table = member.cumsum(axis=0).cumsum(axis=1)      # table[i, j] = zone samples in rows < i, cols < j
+            rho = reqs.requirements[r].px_per_m
+            for i, cam in enumerate(cameras):
+                reach = cam.range(rho, zoom=cam.zoom_range[1])
+                c = cam.center
+                wr, wc = grid.window(c[0] - reach, c[0] + reach, c[1] - reach, c[1] + reach)
+                count = (table[wr.stop, wc.stop] - table[wr.start, wc.stop] - table[wr.stop, wc.start]
+                         + table[wr.start, wc.start])
+                out[i, r] = count / max(len(s), 1)
+        return out
 
     def lift(self, i: int) -> None:
         self._add(self.footprints[i], -1)
