@@ -146,13 +146,11 @@ class BoxSource(Protocol):
                  ground_z: float | np.ndarray = 0.0, time: float = 0.0) -> np.ndarray: ...
 
 
-def analytic_boxes(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
-                   ground_z: float | np.ndarray = 0.0) -> np.ndarray:
-    """Each body's projected corners' bounding box, clipped to the image: ``(n_cam, n_ped, 4)``.
+def projected_extents(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
+                      ground_z: float | np.ndarray = 0.0) -> np.ndarray:
+    """Each body's projected corners' bounding box, not clipped: ``(n_cam, n_ped, 4)`` ``(u0, v0, u1, v1)`` pixels.
 
-    No occlusion: a pedestrian behind a building still gets its box (pair
-    this with the coverage model's line of sight, or use the render source).
-    NaN where a corner lies behind the camera or the box misses the image.
+    NaN where a corner lies no more than ``MIN_DEPTH`` in front of the camera.
     """
     corners = body_corners(pedestrians, ground_z).reshape(-1, 3)
     out = np.full((len(cameras), len(pedestrians), 4), np.nan)
@@ -164,11 +162,26 @@ def analytic_boxes(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestria
         with np.errstate(divide="ignore", invalid="ignore"):
             u = 0.5 * cam.resolution[0] + cam.focal_px * p[..., 0] / z
             v = 0.5 * cam.resolution[1] + cam.focal_px * p[..., 1] / z
-        u0 = np.clip(u.min(axis=1), 0.0, cam.resolution[0])
-        u1 = np.clip(u.max(axis=1), 0.0, cam.resolution[0])
-        v0 = np.clip(v.min(axis=1), 0.0, cam.resolution[1])
-        v1 = np.clip(v.max(axis=1), 0.0, cam.resolution[1])
-        ok = (z.min(axis=1) > MIN_DEPTH) & (u1 > u0) & (v1 > v0)
+        front = z.min(axis=1) > MIN_DEPTH
+        out[i, front] = np.column_stack([u.min(axis=1), v.min(axis=1), u.max(axis=1), v.max(axis=1)])[front]
+    return out
+
+
+def analytic_boxes(cameras: Sequence[PTZCamera], pedestrians: Sequence[Pedestrian],
+                   ground_z: float | np.ndarray = 0.0) -> np.ndarray:
+    """Each body's projected corners' bounding box, clipped to the image: ``(n_cam, n_ped, 4)``.
+
+    No occlusion: a pedestrian behind a building still gets its box (pair
+    this with the coverage model's line of sight, or use the render source).
+    NaN where a corner lies behind the camera or the box misses the image.
+    """
+    extents = projected_extents(cameras, pedestrians, ground_z)
+    out = np.full(extents.shape, np.nan)
+    for i, cam in enumerate(cameras):
+        w, h = cam.resolution
+        u0, v0, u1, v1 = np.clip(extents[i], 0.0, [w, h, w, h]).T
+        with np.errstate(invalid="ignore"):
+            ok = (u1 > u0) & (v1 > v0)                      # False where the extent is NaN (behind the camera)
         out[i, ok] = np.column_stack([u0, v0, u1 - u0, v1 - v0])[ok]
     return out
 

@@ -47,7 +47,7 @@ from ptz3d.camera import PTZCamera
 from ptz3d.coverage import covered_in_frames
 from ptz3d.errors import SceneError
 from ptz3d.grid import GroundGrid
-from ptz3d.pedestrians import MIN_DEPTH, body_corners
+from ptz3d.pedestrians import projected_extents
 from ptz3d.scene import Pedestrian, Requirement, Scene
 
 IMPLICIT_NAME = "roi"
@@ -223,28 +223,15 @@ def pedestrian_box_densities(cameras: Sequence[PTZCamera], pedestrians: Sequence
     the middle of the body) is False. A pedestrian is met at ``rho`` by a
     camera whose density is at least ``rho`` (:func:`meets`).
     """
-    out = np.zeros((len(cameras), len(pedestrians)))
-    if not len(pedestrians) or not len(cameras):
-        return out
-    corners = body_corners(pedestrians, ground_z).reshape(-1, 3)
-    heights = np.array([p.height for p in pedestrians], dtype=float)
-    centres = np.array([c.center for c in cameras])                       # (n_cam, 3)
-    rotations = np.array([c.rotation for c in cameras])                   # (n_cam, 3, 3) camera-to-world
-    # World to camera frame for every camera at once: p = R^T (X - C).
-    p = np.einsum("cji,cnj->cni", rotations, corners[None, :, :] - centres[:, None, :])
-    p = p.reshape(len(cameras), len(pedestrians), 8, 3)
-    z = p[..., 2]
-    f = np.array([c.focal_px for c in cameras])[:, None, None]
+    extents = projected_extents(cameras, pedestrians, ground_z)          # NaN behind the camera
+    u0, v0, u1, v1 = np.moveaxis(extents, -1, 0)
     w = np.array([c.resolution[0] for c in cameras], dtype=float)[:, None]
     h = np.array([c.resolution[1] for c in cameras], dtype=float)[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = 0.5 * w[..., None] + f * p[..., 0] / z
-        v = 0.5 * h[..., None] + f * p[..., 1] / z
+    heights = np.array([p.height for p in pedestrians], dtype=float)
     tol = defaults.BORDER_RTOL
-    inside = ((z.min(axis=2) > MIN_DEPTH) & (u.min(axis=2) >= -tol * w) & (u.max(axis=2) <= w * (1 + tol))
-              & (v.min(axis=2) >= -tol * h) & (v.max(axis=2) <= h * (1 + tol)))
-    tall = v.max(axis=2) - v.min(axis=2)
-    return np.where(inside & np.asarray(sight, dtype=bool), tall / heights[None, :], 0.0)
+    with np.errstate(invalid="ignore"):
+        inside = (u0 >= -tol * w) & (u1 <= w * (1 + tol)) & (v0 >= -tol * h) & (v1 <= h * (1 + tol))
+    return np.where(inside & np.asarray(sight, dtype=bool), (v1 - v0) / heights[None, :], 0.0)
 
 
 def meets(density: np.ndarray, rho: float | np.ndarray) -> np.ndarray:
