@@ -99,7 +99,8 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     ev = evaluate_coverage(scene, site.grid, cov)
     # What Problem.site_scores gives evaluate --json, kept as its two records: the figure draws the requirements.
     reach = reachable_share(site, scene.cameras, cov)
-    required = problem.requirement_score(scene.cameras, cov, reachable=True)
+    met = problem.requirement_met(scene.cameras, cov)
+    required = problem.requirement_score(scene.cameras, reachable=True, met=met)
     levels = site_dori_levels(site, scene.cameras)
     metrics = {k: v for k, v in ev.to_dict().items() if k != "cameras"} | reach.to_dict()
     rows = []
@@ -119,8 +120,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     numbers = {"scene": scene.name, "samples": ev.samples, "rho_min": float(site.rho_min), "method": method, "versions": dict(versions or {}),
                "metrics": metrics, "dori": dori_coverage(levels)} | required.to_dict() | {
                "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras)}
-    return ReportData(numbers, cov, ev, levels, required, problem.requirements.samples,
-                      problem.requirement_met(scene.cameras))
+    return ReportData(numbers, cov, ev, levels, required, problem.requirements.samples, met)
 
 
 class Report(NamedTuple):

@@ -252,25 +252,28 @@ def best_levels(footprints: Sequence[LevelFootprint], n_samples: int) -> np.ndar
     return best
 
 
-def requirement_shares(reqs: RequirementSet, best: np.ndarray, pedestrian_best: np.ndarray) -> np.ndarray:
-    """(R,) each requirement's share met.
+def met_masks(reqs: RequirementSet, best: np.ndarray, pedestrian_best: np.ndarray) -> list[np.ndarray]:
+    """Per requirement, (n_r,) bool: which of its samples (``reqs.samples[r]``), or pedestrians, are met.
 
-    best : (N,) int, :func:`best_levels` over ``reqs.levels``.
+    best : (N,) int, :func:`best_levels` over ``reqs.levels`` (or the levels
+        some camera could reach, for the reachable shares).
     pedestrian_best : (n_ped,) float, the highest density any camera gives each pedestrian.
     """
-    return _area_shares(reqs, lambda r: best[reqs.samples[r]] > reqs.level_index[r], pedestrian_best)
+    return [meets(pedestrian_best, req.px_per_m) if req.pedestrians else best[reqs.samples[r]] > reqs.level_index[r]
+            for r, req in enumerate(reqs.requirements)]
 
 
-def _area_shares(reqs: RequirementSet, met, pedestrian_density: np.ndarray) -> np.ndarray:
-    """(R,) per requirement, the share of its area that ``met(r)`` ((n_r,) bool over ``reqs.samples[r]``)
-    says is met, or for a pedestrian requirement the share of pedestrians whose density meets its own."""
+def shares_of(reqs: RequirementSet, masks: Sequence[np.ndarray]) -> np.ndarray:
+    """(R,) each requirement's share of its area met, from :func:`met_masks`.
+
+    An explicit area's samples, or pedestrians, weigh alike: they are counted,
+    so a share is exactly k / n; the implicit requirement weighs its samples as rho.
+    """
     out = np.zeros(reqs.n)
-    for r, req in enumerate(reqs.requirements):
+    for r, (req, hit) in enumerate(zip(reqs.requirements, masks)):
         if req.pedestrians:
-            out[r] = float(np.count_nonzero(meets(pedestrian_density, req.px_per_m))) / max(reqs.n_pedestrians, 1)
+            out[r] = np.count_nonzero(hit) / max(reqs.n_pedestrians, 1)
         else:
-            hit = met(r)
-            # An explicit area's samples weigh alike: count them, so a share is exactly k / n.
             out[r] = float(reqs.weights[r] @ hit) if reqs.implicit else np.count_nonzero(hit) / max(len(hit), 1)
     return out
 
@@ -283,7 +286,7 @@ class RequirementReport:
     samples : (R,) int
         Ground samples (or pedestrians) in each area.
     shares : (R,) float
-        The share met.
+        The share met (:func:`shares_of`).
     reachable : (R,) float or None
         The share some camera could meet at some pose (:func:`reachable_shares`); None when not asked.
     score : float
@@ -327,7 +330,9 @@ def reachable_shares(reqs: RequirementSet, reachable_at: dict[float, np.ndarray]
     pedestrian_reach : (n_ped,) float, the highest density at which some
         camera reaches each pedestrian's body centre (0: none).
     """
-    return _area_shares(reqs, lambda r: reachable_at[reqs.requirements[r].px_per_m][reqs.samples[r]], pedestrian_reach)
+    masks = [meets(pedestrian_reach, req.px_per_m) if req.pedestrians else reachable_at[req.px_per_m][reqs.samples[r]]
+             for r, req in enumerate(reqs.requirements)]
+    return shares_of(reqs, masks)
 
 
 def pedestrian_reach_density(cameras: Sequence[PTZCamera], centres: np.ndarray, sight: np.ndarray) -> np.ndarray:

@@ -36,9 +36,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
         fig = viz.dori_figure(scene, grid, dori_levels(scene.cameras, grid, dori_vis))
     elif args.layer == "requirements":
         # The scene's [[requirements]] (or the implicit one): which samples, and pedestrians, each meets.
-        report = problem.requirement_score(scene.cameras, cov)
-        fig = viz.requirements_figure(scene, grid, report, problem.requirements.samples,
-                                      problem.requirement_met(scene.cameras))
+        met = problem.requirement_met(scene.cameras, cov)
+        report = problem.requirement_score(scene.cameras, met=met)
+        fig = viz.requirements_figure(scene, grid, report, problem.requirements.samples, met)
     elif args.layer == "quality":
         fig = viz.quality_figure(scene, grid, cov)
     elif args.layer == "overview":

@@ -33,7 +33,7 @@ from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
 from ptz3d.pedestrians import BoxSource, analytic_boxes, body_centres, camera_pedestrian_quality
 from ptz3d.requirements import (
     LevelFootprint, RequirementReport, RequirementSet, best_levels, level_footprints, meets,
-    pedestrian_box_densities, pedestrian_reach_density, reachable_shares, requirement_shares,
+    met_masks, pedestrian_box_densities, pedestrian_reach_density, reachable_shares, shares_of,
 )
 from ptz3d.scene import Scene
 from ptz3d.site import Site, check_mounts
@@ -333,23 +333,19 @@ class Problem:
         """(n_cam, n_ped) the density each camera gives each pedestrian's box, px/m (0: not met at any density)."""
         return pedestrian_box_densities(cameras, self.pedestrians, self.pedestrian_ground, self.pedestrian_sight(cameras))
 
-    def requirement_score(self, cameras, cov: Coverage | None = None, reachable: bool = False) -> RequirementReport:
+    def requirement_score(self, cameras, cov: Coverage | None = None, reachable: bool = False,
+                          met: list[np.ndarray] | None = None) -> RequirementReport:
         """How these cameras meet every requirement: per-requirement shares and the requirement score.
 
         The one objective of placement, tours and the requirement-aware
         controllers (:mod:`ptz3d.requirements`). ``cov``, the coverage of
         ``cameras`` when known, spares a second coverage pass for the implicit
-        requirement; ``reachable`` adds each share some pose could reach.
+        requirement; ``met``, their :meth:`requirement_met` when known (a
+        figure draws it), spares the whole pass; ``reachable`` adds each share
+        some pose could reach.
         """
         reqs = self.requirements
-        cameras = tuple(cameras)
-        if reqs.implicit and cov is not None:
-            best = cov.covered.astype(np.int8)          # levels = (rho_min,): covered is level 1
-        else:
-            best = best_levels(self.level_footprints(cameras), self.grid.n_samples)
-        dens = self.pedestrian_densities(cameras) if len(reqs.pedestrian_rows) else np.zeros((0, len(self.pedestrians)))
-        ped_best = dens.max(axis=0) if len(dens) else np.zeros(len(self.pedestrians))
-        shares = requirement_shares(reqs, best, ped_best)
+        shares = shares_of(reqs, self.requirement_met(cameras, cov) if met is None else met)
         counts = tuple(reqs.n_pedestrians if r.pedestrians else len(s) for r, s in zip(reqs.requirements, reqs.samples))
         reach = tuple(float(x) for x in self.requirement_reachable()) if reachable else None
         return RequirementReport(reqs.requirements, counts, tuple(float(x) for x in shares), reach,
@@ -369,20 +365,23 @@ class Problem:
         return reachable_share(self.site, cameras, cov).to_dict() | \
             self.requirement_score(cameras, cov, reachable=True).to_dict()
 
-    def requirement_met(self, cameras) -> list[np.ndarray]:
+    def requirement_met(self, cameras, cov: Coverage | None = None) -> list[np.ndarray]:
         """Per requirement, (n_r,) bool: which of its samples (``requirements.samples[r]``), or
-        pedestrians (all of them, in scene order), the cameras meet. For figures and the web tool."""
+        pedestrians (all of them, in scene order), the cameras meet (:func:`ptz3d.requirements.met_masks`).
+
+        ``cov``, the coverage of ``cameras`` when known, gives the implicit
+        requirement's samples without a second coverage pass.
+        """
         reqs = self.requirements
-        best = best_levels(self.level_footprints(tuple(cameras)), self.grid.n_samples)
-        out = []
-        dens = self.pedestrian_densities(tuple(cameras)) if len(reqs.pedestrian_rows) else None
-        for r, req in enumerate(reqs.requirements):
-            if req.pedestrians:
-                ped_best = dens.max(axis=0) if len(dens) else np.zeros(len(self.pedestrians))
-                out.append(meets(ped_best, req.px_per_m))
-            else:
-                out.append(best[reqs.samples[r]] > reqs.level_index[r])
-        return out
+        cameras = tuple(cameras)
+        if reqs.implicit and cov is not None:
+            best = cov.covered.astype(np.int8)          # levels = (rho_min,): covered is level 1
+        else:
+            best = best_levels(self.level_footprints(cameras), self.grid.n_samples)
+        ped_best = np.zeros(len(self.pedestrians))
+        if len(reqs.pedestrian_rows) and cameras:
+            ped_best = self.pedestrian_densities(cameras).max(axis=0)
+        return met_masks(reqs, best, ped_best)
 
     def requirement_reachable(self) -> np.ndarray:
         """(R,) each requirement's share that some camera could meet at some pose (the reachable rule at its density)."""
