@@ -144,6 +144,11 @@ class RequirementSet:
         return len(self.requirements)
 
     @property
+    def sizes(self) -> tuple[int, ...]:
+        """Each requirement's ground samples, or pedestrians for a pedestrian requirement."""
+        return tuple(self.n_pedestrians if r.pedestrians else len(s) for r, s in zip(self.requirements, self.samples))
+
+    @property
     def pedestrian_rows(self) -> np.ndarray:
         """Numbers of the pedestrian requirements."""
         return np.flatnonzero(self.level_index < 0)

@@ -125,9 +125,8 @@ def _requirement_summary(site) -> list[dict]:
     from ptz3d.control import Problem
 
     reqs = Problem(site).requirements
-    return [{"name": r.name, "level": r.level, "px_per_m": r.px_per_m, "area": r.area,
-             "samples": reqs.n_pedestrians if r.pedestrians else int(len(s))}
-            for r, s in zip(reqs.requirements, reqs.samples)]
+    return [{"name": r.name, "level": r.level, "px_per_m": r.px_per_m, "area": r.area, "samples": n}
+            for r, n in zip(reqs.requirements, reqs.sizes)]
 
 
 def cmd_scene_check(args: argparse.Namespace) -> int:

@@ -346,9 +346,8 @@ class Problem:
         """
         reqs = self.requirements
         shares = shares_of(reqs, self.requirement_met(cameras, cov) if met is None else met)
-        counts = tuple(reqs.n_pedestrians if r.pedestrians else len(s) for r, s in zip(reqs.requirements, reqs.samples))
         reach = tuple(float(x) for x in self.requirement_reachable()) if reachable else None
-        return RequirementReport(reqs.requirements, counts, tuple(float(x) for x in shares), reach,
+        return RequirementReport(reqs.requirements, reqs.sizes, tuple(float(x) for x in shares), reach,
                                  reqs.score_of(shares), reqs.implicit)
 
     def site_scores(self, cameras, cov: Coverage | None = None) -> dict[str, Any]:

@@ -111,7 +111,7 @@ class ServeState:
         with self._lock:
             reqs = self._problem.requirements
             shares = self._requirements.met.copy()
-        sizes = np.array([reqs.n_pedestrians if r.pedestrians else len(s) for r, s in zip(reqs.requirements, reqs.samples)])
+        sizes = np.array(reqs.sizes)
         if not reqs.implicit:
             shares = np.round(shares * sizes) / np.maximum(sizes, 1)
         shares = np.clip(shares, 0.0, 1.0)
