@@ -287,13 +287,18 @@ def _random_starts(starts: dict, problem: Problem, cands: CandidateSet, options:
 
 
 def _candidate_reach(problem: Problem, cands: CandidateSet) -> np.ndarray:
-    """(n_cameras,) the horizontal distance from each camera to the farthest sample of its candidates, metres."""
+    """(n_cameras,) the horizontal distance from each camera to the farthest sample of its candidates, metres.
+
+    One camera's rows at a time, so the work holds one camera's entries, not the whole incidence's.
+    """
     a = cands.incidence
-    owner = cands.camera[np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))]
-    xy = np.array([c.position[:2] for c in problem.cameras], dtype=float)
-    d = np.hypot(*(problem.grid.points[a.indices, :2] - xy[owner]).T)
-    out = np.zeros(len(xy))
-    np.maximum.at(out, owner, d)
+    bounds = camera_starts(cands.camera, len(problem.cameras))
+    out = np.zeros(len(problem.cameras))
+    for i, cam in enumerate(problem.cameras):
+        cols = a.indices[a.indptr[bounds[i]]:a.indptr[bounds[i + 1]]]
+        if len(cols):
+            xy = problem.grid.points[cols, :2]
+            out[i] = np.sqrt(np.max((xy[:, 0] - cam.position[0]) ** 2 + (xy[:, 1] - cam.position[1]) ** 2))
     return out * (1.0 + 1e-9)                      # a hair out, as the range tests are inclusive
 
 
