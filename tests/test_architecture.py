@@ -39,9 +39,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
     ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),
-    # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench* time everything.
-    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench", "ptz3d.bench_render", "ptz3d.bench_serve",
-              "ptz3d.bench_scale")),
+    # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench times everything.
+    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench")),
 )
 
 # Imports that break the layer order today, each with the reason and who removes it.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ptz3d.bench import aimed_cameras, run_benchmark, run_controller_benchmark
+from ptz3d.bench.core import aimed_cameras, run_benchmark, run_controller_benchmark
 from ptz3d.experiments.protocol import protocol_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,7 +40,7 @@ def test_docs_figures_tool_writes_its_figures(tmp_path):
 
 @pytest.mark.slow
 def test_render_benchmark_reports_every_number():
-    from ptz3d.bench_render import run_render_benchmark
+    from ptz3d.bench.render import run_render_benchmark
 
     res = run_render_benchmark(repeat=1, pano_width=256, n_views=2)
     assert res["cameras"] == 4 and res["backend"] in ("egl", "osmesa")
@@ -52,7 +52,7 @@ def test_render_benchmark_reports_every_number():
 
 
 def test_alul_benchmark_agrees_with_its_reference():
-    from ptz3d.bench import run_alul_benchmark
+    from ptz3d.bench.core import run_alul_benchmark
 
     res = run_alul_benchmark(repeat=3)
     assert res["regions"] > 10 and res["alul_ms"] > 0 and res["reference_ms"] > 0
@@ -60,7 +60,7 @@ def test_alul_benchmark_agrees_with_its_reference():
 
 
 def test_acquisition_benchmark_reports_every_number():
-    from ptz3d.bench import run_acquisition_benchmark
+    from ptz3d.bench.core import run_acquisition_benchmark
 
     res = run_acquisition_benchmark(steps=20, reference_steps=2)
     assert res["n_cameras"] == 5 and res["n_roi"] == 1708 and res["steps"] == 20
@@ -69,7 +69,7 @@ def test_acquisition_benchmark_reports_every_number():
 
 @pytest.mark.slow
 def test_scale_benchmark_runs_each_city_in_its_own_process_and_reports_growth():
-    from ptz3d.bench_scale import run_scale_benchmark, scale_table
+    from ptz3d.bench.scale import run_scale_benchmark, scale_table
 
     res = run_scale_benchmark(sizes=(60.0, 120.0), iterations=2)
     small, big = res["cities"]
@@ -86,7 +86,7 @@ def test_scale_benchmark_runs_each_city_in_its_own_process_and_reports_growth():
 @pytest.mark.slow
 def test_scale_baseline_times_both_versions_in_one_run():
     # The checkout itself as the baseline: the same code twice, so the ratio is about 1.
-    from ptz3d.bench_scale import compare_with_baseline
+    from ptz3d.bench.scale import compare_with_baseline
 
     res = compare_with_baseline(ROOT, size=80.0, n_cameras=12)
     assert res["ours_s"] > 0 and res["baseline_s"] > 0

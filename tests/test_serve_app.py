@@ -170,7 +170,7 @@ def test_cancel_ends_a_solve_and_leaves_the_cameras(app):
 
 def test_the_serve_benchmark_times_a_move_against_a_full_evaluation():
     """``ptz3d bench --serve``'s code path on a reduced protocol scene (no render: the browser tests draw)."""
-    from ptz3d.bench_serve import serve_timings
+    from ptz3d.bench.serve import serve_timings
     from ptz3d.experiments.protocol import protocol_scene
 
     r = serve_timings(protocol_scene("buildings", 0, n_cameras=4, size=30.0), repeat=3, render=False)

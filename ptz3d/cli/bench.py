@@ -13,7 +13,7 @@ from ptz3d.errors import RenderError, UsageError
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ptz3d.bench import run_benchmark, run_controller_benchmark
+    from ptz3d.bench.core import run_benchmark, run_controller_benchmark
 
     if args.repeat < 1:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
@@ -24,7 +24,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.scale:
         return _bench_scale(args)
     if args.acquisition:
-        from ptz3d.bench import run_acquisition_benchmark
+        from ptz3d.bench.core import run_acquisition_benchmark
 
         res = run_acquisition_benchmark()
         if args.json:
@@ -38,7 +38,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"recomputing coverage per candidate {res['reference_ms_per_step']:.1f} ms per step, ratio {res['speedup']:.0f}x")
         return 0
     if args.alul:
-        from ptz3d.bench import run_alul_benchmark
+        from ptz3d.bench.core import run_alul_benchmark
 
         res = run_alul_benchmark(repeat=args.repeat)
         if args.json:
@@ -83,7 +83,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def _bench_scale(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
-    from ptz3d.bench_scale import run_scale_benchmark, scale_table
+    from ptz3d.bench.scale import run_scale_benchmark, scale_table
     from ptz3d.files.atomic import atomic_write_text
     from ptz3d.files.output_set import output_set
 
@@ -125,7 +125,7 @@ def _bench_scale(args: argparse.Namespace) -> int:
 
 
 def _bench_serve(args: argparse.Namespace) -> int:
-    from ptz3d.bench_serve import run_serve_benchmark
+    from ptz3d.bench.serve import run_serve_benchmark
 
     con = console()
     try:
@@ -153,7 +153,7 @@ def _bench_serve(args: argparse.Namespace) -> int:
 
 
 def _bench_render(args: argparse.Namespace) -> int:
-    from ptz3d.bench_render import run_render_benchmark
+    from ptz3d.bench.render import run_render_benchmark
 
     con = console()
     try:

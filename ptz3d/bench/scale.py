@@ -44,7 +44,7 @@ def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | 
     cache (every ray it needs cast again), so that the small city's few
     milliseconds are not one noisy sample.
     """
-    from ptz3d.bench import median_ms
+    from ptz3d.bench.core import median_ms
     from ptz3d.control import Problem, solve
     from ptz3d.procedural import box_city
     from ptz3d.site import Site
@@ -118,7 +118,7 @@ def same_cameras_on_sites(sizes=(250.0, 1000.0), n_cameras: int = 62, seed: int 
     """
     import numpy as np
 
-    from ptz3d.bench import median_ms
+    from ptz3d.bench.core import median_ms
     from ptz3d.camera import PTZCamera
     from ptz3d.coverage import covered_in_frames
     from ptz3d.scene import Scene

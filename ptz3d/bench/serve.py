@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ptz3d.bench import median_ms
+from ptz3d.bench.core import median_ms
 from ptz3d.control import Problem
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.files.scene_file import read_scene
@@ -41,7 +41,7 @@ from ptz3d.serve.samples import SampleTiles
 from ptz3d.serve.state import ServeState
 from ptz3d.site import Site
 
-INTERSECTION = Path(__file__).resolve().parents[1] / "assets" / "intersection.toml"
+INTERSECTION = Path(__file__).resolve().parents[2] / "assets" / "intersection.toml"
 MOVE_GOAL_MS = 100.0
 VIEW_GOAL_MS = 500.0
 

@@ -11,7 +11,7 @@ Run as ``ptz3d bench --render``. It times, in one process:
 * a panorama render (six cube faces, stitched) at ``pano_width``;
 * perspective extraction from that panorama, one view and twenty, against
   py360convert's ``e2p`` in the same run
-  (:func:`ptz3d.bench.run_extraction_benchmark`).
+  (:func:`ptz3d.bench.core.run_extraction_benchmark`).
 
 Times are medians over ``repeat`` runs after one warm-up, in milliseconds.
 """
@@ -22,12 +22,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ptz3d.bench import median_ms, run_extraction_benchmark
+from ptz3d.bench.core import median_ms, run_extraction_benchmark
 from ptz3d.coverage import covered_samples
 from ptz3d.files.scene_file import read_scene
 from ptz3d.site import Site
 
-INTERSECTION = Path(__file__).resolve().parents[1] / "assets" / "intersection.toml"
+INTERSECTION = Path(__file__).resolve().parents[2] / "assets" / "intersection.toml"
 
 
 def run_render_benchmark(repeat: int = 5, pano_width: int = 4096, n_views: int = 20,
