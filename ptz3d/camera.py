@@ -186,8 +186,15 @@ class Projection(NamedTuple):
 
 
 def to_camera_frame(points: np.ndarray, position: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """World points ``(..., 3)`` to camera-frame coordinates ``(..., 3)`` (x right, y down, z forward)."""
-    return (np.asarray(points, dtype=float) - position) @ rot
+    """World points ``(..., 3)`` to camera-frame coordinates ``(..., 3)`` (x right, y down, z forward).
+
+    Written out term by term, in the order of the batched coverage
+    (:func:`ptz3d.coverage.covered_poses`), so that one camera and a batch
+    of many give the same bits (a matrix product may round differently).
+    """
+    d = np.asarray(points, dtype=float) - position
+    rot = np.asarray(rot, dtype=float)
+    return d[..., 0, None] * rot[0] + d[..., 1, None] * rot[1] + d[..., 2, None] * rot[2]
 
 
 def project_points(points: np.ndarray, camera: "PTZCamera") -> Projection:
@@ -252,7 +259,7 @@ def in_view_in_frame(p: np.ndarray, camera: "PTZCamera", rho_min: float = defaul
         (z > 0.0)
         & (np.abs(p[..., 0]) <= z * tx)
         & (np.abs(p[..., 1]) <= z * ty)
-        & (np.einsum("...i,...i->...", p, p) <= r * r)
+        & (p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] + z * z <= r * r)
     )
 
 

@@ -22,9 +22,9 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from ptz3d import defaults
-from ptz3d.camera import PTZCamera, in_view, in_view_in_frame, to_camera_frame
+from ptz3d.camera import PTZCamera, focal_px, in_view
 from ptz3d.grid import GroundGrid
-from ptz3d.visibility import Request, Visibility
+from ptz3d.visibility import Visibility
 
 
 class Coverage(NamedTuple):
@@ -60,8 +60,54 @@ class Coverage(NamedTuple):
         return cls(indices, counts)
 
 
-def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
-    """Grid window that holds every sample the camera can cover now.
+class PoseArrays(NamedTuple):
+    """Camera poses as arrays, for the batched coverage (one row per pose).
+
+    center : (n, 3) float
+        World metres.
+    rotation : (n, 3, 3) float
+        Camera-to-world (:func:`ptz3d.camera.rotation`).
+    focal : (n,) float
+        f_px at the pose's zoom.
+    size : (n, 2) float
+        Image width and height, pixels.
+    """
+
+    center: np.ndarray
+    rotation: np.ndarray
+    focal: np.ndarray
+    size: np.ndarray
+
+    @classmethod
+    def of_cameras(cls, cameras: Sequence[PTZCamera]) -> "PoseArrays":
+        """The poses of the cameras as they stand."""
+        n = len(cameras)
+        center = np.array([c.position for c in cameras], dtype=float).reshape(n, 3)
+        rot = np.array([c.rotation for c in cameras], dtype=float).reshape(n, 3, 3)
+        focal = np.array([c.focal_px for c in cameras], dtype=float)
+        size = np.array([c.resolution for c in cameras], dtype=float).reshape(n, 2)
+        return cls(center, rot, focal, size)
+
+    @classmethod
+    def of_poses(cls, cam: PTZCamera, poses: np.ndarray) -> "PoseArrays":
+        """One camera at each ``(pan, tilt, zoom)`` of ``poses`` ((m, 3), radians), as
+        ``cam.with_ptz(*pose)`` would stand, without building m records."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        m = len(poses)
+        pan, tilt = np.mod(poses[:, 0], 2.0 * np.pi), poses[:, 1]
+        cp, sp, ct, st = np.cos(pan), np.sin(pan), np.cos(tilt), np.sin(tilt)
+        rot = np.empty((m, 3, 3))
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = sp, -st * cp, ct * cp
+        rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = -cp, -st * sp, ct * sp
+        rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = 0.0, -ct, -st
+        focal = focal_px(cam.hfov, cam.resolution[0], poses[:, 2])
+        center = np.broadcast_to(cam.center, (m, 3))
+        return cls(center, rot, np.asarray(focal, dtype=float).reshape(m), np.broadcast_to(
+            np.asarray(cam.resolution, dtype=float), (m, 2)))
+
+
+def footprint_windows(poses: PoseArrays, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> np.ndarray:
+    """(n, 4) int ``(row0, row1, col0, col1)``: the grid window that holds every sample each pose can cover now.
 
     A covered sample lies in the image's pyramid no deeper than ``R(L)`` (its
     distance is at most ``R(L)``, and depth never exceeds distance), and its
@@ -70,38 +116,47 @@ def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults
     convex set: the box of its vertices and of its edges' crossings of the two
     planes), narrowed to the box of the range sphere. It also holds a camera
     that looks above the horizon to what it sees before the range ends.
+    Every pose at once, in arrays.
     """
-    c = cam.center
-    r = cam.range(rho_min)
+    n = len(poses.focal)
+    c, rot = poses.center, poses.rotation
+    r = poses.focal / rho_min
     lo, hi = grid.height_range
-    w, h = cam.resolution
     # A hair wider and deeper than exact, like the inclusive tests of the model.
     grow = 1.0 + 10.0 * defaults.BORDER_RTOL
-    tx, ty, depth = grow * 0.5 * w / cam.focal_px, grow * 0.5 * h / cam.focal_px, grow * r
-    # Eight numbers per corner are cheaper in plain floats than in small numpy arrays.
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = cam.rotation.tolist()
-    cx, cy, cz = float(c[0]), float(c[1]), float(c[2])
-    corners = [(cx, cy, cz)]                                         # the apex, then the base at depth R
-    for sx, sy in ((-tx, -ty), (tx, -ty), (tx, ty), (-tx, ty)):
-        corners.append((cx + depth * (r00 * sx + r01 * sy + r02), cy + depth * (r10 * sx + r11 * sy + r12),
-                        cz + depth * (r20 * sx + r21 * sy + r22)))
-    points = [(x, y) for x, y, z in corners if lo <= z <= hi]
-    for a, b in ((0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)):
-        (ax, ay, az), (bx, by, bz) = corners[a], corners[b]
-        if az == bz:
-            continue
+    tx, ty, depth = grow * 0.5 * poses.size[:, 0] / poses.focal, grow * 0.5 * poses.size[:, 1] / poses.focal, grow * r
+    corners = np.empty((n, 5, 3))                    # the apex, then the base at depth R
+    corners[:, 0] = c
+    for k, (sx, sy) in enumerate(((-tx, -ty), (tx, -ty), (tx, ty), (-tx, ty)), start=1):
+        for a in range(3):
+            corners[:, k, a] = c[:, a] + depth * (rot[:, a, 0] * sx + rot[:, a, 1] * sy + rot[:, a, 2])
+    z = corners[:, :, 2]
+    xs, ys, ok = [corners[:, :, 0]], [corners[:, :, 1]], [(lo <= z) & (z <= hi)]
+    edges = np.array([(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)])
+    a, b = corners[:, edges[:, 0]], corners[:, edges[:, 1]]
+    dz = b[..., 2] - a[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
         for plane in (lo, hi):
-            t = (plane - az) / (bz - az)
-            if 0.0 <= t <= 1.0:
-                points.append((ax + t * (bx - ax), ay + t * (by - ay)))
-    if not points:
-        return slice(0, 0), slice(0, 0)
-    xs, ys = [p[0] for p in points], [p[1] for p in points]
-    xmin, xmax = max(cx - r, min(xs)), min(cx + r, max(xs))
-    ymin, ymax = max(cy - r, min(ys)), min(cy + r, max(ys))
+            t = (plane - a[..., 2]) / dz
+            ok.append((dz != 0.0) & (t >= 0.0) & (t <= 1.0))
+            xs.append(a[..., 0] + t * (b[..., 0] - a[..., 0]))
+            ys.append(a[..., 1] + t * (b[..., 1] - a[..., 1]))
+    ok, xs, ys = np.concatenate(ok, axis=1), np.concatenate(xs, axis=1), np.concatenate(ys, axis=1)
+    xmin = np.maximum(c[:, 0] - r, np.where(ok, xs, np.inf).min(axis=1))
+    xmax = np.minimum(c[:, 0] + r, np.where(ok, xs, -np.inf).max(axis=1))
+    ymin = np.maximum(c[:, 1] - r, np.where(ok, ys, np.inf).min(axis=1))
+    ymax = np.minimum(c[:, 1] + r, np.where(ok, ys, -np.inf).max(axis=1))
     # Widen by a hair so that a sample exactly on a border is not lost to rounding.
-    pad = 1e-9 * max(1.0, r)
-    return grid.window(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
+    pad = 1e-9 * np.maximum(1.0, r)
+    out = grid.windows(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
+    out[~ok.any(axis=1)] = 0
+    return out
+
+
+def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
+    """:func:`footprint_windows` of one camera, as row and column slices."""
+    r0, r1, c0, c1 = footprint_windows(PoseArrays.of_cameras([cam]), grid, rho_min)[0].tolist()
+    return slice(r0, r1), slice(c0, c1)
 
 
 class CameraCoverage(NamedTuple):
@@ -118,6 +173,89 @@ class CameraCoverage(NamedTuple):
     frame: np.ndarray
 
 
+# Most window cells one pass of the batched coverage holds (about 100 bytes each).
+BATCH_CELLS = 1 << 20
+
+
+def covered_poses(poses: PoseArrays, positions: Sequence[PTZCamera], which: np.ndarray, grid: GroundGrid,
+                  visibility: Visibility, rho_min: float | None = None, frames: bool = False) -> list:
+    """The samples each pose covers (the three tests above), every pose in one array pass.
+
+    Parameters
+    ----------
+    poses : PoseArrays
+    positions : sequence of PTZCamera
+        The cameras whose positions (and full-zoom range) the poses stand at.
+    which : (n,) int
+        ``positions[which[k]]`` stands where pose k does.
+    frames : bool
+        Return :class:`CameraCoverage` (indices and camera-frame points) instead of the indices alone.
+
+    The image and range tests run on each pose's footprint window, for the
+    cells of every window at once; line of sight is then asked for the cells
+    that pass, in one batch (:meth:`Visibility.ensure_cells`). Poses go in
+    passes of at most :data:`BATCH_CELLS` window cells, so the arrays stay
+    bounded whatever the number of poses.
+    """
+    rho = _check_rho(visibility, rho_min)
+    n = len(poses.focal)
+    which = np.asarray(which, dtype=np.int64)
+    win = footprint_windows(poses, grid, rho)
+    sizes = (win[:, 1] - win[:, 0]) * (win[:, 3] - win[:, 2])
+    out: list = []
+    start = 0
+    while start < n:
+        stop = start + max(1, int(np.searchsorted(np.cumsum(sizes[start:]), BATCH_CELLS, side="right")))
+        out.extend(_covered_pass(poses, positions, which, win, sizes, start, min(stop, n), grid, visibility, rho,
+                                 frames))
+        start = stop
+    return out
+
+
+def _covered_pass(poses, positions, which, win, sizes, start, stop, grid, visibility, rho, frames):
+    """:func:`covered_poses` of poses ``start..stop-1``: one array op per step, each over every window cell."""
+    sl = slice(start, stop)
+    size, w = sizes[sl], win[sl, 3] - win[sl, 2]
+    m = len(size)
+    nx = grid.shape[1]
+    pose = np.repeat(np.arange(m), size)
+    local = np.arange(len(pose)) - np.repeat(np.cumsum(size) - size, size)
+    row = np.repeat(win[sl, 0], size) + local // np.repeat(w, size)
+    col = np.repeat(win[sl, 2], size) + local % np.repeat(w, size)
+    cell = row * nx + col
+    on = grid.ground.reshape(-1)[cell]
+    pose, cell, row, col = pose[on], cell[on], row[on], col[on]
+    counts = np.bincount(pose, minlength=m)
+    # Camera-frame coordinates, term by term as ptz3d.camera.to_camera_frame has them;
+    # the grid's cell centres are (xs[col], ys[row], height).
+    c, rot = poses.center[sl], poses.rotation[sl]
+    dx = grid.xs[col] - np.repeat(c[:, 0], counts)
+    dy = grid.ys[row] - np.repeat(c[:, 1], counts)
+    dz = grid.height.reshape(-1)[cell] - np.repeat(c[:, 2], counts)
+    px, py, pz = (dx * np.repeat(rot[:, 0, j], counts) + dy * np.repeat(rot[:, 1, j], counts)
+                  + dz * np.repeat(rot[:, 2, j], counts) for j in range(3))
+    # The tests of ptz3d.camera.in_view_in_frame, with each pose's own bounds.
+    slack = 1.0 + defaults.BORDER_RTOL
+    focal = poses.focal[sl]
+    tx = np.repeat(0.5 * poses.size[sl, 0] / focal * slack, counts)
+    ty = np.repeat(0.5 * poses.size[sl, 1] / focal * slack, counts)
+    r = np.repeat(focal / rho * slack, counts)
+    keep = (pz > 0.0) & (np.abs(px) <= pz * tx) & (np.abs(py) <= pz * ty) & (px * px + py * py + pz * pz <= r * r)
+    keep = np.flatnonzero(keep)
+    pose, cell = pose[keep], cell[keep]
+    visible = visibility.ensure_cells(positions, which[sl][pose], cell // nx, cell % nx)
+    keep, pose, cell = keep[visible], pose[visible], cell[visible]
+    # Row-major order of each window is increasing sample number: already sorted.
+    samples = grid.index.reshape(-1)[cell]
+    ends = np.cumsum(np.bincount(pose, minlength=m)).tolist()
+    cuts = list(zip([0] + ends[:-1], ends))
+    parts = [samples[a:b] for a, b in cuts]
+    if not frames:
+        return parts
+    frame = np.column_stack([px[keep], py[keep], pz[keep]])
+    return [CameraCoverage(i, frame[a:b]) for i, (a, b) in zip(parts, cuts)]
+
+
 def covered_in_frames(
     cameras: Sequence[PTZCamera],
     grid: GroundGrid,
@@ -126,23 +264,13 @@ def covered_in_frames(
 ) -> list[CameraCoverage]:
     """The samples each camera covers (the three tests above), with their camera-frame coordinates.
 
-    The image and range tests run first, on the camera's footprint window;
-    line of sight is then asked only for the cells that pass them, for every
-    camera in one batch of rays (:meth:`Visibility.ensure`).
+    Every camera in one array pass (:func:`covered_poses`).
     """
-    rho = _check_rho(visibility, rho_min)
-    requests, frames = [], []
-    for cam in cameras:
-        rows, cols = footprint_window(cam, grid, rho)
-        p = to_camera_frame(grid.window_points(rows, cols), cam.center, cam.rotation)
-        need = grid.ground[rows, cols] & in_view_in_frame(p, cam, rho)
-        requests.append(Request(cam, rows, cols, need))
-        frames.append(p)
-    out = []
-    for q, p, visible in zip(requests, frames, visibility.ensure(requests)):
-        # Row-major order of the window is increasing sample number: already sorted.
-        out.append(CameraCoverage(grid.index[q.rows, q.cols][visible], p[visible]))
-    return out
+    cameras = list(cameras)
+    if not cameras:
+        return []
+    return covered_poses(PoseArrays.of_cameras(cameras), cameras, np.arange(len(cameras)), grid, visibility,
+                         rho_min, frames=True)
 
 
 def covered_in_frame(cam: PTZCamera, grid: GroundGrid, visibility: Visibility, rho_min: float | None = None) -> CameraCoverage:

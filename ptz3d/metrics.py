@@ -95,8 +95,9 @@ def camera_effectiveness(cov: Coverage, grid: GroundGrid, cameras: list[PTZCamer
     # All cameras at once: each covered sample tagged with its camera, sums per camera by bincount.
     owner = np.repeat(np.arange(len(cameras)), sizes)
     idx = np.concatenate(cov.indices)
-    v = np.array([cam.center for cam in cameras])[owner] - grid.points[idx]
-    angle = np.arccos(np.clip(v[:, 2] / np.linalg.norm(v, axis=1), -1.0, 1.0))
+    centre = np.array([cam.position for cam in cameras], dtype=float)
+    vx, vy, vz = (np.repeat(centre[:, k], sizes) - grid.points[idx, k] for k in range(3))
+    angle = np.arccos(np.clip(vz / np.sqrt(vx * vx + vy * vy + vz * vz), -1.0, 1.0))
     seen = sizes > 0
     gamma = np.bincount(owner, weights=angle, minlength=len(cameras))[seen] / sizes[seen]
     omega = np.bincount(owner, weights=cov.counts[idx] == 1, minlength=len(cameras))[seen] / n
@@ -136,16 +137,11 @@ def evaluate_coverage(scene: Scene, grid: GroundGrid, cov: Coverage,
     fractions = target_fractions(cov, sets)
     successes = target_successes(cov, sets)
     g = camera_effectiveness(cov, grid, scene.cameras)
+    pans = np.round(np.degrees([cam.pan for cam in scene.cameras]), 9).tolist()
+    tilts = np.round(np.degrees([cam.tilt for cam in scene.cameras]), 9).tolist()
     cams = tuple(
-        {
-            "name": cam.name,
-            "pan": round(float(np.degrees(cam.pan)), 9),
-            "tilt": round(float(np.degrees(cam.tilt)), 9),
-            "zoom": float(cam.zoom),
-            "covered": int(len(idx)),
-            "effectiveness": float(gi),
-        }
-        for cam, idx, gi in zip(scene.cameras, cov.indices, g)
+        {"name": cam.name, "pan": pan, "tilt": tilt, "zoom": cam.zoom, "covered": len(idx), "effectiveness": gi}
+        for cam, pan, tilt, idx, gi in zip(scene.cameras, pans, tilts, cov.indices, g.tolist())
     )
     return Evaluation(
         coverage=c, overlap=o, target_coverage=t, target_fractions=tuple(float(f) for f in fractions),

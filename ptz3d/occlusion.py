@@ -393,6 +393,24 @@ class OccludedVisibility:
                 visible &= ~self.shadow_mask(q.camera, q.rows, q.cols)
         return out
 
+    def ensure_cells(self, cameras: Sequence[PTZCamera], which: np.ndarray, rows: np.ndarray,
+                     cols: np.ndarray) -> np.ndarray:
+        """:meth:`Visibility.ensure_cells`, the cells in a shadow taken out."""
+        out = self.base.ensure_cells(cameras, which, rows, cols)
+        if not out.any():
+            return out
+        flat = np.asarray(rows, dtype=np.int64) * self.grid.shape[1] + np.asarray(cols, dtype=np.int64)
+        bounds = np.searchsorted(which, np.arange(len(cameras) + 1)).tolist()
+        for i, cam in enumerate(cameras):
+            a, b = bounds[i], bounds[i + 1]
+            if a == b or not out[a:b].any():
+                continue
+            cells = self.shadows(cam)
+            if len(cells):
+                k = np.minimum(np.searchsorted(cells, flat[a:b]), len(cells) - 1)
+                out[a:b] &= cells[k] != flat[a:b]
+        return out
+
     def visible(self, cam: PTZCamera, rows: slice, cols: slice, need: np.ndarray) -> np.ndarray:
         """:meth:`Visibility.visible`, the cells in a shadow taken out."""
         return self.ensure([Request(cam, rows, cols, need)])[0]

@@ -77,18 +77,12 @@ class Request(NamedTuple):
 class _Window:
     """The tested cells of one camera position: a byte per cell over a window of the grid."""
 
-    __slots__ = ("r0", "c0", "state")
+    __slots__ = ("r0", "c0", "r1", "c1", "state", "flat")
 
     def __init__(self, r0: int, c0: int, state: np.ndarray):
         self.r0, self.c0, self.state = r0, c0, state
-
-    @property
-    def r1(self) -> int:
-        return self.r0 + self.state.shape[0]
-
-    @property
-    def c1(self) -> int:
-        return self.c0 + self.state.shape[1]
+        self.r1, self.c1 = r0 + state.shape[0], c0 + state.shape[1]
+        self.flat = state.reshape(-1)                  # a view: the state's bytes in row-major order
 
     def holds(self, rows: slice, cols: slice) -> bool:
         return self.r0 <= rows.start and rows.stop <= self.r1 and self.c0 <= cols.start and cols.stop <= self.c1
@@ -195,75 +189,115 @@ class Visibility:
         list of (h, w) bool
             For each request, the cells of ``need`` that are visible.
         """
-        grid = self.grid
-        # Grow every window first: a window re-allocated later in the batch would leave
-        # an earlier request's view pointing at the old array.
-        union: dict[tuple, list[int]] = {}
-        for q in requests:
-            box = union.setdefault(tuple(q.camera.position), [q.rows.start, q.rows.stop, q.cols.start, q.cols.stop])
-            box[0], box[1] = min(box[0], q.rows.start), max(box[1], q.rows.stop)
-            box[2], box[3] = min(box[2], q.cols.start), max(box[3], q.cols.stop)
-        cams = {tuple(q.camera.position): q.camera for q in requests}
-        windows = {key: self._window(cams[key], slice(b[0], b[1]), slice(b[2], b[3])) for key, b in union.items()}
-        pending = []  # (view, todo mask, in range, centre, targets, answers)
-        views = []
-        for q in requests:
-            view = windows[tuple(q.camera.position)].view(q.rows, q.cols)
-            views.append(view)
-            todo = q.need & (view == UNTESTED)
-            if not todo.any():
+        if not requests:
+            return []
+        nx = self.grid.shape[1]
+        cells, which = [], []
+        for k, q in enumerate(requests):
+            r, c = np.nonzero(q.need)
+            cells.append((r + q.rows.start) * nx + (c + q.cols.start))
+            which.append(np.full(len(r), k, dtype=np.int64))
+        cell = np.concatenate(cells)
+        visible = self.ensure_cells([q.camera for q in requests], np.concatenate(which), cell // nx, cell % nx)
+        out, start = [], 0
+        for q, part in zip(requests, cells):
+            mask = np.zeros(q.need.shape, dtype=bool)
+            mask[q.need] = visible[start:start + len(part)]
+            out.append(mask)
+            start += len(part)
+        return out
+
+    def ensure_cells(self, cameras: Sequence[PTZCamera], which: np.ndarray, rows: np.ndarray,
+                     cols: np.ndarray) -> np.ndarray:
+        """(m,) bool: whether cell ``(rows[k], cols[k])`` is visible from ``cameras[which[k]]``.
+
+        Casts the cells not tested before from that position, each once
+        however many cameras of the batch stand there, in one batch of rays
+        for all of them; the answers are kept. ``which`` is non-decreasing.
+        Cells off the ground, or beyond ``R(L_max)``, are never visible.
+        """
+        rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+        which = np.asarray(which, dtype=np.int64)
+        m = len(rows)
+        if m == 0:
+            return np.zeros(0, dtype=bool)
+        # Runs of consecutive cameras at one position share a window and one lookup.
+        bounds = np.searchsorted(which, np.arange(len(cameras) + 1)).tolist()
+        runs: list[list] = []          # [key, camera, first cell, end cell]
+        for i, cam in enumerate(cameras):
+            a, b = bounds[i], bounds[i + 1]
+            if a == b:
                 continue
-            todo &= grid.ground[q.rows, q.cols]
-            p = grid.window_points(q.rows, q.cols)[todo]
-            c = q.camera.center
-            r = self.full_range(q.camera)
-            if self._within(q, r):
-                in_range = np.ones(len(p), dtype=bool)
+            key = cam.position
+            if runs and runs[-1][0] == key and runs[-1][3] == a:
+                runs[-1][3] = b
             else:
-                in_range = np.sum((p - c) ** 2, axis=-1) <= r * r
-            # Provisional answers: in range is visible until a ray says otherwise. They also
-            # keep a later request of the batch from casting the same cell again.
-            result = np.where(in_range, VISIBLE, HIDDEN).astype(np.uint8)
-            view[todo] = result
-            if self.raycaster is not None and in_range.any():
-                pending.append((view, todo, in_range, c, p[in_range], result))
-        self._cast(pending)
-        return [q.need & (view == VISIBLE) for q, view in zip(requests, views)]
+                runs.append([key, cam, a, b])
+        starts = np.array([run[2] for run in runs])
+        rmin, rmax = np.minimum.reduceat(rows, starts).tolist(), np.maximum.reduceat(rows, starts).tolist()
+        cmin, cmax = np.minimum.reduceat(cols, starts).tolist(), np.maximum.reduceat(cols, starts).tolist()
+        # Grow every window first: a window re-allocated later in the batch would leave
+        # an earlier run's view pointing at the old array.
+        union: dict[tuple, list] = {}
+        for k, (key, cam, _, _) in enumerate(runs):
+            box = union.get(key)
+            if box is None:
+                union[key] = [cam, rmin[k], rmax[k] + 1, cmin[k], cmax[k] + 1]
+            else:
+                box[1], box[2] = min(box[1], rmin[k]), max(box[2], rmax[k] + 1)
+                box[3], box[4] = min(box[3], cmin[k]), max(box[4], cmax[k] + 1)
+        windows = {key: self._window(b[0], slice(b[1], b[2]), slice(b[3], b[4])) for key, b in union.items()}
+        state = np.empty(m, dtype=np.uint8)
+        lin = np.empty(m, dtype=np.int64)
+        for key, _, a, b in runs:
+            win = windows[key]
+            lin[a:b] = (rows[a:b] - win.r0) * win.state.shape[1] + (cols[a:b] - win.c0)
+            state[a:b] = win.flat[lin[a:b]]
+        todo = state == UNTESTED
+        if todo.any():
+            self._test(runs, windows, lin, todo)
+            for key, _, a, b in runs:
+                if todo[a:b].any():
+                    state[a:b] = windows[key].flat[lin[a:b]]
+        return state == VISIBLE
 
-    def _within(self, q: Request, r: float) -> bool:
-        """Whether every cell of the request's window lies within ``r`` of the camera."""
-        grid, c = self.grid, q.camera.center
-        if q.rows.start == q.rows.stop or q.cols.start == q.cols.stop:
-            return True
-        dx = max(abs(grid.xs[q.cols.start] - c[0]), abs(grid.xs[q.cols.stop - 1] - c[0]))
-        dy = max(abs(grid.ys[q.rows.start] - c[1]), abs(grid.ys[q.rows.stop - 1] - c[1]))
-        lo, hi = grid.height_range
-        dz = max(abs(lo - c[2]), abs(hi - c[2]))
-        # With a margin: the exact test below is what decides near the border.
-        return (dx * dx + dy * dy + dz * dz) * (1.0 + 1e-6) < r * r
-
-    def _cast(self, pending: list) -> None:
-        """Cast the pending rays, a bounded number at a time, and write the answers into their windows."""
-        chunk = defaults.RAY_CHUNK
-        batch, size = [], 0
-        for job in pending + [None]:
-            if job is not None:
-                batch.append(job)
-                size += len(job[4])
-                if size < chunk:
-                    continue
-            if not batch:
+    def _test(self, runs: list, windows: dict, lin: np.ndarray, todo: np.ndarray) -> None:
+        """Answer the untested cells of ``todo`` in their windows: off the ground or out of range
+        hidden, the rest cast in one batch of rays (each window cell once)."""
+        grid = self.grid
+        ground = grid.ground.reshape(-1)
+        nx = grid.shape[1]
+        jobs = []            # (window, its untested cells' numbers in the window, in range, centre, targets)
+        for key, cam, a, b in runs:
+            if not todo[a:b].any():
                 continue
-            origins = np.concatenate([np.broadcast_to(j[3], (len(j[4]), 3)) for j in batch])
-            targets = np.concatenate([j[4] for j in batch])
-            clear = line_of_sight(self.raycaster, origins, targets, chunk=chunk)
-            self.rays_cast += len(targets)
-            start = 0
-            for view, todo, in_range, _, t, result in batch:
-                result[in_range] = np.where(clear[start:start + len(t)], VISIBLE, HIDDEN)
-                view[todo] = result
-                start += len(t)
-            batch, size = [], 0
+            win = windows[key]
+            mark = np.zeros(win.state.size, dtype=bool)
+            mark[lin[a:b][todo[a:b]]] = True
+            mark &= win.flat == UNTESTED      # an earlier run at this position answered some
+            cells = np.flatnonzero(mark)                    # each once, however many poses asked
+            w = win.state.shape[1]
+            flat = (cells // w + win.r0) * nx + (cells % w + win.c0)
+            on = ground[flat]
+            p = grid.cells.reshape(-1, 3)[flat[on]]
+            reach = self.full_range(cam)
+            ok = np.zeros(len(cells), dtype=bool)
+            ok[on] = np.sum((p - cam.center) ** 2, axis=-1) <= reach * reach
+            # Provisional answers, so that a later run at this position does not cast them again.
+            win.flat[cells] = np.where(ok, VISIBLE, HIDDEN)
+            jobs.append((win, cells[ok], cam.center, p[ok[on]]))
+        if self.raycaster is None:
+            return
+        jobs = [j for j in jobs if len(j[1])]
+        if not jobs:
+            return
+        origins = np.concatenate([np.broadcast_to(j[2], (len(j[3]), 3)) for j in jobs])
+        clear = line_of_sight(self.raycaster, origins, np.concatenate([j[3] for j in jobs]), chunk=defaults.RAY_CHUNK)
+        self.rays_cast += len(origins)
+        start = 0
+        for win, cells, _, t in jobs:
+            win.flat[cells] = np.where(clear[start:start + len(t)], VISIBLE, HIDDEN)
+            start += len(t)
 
     def visible(self, cam: PTZCamera, rows: slice, cols: slice, need: np.ndarray) -> np.ndarray:
         """(h, w) bool: the cells of ``need`` in the window that are visible from the camera."""
