@@ -21,7 +21,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from ptz3d import defaults
+from ptz3d import defaults, kernels
 from ptz3d.camera import PTZCamera, focal_px, in_view
 from ptz3d.grid import GroundGrid
 from ptz3d.visibility import Visibility
@@ -122,26 +122,31 @@ def footprint_windows(poses: PoseArrays, grid: GroundGrid, rho_min: float = defa
     c, rot = poses.center, poses.rotation
     r = poses.focal / rho_min
     lo, hi = grid.height_range
-    # A hair wider and deeper than exact, like the inclusive tests of the model.
+    # A hair wider and deeper than exact, like the inclusive tests of the model (the
+    # window only bounds the cells tested, so its own rounding never changes a result).
     grow = 1.0 + 10.0 * defaults.BORDER_RTOL
-    tx, ty, depth = grow * 0.5 * poses.size[:, 0] / poses.focal, grow * 0.5 * poses.size[:, 1] / poses.focal, grow * r
+    found = kernels.windows(c, rot, poses.focal, poses.size, rho_min, grow, lo, hi, grid.interval, grid.shape[1],
+                            grid.shape[0]) if n else None
+    if found is not None:
+        return found
+    tx, ty = grow * 0.5 * poses.size[:, 0] / poses.focal, grow * 0.5 * poses.size[:, 1] / poses.focal
+    rays = np.empty((n, 4, 3))                       # camera frame, through the image corners, depth 1
+    rays[:, :, 0] = tx[:, None] * _CORNER_SIGNS[:, 0]
+    rays[:, :, 1] = ty[:, None] * _CORNER_SIGNS[:, 1]
+    rays[:, :, 2] = 1.0
     corners = np.empty((n, 5, 3))                    # the apex, then the base at depth R
     corners[:, 0] = c
-    for k, (sx, sy) in enumerate(((-tx, -ty), (tx, -ty), (tx, ty), (-tx, ty)), start=1):
-        for a in range(3):
-            corners[:, k, a] = c[:, a] + depth * (rot[:, a, 0] * sx + rot[:, a, 1] * sy + rot[:, a, 2])
+    corners[:, 1:] = c[:, None] + (grow * r)[:, None, None] * np.matmul(rays, rot.transpose(0, 2, 1))
     z = corners[:, :, 2]
-    xs, ys, ok = [corners[:, :, 0]], [corners[:, :, 1]], [(lo <= z) & (z <= hi)]
-    edges = np.array([(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)])
-    a, b = corners[:, edges[:, 0]], corners[:, edges[:, 1]]
-    dz = b[..., 2] - a[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for plane in (lo, hi):
-            t = (plane - a[..., 2]) / dz
-            ok.append((dz != 0.0) & (t >= 0.0) & (t <= 1.0))
-            xs.append(a[..., 0] + t * (b[..., 0] - a[..., 0]))
-            ys.append(a[..., 1] + t * (b[..., 1] - a[..., 1]))
-    ok, xs, ys = np.concatenate(ok, axis=1), np.concatenate(xs, axis=1), np.concatenate(ys, axis=1)
+    a, b = corners[:, _EDGES[:, 0]], corners[:, _EDGES[:, 1]]           # (n, 8, 3)
+    dz = (b[..., 2] - a[..., 2])[..., None]
+    planes = np.array([lo, hi])
+    with np.errstate(divide="ignore", invalid="ignore"):   # edges parallel to the planes cross nowhere
+        t = (planes - a[..., 2, None]) / dz                              # (n, 8, 2)
+        cross = (dz != 0.0) & (t >= 0.0) & (t <= 1.0)
+        xs = np.concatenate([corners[:, :, 0], (a[..., 0, None] + t * (b[..., 0] - a[..., 0])[..., None]).reshape(n, -1)], 1)
+        ys = np.concatenate([corners[:, :, 1], (a[..., 1, None] + t * (b[..., 1] - a[..., 1])[..., None]).reshape(n, -1)], 1)
+    ok = np.concatenate([(lo <= z) & (z <= hi), cross.reshape(n, -1)], axis=1)
     xmin = np.maximum(c[:, 0] - r, np.where(ok, xs, np.inf).min(axis=1))
     xmax = np.minimum(c[:, 0] + r, np.where(ok, xs, -np.inf).max(axis=1))
     ymin = np.maximum(c[:, 1] - r, np.where(ok, ys, np.inf).min(axis=1))
@@ -151,6 +156,12 @@ def footprint_windows(poses: PoseArrays, grid: GroundGrid, rho_min: float = defa
     out = grid.windows(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
     out[~ok.any(axis=1)] = 0
     return out
+
+
+# The image corners (u, v) = (0, 0), (W, 0), (W, H), (0, H) as signs of x and y in the camera frame,
+# and the pyramid's edges: apex to each base corner, then around the base.
+_CORNER_SIGNS = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
+_EDGES = np.array([(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)])
 
 
 def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
@@ -213,40 +224,18 @@ def covered_poses(poses: PoseArrays, positions: Sequence[PTZCamera], which: np.n
 
 
 def _covered_pass(poses, positions, which, win, sizes, start, stop, grid, visibility, rho, frames):
-    """:func:`covered_poses` of poses ``start..stop-1``: one array op per step, each over every window cell."""
+    """:func:`covered_poses` of poses ``start..stop-1``."""
     sl = slice(start, stop)
-    size, w = sizes[sl], win[sl, 3] - win[sl, 2]
-    m = len(size)
+    m = stop - start
+    pose, cell, px, py, pz = kernels.window_cells(
+        win[sl], poses.center[sl], poses.rotation[sl], poses.focal[sl], poses.size[sl], rho,
+        1.0 + defaults.BORDER_RTOL, grid.ground_flat, grid.xs, grid.ys, grid.height_flat)
     nx = grid.shape[1]
-    pose = np.repeat(np.arange(m), size)
-    local = np.arange(len(pose)) - np.repeat(np.cumsum(size) - size, size)
-    row = np.repeat(win[sl, 0], size) + local // np.repeat(w, size)
-    col = np.repeat(win[sl, 2], size) + local % np.repeat(w, size)
-    cell = row * nx + col
-    on = grid.ground.reshape(-1)[cell]
-    pose, cell, row, col = pose[on], cell[on], row[on], col[on]
-    counts = np.bincount(pose, minlength=m)
-    # Camera-frame coordinates, term by term as ptz3d.camera.to_camera_frame has them;
-    # the grid's cell centres are (xs[col], ys[row], height).
-    c, rot = poses.center[sl], poses.rotation[sl]
-    dx = grid.xs[col] - np.repeat(c[:, 0], counts)
-    dy = grid.ys[row] - np.repeat(c[:, 1], counts)
-    dz = grid.height.reshape(-1)[cell] - np.repeat(c[:, 2], counts)
-    px, py, pz = (dx * np.repeat(rot[:, 0, j], counts) + dy * np.repeat(rot[:, 1, j], counts)
-                  + dz * np.repeat(rot[:, 2, j], counts) for j in range(3))
-    # The tests of ptz3d.camera.in_view_in_frame, with each pose's own bounds.
-    slack = 1.0 + defaults.BORDER_RTOL
-    focal = poses.focal[sl]
-    tx = np.repeat(0.5 * poses.size[sl, 0] / focal * slack, counts)
-    ty = np.repeat(0.5 * poses.size[sl, 1] / focal * slack, counts)
-    r = np.repeat(focal / rho * slack, counts)
-    keep = (pz > 0.0) & (np.abs(px) <= pz * tx) & (np.abs(py) <= pz * ty) & (px * px + py * py + pz * pz <= r * r)
-    keep = np.flatnonzero(keep)
-    pose, cell = pose[keep], cell[keep]
     visible = visibility.ensure_cells(positions, which[sl][pose], cell // nx, cell % nx)
-    keep, pose, cell = keep[visible], pose[visible], cell[visible]
+    keep = np.flatnonzero(visible)
+    pose, cell = pose[keep], cell[keep]
     # Row-major order of each window is increasing sample number: already sorted.
-    samples = grid.index.reshape(-1)[cell]
+    samples = grid.index_flat[cell]
     ends = np.cumsum(np.bincount(pose, minlength=m)).tolist()
     cuts = list(zip([0] + ends[:-1], ends))
     parts = [samples[a:b] for a, b in cuts]

@@ -75,6 +75,25 @@ class GroundGrid:
         out.flags.writeable = False
         return out
 
+    @functools.cached_property
+    def ground_flat(self) -> np.ndarray:
+        """(ny * nx,) bool, :attr:`ground` by flat cell number ``row * nx + col`` (read-only)."""
+        return np.ascontiguousarray(self.ground).reshape(-1)
+
+    @functools.cached_property
+    def height_flat(self) -> np.ndarray:
+        """(ny * nx,) float, the ground height by flat cell number (read-only)."""
+        out = np.ascontiguousarray(self.height, dtype=float).reshape(-1)
+        out.flags.writeable = False
+        return out
+
+    @functools.cached_property
+    def index_flat(self) -> np.ndarray:
+        """(ny * nx,) int64, the sample number by flat cell number, -1 off the ground (read-only)."""
+        out = np.ascontiguousarray(self.index).reshape(-1)
+        out.flags.writeable = False
+        return out
+
     @property
     def n_samples(self) -> int:
         return len(self.points)

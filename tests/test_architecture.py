@@ -27,7 +27,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ptz3d"
 # DESIGN.md section 2, from the bottom up; a module belongs to the first entry whose name
 # is the module or a package above it. ``ptz3d`` itself (the package facade) has no layer.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("base", ("ptz3d.errors", "ptz3d.defaults", "ptz3d.budget", "ptz3d.temporaries")),
+    # kernels: compiled inner loops on plain arrays (numba), with their numpy versions.
+    ("base", ("ptz3d.errors", "ptz3d.defaults", "ptz3d.budget", "ptz3d.temporaries", "ptz3d.kernels")),
     # visibility is the line of sight from camera positions to grid cells: geometry, and the Site holds its cache.
     ("geometry", ("ptz3d.camera", "ptz3d.scene", "ptz3d.mesh", "ptz3d.raycast", "ptz3d.grid", "ptz3d.terrain",
                   "ptz3d.visibility")),

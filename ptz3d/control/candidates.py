@@ -37,7 +37,7 @@ import scipy.sparse as sp
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import CommonOptions, Problem
-from ptz3d.coverage import covered_by_camera
+from ptz3d.coverage import PoseArrays, covered_poses
 from ptz3d.budget import human, memory_budget
 from ptz3d.errors import BudgetError
 
@@ -139,15 +139,45 @@ class CandidateSet:
         return tuple(cam.with_ptz(*self.poses[c]) for cam, c in zip(cameras, np.asarray(chosen)))
 
 
+def pose_rows(problem: Problem, cam: PTZCamera, poses: np.ndarray) -> list[np.ndarray]:
+    """The samples each of one camera's poses covers (``cam.with_ptz(*pose)``), all poses in one array pass."""
+    return covered_poses(PoseArrays.of_poses(cam, poses), [cam], np.zeros(len(poses), dtype=np.int64),
+                         problem.grid, problem.visibility, problem.rho_min)
+
+
+def camera_candidates(problem: Problem, cam: PTZCamera, pan_step_deg: float = PAN_STEP_DEG,
+                      tilt_values_deg: tuple[float, ...] = TILT_VALUES_DEG,
+                      zooms: tuple[float, ...] = ZOOMS) -> tuple[np.ndarray, list[np.ndarray], int]:
+    """One camera's candidates: ``(poses, rows, poses tried)``, empty and duplicate poses dropped.
+
+    Of two poses that cover the same samples the first is kept. When no pose
+    of the grid covers a sample, the camera keeps its starting pose (with what
+    it covers), so that "one candidate per camera" stays feasible.
+    """
+    cam_poses = candidate_poses(cam, pan_step_deg, tilt_values_deg, zooms)
+    rows = pose_rows(problem, cam, cam_poses) if len(cam_poses) else []
+    seen: set[bytes] = set()
+    keep = []
+    for k, r in enumerate(rows):
+        if len(r):
+            key = r.tobytes()
+            if key not in seen:
+                seen.add(key)
+                keep.append(k)
+    if not keep:
+        here = np.array([[cam.pan, cam.tilt, cam.zoom]])
+        return here, pose_rows(problem, cam, here), len(cam_poses)
+    return cam_poses[keep], [rows[k] for k in keep], len(cam_poses)
+
+
 def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
                      tilt_values_deg: tuple[float, ...] = TILT_VALUES_DEG,
                      zooms: tuple[float, ...] = ZOOMS) -> CandidateSet:
-    """Every camera's candidates, their covered samples, empty and duplicate ones dropped.
+    """Every camera's candidates (:func:`camera_candidates`) and their covered samples, as one incidence.
 
-    The covered samples of a pose are
-    ``covered_by_camera(cam, grid, problem.visibility, problem.rho_min)``,
-    the one coverage model. The loop runs over poses (a few hundred per
-    camera); the work per pose is vectorised over its samples.
+    The covered samples of a pose are what
+    ``covered_by_camera(cam.with_ptz(*pose), grid, problem.visibility, problem.rho_min)``
+    gives, the one coverage model, computed for all of a camera's poses in one pass.
     """
     cams = problem.cameras
     if not cams:
@@ -155,33 +185,21 @@ def build_candidates(problem: Problem, pan_step_deg: float = PAN_STEP_DEG,
     camera, poses, rows = [], [], []
     n_poses = nonzeros = 0
     for i, cam in enumerate(cams):
-        vis = problem.visibility
-        cam_poses = candidate_poses(cam, pan_step_deg, tilt_values_deg, zooms)
-        n_poses += len(cam_poses)
-        cam_rows = [covered_by_camera(cam.with_ptz(*pose), problem.grid, vis, problem.rho_min) for pose in cam_poses]
-        keep = [k for k, r in enumerate(cam_rows) if len(r)]
-        if not keep:
-            # Nothing in the grid covers a sample: the camera keeps its starting pose,
-            # so that "one candidate per camera" stays feasible.
-            cam_poses = np.array([[cam.pan, cam.tilt, cam.zoom]])
-            cam_rows = [covered_by_camera(cam, problem.grid, vis, problem.rho_min)]
-            keep = [0]
-        camera.append(np.full(len(keep), i, dtype=np.int64))
-        poses.append(cam_poses[keep])
-        rows.extend(cam_rows[k] for k in keep)
-        nonzeros += sum(len(cam_rows[k]) for k in keep)
+        cam_poses, cam_rows, tried = camera_candidates(problem, cam, pan_step_deg, tilt_values_deg, zooms)
+        n_poses += tried
+        camera.append(np.full(len(cam_poses), i, dtype=np.int64))
+        poses.append(cam_poses)
+        rows.extend(cam_rows)
+        nonzeros += sum(len(r) for r in cam_rows)
         if nonzeros * CANDIDATE_BYTES_PER_NONZERO > memory_budget():
             raise BudgetError(f"candidates: the first {i + 1} of {len(cams)} cameras already cover {nonzeros:,} "
                               f"(pose, sample) pairs, over the {human(memory_budget())} budget; "
                               f"use fewer cameras, a coarser interval or candidate grid (pan_step_deg, tilt_values_deg), or raise --max-memory")
-    camera, poses = np.concatenate(camera), np.concatenate(poses)
-    incidence = _rows_to_csr(rows, problem.grid.n_samples)
-    # Two poses of one camera that cover the same samples are interchangeable: keep the first.
-    first, _ = identical_rows(incidence, group=camera)
-    return CandidateSet(camera[first], poses[first], incidence[first], n_poses)
+    return CandidateSet(np.concatenate(camera), np.concatenate(poses), rows_to_csr(rows, problem.grid.n_samples),
+                        n_poses)
 
 
-def _rows_to_csr(rows: list[np.ndarray], n_cols: int) -> sp.csr_matrix:
+def rows_to_csr(rows: list[np.ndarray], n_cols: int) -> sp.csr_matrix:
     """CSR matrix of 1.0 from sorted column-index arrays, one per row."""
     lengths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
     indptr = np.concatenate([[0], np.cumsum(lengths)])

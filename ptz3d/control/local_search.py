@@ -50,10 +50,11 @@ import numpy as np
 
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import Controller, Problem, Run, history_entry
-from ptz3d.control.candidates import CandidateOptions, CandidateSet
-from ptz3d.control.milp import camera_starts, greedy_select, reduce_problem
+from ptz3d.control.candidate_store import CandidateStore, store_budget, store_greedy
+from ptz3d.control.candidates import CandidateOptions, CandidateSet, rows_to_csr, merge_samples
+from ptz3d.control.milp import camera_starts, greedy_select
 from ptz3d.control.requirement_counts import LevelCandidates, RequirementCounts, level_candidates, requirement_greedy
-from ptz3d.coverage import Coverage, covered_by_camera
+from ptz3d.coverage import Coverage, PoseArrays, covered_poses, footprint_windows
 
 OVERLAP_WEIGHT = 0.5     # lambda, chosen on the tuning seeds (docs/results/tuning/local-search.txt); 1 makes F rho
 STEP_PAN_DEG = 7.5       # half the candidate grid's pan spacing: the first pattern step refines between its poses
@@ -61,6 +62,11 @@ STEP_TILT_DEG = 5.0      # half its tilt spacing
 STEP_LOG2_ZOOM = 0.5     # zoom x 1.41 or / 1.41
 MIN_STEP_DEG = 0.25      # below this pan step the search has converged (about 0.2 m at 50 m)
 RESTARTS = 2
+# Up to this many (candidate, sample) pairs the greedy start is the ``greedy`` method's own, over
+# merged sample classes, whose float sums break ties as that method does. Past it the merge costs
+# more than the whole search, and lazy greedy over each camera's grid (the same rule, its ties
+# exact) runs instead: a city of 1,000 cameras has 75 million pairs, a protocol scene 2 million.
+CLASS_GREEDY_MAX_NONZEROS = 8_000_000
 GAIN_TOL = 1e-12         # a move must raise F by more than this (float noise is not a gain)
 
 
@@ -115,14 +121,15 @@ class CoverageCounts:
     those of the other cameras.
     """
 
-    def __init__(self, problem: Problem, cameras, weights: np.ndarray, overlap_weight: float):
+    def __init__(self, problem: Problem, cameras, weights: np.ndarray, overlap_weight: float,
+                 indices: list[np.ndarray] | None = None):
         self.problem, self.weights, self.overlap_weight = problem, weights, overlap_weight
-        self.indices = [self.cover(c) for c in cameras]
+        self.indices = self.cover_many(cameras) if indices is None else list(indices)
         self.counts = np.bincount(np.concatenate(self.indices), minlength=problem.grid.n_samples) if self.indices \
             else np.zeros(problem.grid.n_samples, dtype=np.int64)
 
     def cover(self, cam: PTZCamera) -> np.ndarray:
-        return covered_by_camera(cam, self.problem.grid, self.problem.visibility, self.problem.rho_min)
+        return self.cover_many([cam])[0]
 
     def value(self, samples: np.ndarray) -> np.ndarray:
         """Each sample's gain when one more camera covers it: +w (newly covered), -lambda w (newly overlapped), 0."""
@@ -140,8 +147,19 @@ class CoverageCounts:
         self.counts[first] -= 1
         return g
 
+    def cover_poses(self, cam: PTZCamera, poses: np.ndarray) -> list[np.ndarray]:
+        """The samples ``cam`` covers at each ``(pan, tilt, zoom)`` of ``poses``, in one array pass."""
+        p = self.problem
+        return covered_poses(PoseArrays.of_poses(cam, poses), [cam], np.zeros(len(poses), dtype=np.int64), p.grid,
+                             p.visibility, p.rho_min)
+
     def cover_many(self, cams) -> list[np.ndarray]:
-        return [self.cover(c) for c in cams]
+        """The samples each camera covers, all in one array pass (:func:`ptz3d.coverage.covered_poses`)."""
+        cams = list(cams)
+        if not cams:
+            return []
+        p = self.problem
+        return covered_poses(PoseArrays.of_cameras(cams), cams, np.arange(len(cams)), p.grid, p.visibility, p.rho_min)
 
     def row_gains(self, cands: LevelCandidates, lo: int, hi: int) -> np.ndarray:
         """(hi - lo,) the gain of candidates ``lo..hi-1`` (rows of the candidates' incidence) at once."""
@@ -192,7 +210,6 @@ class LocalSearch(Controller):
         else:
             starts, scored, cands, sizes = _requirement_starts(problem, options)
             reach_rho = float(problem.requirements.levels[0])
-        bounds = camera_starts(cands.set.camera, len(problem.cameras))
         start_objectives = {name: s.objective() for name, s in scored.items()}
         start = max(start_objectives, key=start_objectives.get)  # ties: the first (current, then greedy)
         state, cams = scored[start], list(starts[start])
@@ -201,7 +218,7 @@ class LocalSearch(Controller):
         steps = np.array([math.radians(options.step_pan_deg), math.radians(options.step_tilt_deg), options.step_log2_zoom])
         moves = {"re-aim": 0, "pattern": 0, "swap": 0}
         neighbours = _nearest_neighbours(cams)
-        stale = _Stale(cams, reach_rho, _candidate_reach(problem, cands.set), neighbours)
+        stale = _Stale(cams, reach_rho, cands.reach, neighbours, problem.grid)
         if isinstance(state, RequirementCounts):
             stale.watch_shares(state.share_reach(cams), state.min_share)
         sweep = 0
@@ -213,7 +230,7 @@ class LocalSearch(Controller):
                     continue  # nothing it could see changed since it last found no move: it would find none again
                 before = cams[i]
                 seen, shares = state.seen_pedestrians(i), state.share_snapshot()
-                kind = _improve_camera(state, cams, i, cands, bounds, steps)
+                kind = _improve_camera(state, cams, i, cands, steps)
                 if kind:
                     moves[kind] += 1
                     moved += 1
@@ -241,20 +258,44 @@ class LocalSearch(Controller):
                 stale.all()  # smaller steps are new trials for every camera
             history.append(history_entry(problem, sweep, cams, cov=state.coverage(), objective_f=state.objective(),
                                          moved=moved, step_pan_deg=math.degrees(steps[0])))
+        sizes |= cands.sizes()
         return Run(cams, history, sweep, cov=state.coverage(), objective_f=state.objective(), start=start,
                    start_objectives=start_objectives, moves=moves, **sizes)
 
 
 def _coverage_starts(problem: Problem, options: LocalSearchOptions):
-    """The starts on today's objective F (no ``[[requirements]]``): current, greedy, seeded random picks."""
+    """The starts on today's objective F (no ``[[requirements]]``): current, greedy, seeded random picks.
+
+    Each camera's candidate grid is built on first use and kept within the
+    budget (:class:`~ptz3d.control.candidate_store.CandidateStore`); greedy
+    builds every camera's once, as it must know each camera's best gain.
+    """
+    t0 = time.perf_counter()
     weights = problem.rho_weights()
-    cands, classes, sizes = reduce_problem(problem, options, weights)
-    starts = {"current": tuple(problem.cameras)}
-    greedy = greedy_select(classes.incidence, cands.camera, classes.weights, options.overlap_weight)
-    starts["greedy"] = cands.cameras(problem.cameras, greedy.chosen)
-    _random_starts(starts, problem, cands, options)
-    scored = {name: CoverageCounts(problem, cams, weights, options.overlap_weight) for name, cams in starts.items()}
-    return starts, scored, LevelCandidates(cands, np.zeros((len(cands.camera), 0))), sizes
+    store = CandidateStore(problem, options, store_budget(problem, options))
+    store.build_all()
+    if store.nonzeros.sum() <= CLASS_GREEDY_MAX_NONZEROS:
+        chosen = _class_greedy(problem, store, weights, options.overlap_weight)
+    else:
+        chosen = store_greedy(store, weights, options.overlap_weight)
+    starts = {"current": tuple(problem.cameras), "greedy": store.cameras(problem.cameras, chosen)}
+    picks = {"greedy": chosen} | _random_starts(starts, problem, store.sizes, store.cameras, options)
+    counts = CoverageCounts(problem, problem.cameras, weights, options.overlap_weight)
+    scored = {"current": counts}
+    for name, pick in picks.items():
+        rows = [store[i].footprint(c) for i, c in enumerate(pick)]
+        scored[name] = CoverageCounts(problem, starts[name], weights, options.overlap_weight, indices=rows)
+    return starts, scored, _StoreCandidates(store), {"build_s": time.perf_counter() - t0}
+
+
+def _class_greedy(problem: Problem, store: CandidateStore, weights: np.ndarray, overlap_weight: float) -> np.ndarray:
+    """``greedy`` 's own picks (:func:`~ptz3d.control.milp.greedy_select` over merged sample classes), as each
+    camera's candidate numbers: the same start as the ``greedy`` method, float sums and ties included."""
+    rows = [store[i].footprint(c) for i in range(len(store)) for c in range(store.sizes[i])]
+    camera = np.repeat(np.arange(len(store)), store.sizes)
+    classes = merge_samples(rows_to_csr(rows, problem.grid.n_samples), weights)
+    chosen = greedy_select(classes.incidence, camera, classes.weights, overlap_weight).chosen
+    return chosen - camera_starts(camera, len(store))[:-1]
 
 
 def _requirement_starts(problem: Problem, options: LocalSearchOptions):
@@ -267,32 +308,80 @@ def _requirement_starts(problem: Problem, options: LocalSearchOptions):
     starts = {"current": tuple(problem.cameras)}
     chosen, _, _ = requirement_greedy(problem, cands, options.overlap_weight)
     starts["greedy"] = cands.set.cameras(problem.cameras, chosen)
-    picks = {"greedy": chosen} | _random_starts(starts, problem, cands.set, options)
+    grid = _GridCandidates(problem, cands)
+    first = grid.bounds[:-1]                        # a camera's candidate k is row first[i] + k
+    randoms = _random_starts(starts, problem, np.diff(grid.bounds),
+                             lambda cams, pick: cands.set.cameras(cams, pick + first), options)
+    picks = {"greedy": chosen} | {name: pick + first for name, pick in randoms.items()}
     scored = {"current": RequirementCounts(problem, empty.cover_many(problem.cameras), options.overlap_weight)}
     for name, pick in picks.items():
         scored[name] = RequirementCounts(problem, [cands.footprint(c) for c in pick], options.overlap_weight)
-    return starts, scored, cands, sizes
+    return starts, scored, grid, sizes
 
 
-def _random_starts(starts: dict, problem: Problem, cands: CandidateSet, options: LocalSearchOptions) -> dict:
-    """Add ``restarts`` seeded random picks from the grid to ``starts``; return the picks by name."""
+def _random_starts(starts: dict, problem: Problem, sizes: np.ndarray, pose, options: LocalSearchOptions) -> dict:
+    """Add ``restarts`` seeded random picks to ``starts``: for each camera one of its ``sizes[i]``
+    candidates, posed by ``pose(cameras, pick)``; return the picks by name."""
     rng = np.random.default_rng(options.seed)
-    bounds = camera_starts(cands.camera, len(problem.cameras))
     picks = {}
     for k in range(options.restarts):
-        pick = np.array([rng.integers(a, b) for a, b in zip(bounds[:-1], bounds[1:])])
-        starts[f"random {k + 1}"] = cands.cameras(problem.cameras, pick)
+        pick = np.array([rng.integers(0, n) for n in sizes], dtype=np.int64)
+        starts[f"random {k + 1}"] = pose(problem.cameras, pick)
         picks[f"random {k + 1}"] = pick
     return picks
 
 
-def _candidate_reach(problem: Problem, cands: CandidateSet) -> np.ndarray:
+class _StoreCandidates:
+    """Today's objective's candidates: each camera's grid from the store, gains over its domain."""
+
+    def __init__(self, store: CandidateStore):
+        self.store = store
+        self.reach = store.reach
+
+    def gains(self, state: CoverageCounts, i: int) -> np.ndarray:
+        cc = self.store[i]
+        return cc.row_gains(state.value(cc.domain))
+
+    def pose(self, i: int, c: int) -> np.ndarray:
+        return self.store[i].poses[c]
+
+    def footprint(self, state: CoverageCounts, i: int, c: int) -> np.ndarray:
+        return self.store[i].footprint(c)
+
+    def sizes(self) -> dict:
+        s = self.store
+        return {"poses": int(s.tried.sum()), "candidates": int(s.sizes.sum()), "nonzeros_raw": int(s.nonzeros.sum()),
+                "candidate_builds": s.builds, "candidate_peak_bytes": s.peak_bytes}
+
+
+class _GridCandidates:
+    """The requirement objective's candidates: one incidence of every camera's grid (:class:`LevelCandidates`)."""
+
+    def __init__(self, problem: Problem, cands: LevelCandidates):
+        self.cands = cands
+        self.bounds = camera_starts(cands.set.camera, len(problem.cameras))
+        self.reach = _candidate_reach(problem, cands.set, self.bounds)
+
+    def gains(self, state: RequirementCounts, i: int) -> np.ndarray:
+        lo, hi = self.bounds[i], self.bounds[i + 1]
+        return state.row_gains(self.cands, lo, hi) if hi > lo else np.zeros(0)
+
+    def pose(self, i: int, c: int) -> np.ndarray:
+        return self.cands.set.poses[self.bounds[i] + c]
+
+    def footprint(self, state: RequirementCounts, i: int, c: int) -> np.ndarray:
+        return state.candidate_footprint(self.cands, self.bounds[i] + c)
+
+    def sizes(self) -> dict:
+        return {}
+
+
+def _candidate_reach(problem: Problem, cands: CandidateSet, bounds: np.ndarray) -> np.ndarray:
     """(n_cameras,) the horizontal distance from each camera to the farthest sample of its candidates, metres.
 
     One camera's rows at a time, so the work holds one camera's entries, not the whole incidence's.
     """
     a = cands.incidence
-    bounds = camera_starts(cands.camera, len(problem.cameras))
     out = np.zeros(len(problem.cameras))
     for i, cam in enumerate(problem.cameras):
         cols = a.indices[a.indptr[bounds[i]]:a.indptr[bounds[i + 1]]]
@@ -309,14 +398,17 @@ class _Stale:
     the counts of the samples their poses can cover, all within its *reach*:
     the horizontal radius R at the largest zoom its pattern steps try, or the
     farthest sample of its grid candidates (``candidate_reach``). A move changes
-    counts only within the mover's old and new coverage, inside R at the
-    larger of its two zooms. So a camera that found no move, with no move since
-    whose disc meets its reach, would find none again: skipping it changes no
+    counts only within the mover's old and new coverage, inside its footprint
+    windows before and after (:func:`ptz3d.coverage.footprint_windows`: the
+    image and range bounds of those two poses). So a camera that found no
+    move, with no move since whose windows meet its reach, would find none again: skipping it changes no
     result, only the time (a test runs both ways). The same holds for a pair's
     swap, within the two cameras' reaches. Halving the steps makes every trial new.
     """
 
-    def __init__(self, cams: list[PTZCamera], rho_min: float, candidate_reach: np.ndarray, pairs: list[tuple[int, int]]):
+    def __init__(self, cams: list[PTZCamera], rho_min: float, candidate_reach: np.ndarray, pairs: list[tuple[int, int]],
+                 grid):
+        self.grid, self.rho_min = grid, rho_min
         self.xy = np.array([c.position[:2] for c in cams], dtype=float)
         # R(L) = L R(1) (ptz3d.camera.max_range), so each reach is R(1) times the largest zoom tried.
         self.unit = np.array([c.range(rho_min, zoom=1.0) for c in cams])
@@ -365,35 +457,44 @@ class _Stale:
                 if len(self.pairs):
                     self.pair |= ~steady[self.pairs[:, 0]] | ~steady[self.pairs[:, 1]]
         self.zoom[i] = after.zoom
-        changed = self.unit[i] * max(before.zoom, after.zoom)
         tried = np.maximum(np.minimum(self.zoom * 2.0 ** steps[2], self.zoom_max), self.zoom)
         reach = np.maximum(self.unit * tried, self.candidate_reach)
-        hit = np.linalg.norm(self.xy - self.xy[i], axis=1) <= reach + changed
+        # Every sample whose count the move changed lies in the mover's footprint window before or after.
+        hit = np.zeros(len(self.xy), dtype=bool)
+        grid = self.grid
+        for r0, r1, c0, c1 in footprint_windows(PoseArrays.of_cameras([before, after]), grid, self.rho_min).tolist():
+            if r1 > r0 and c1 > c0:
+                dx = np.maximum(np.maximum(grid.xs[c0] - self.xy[:, 0], self.xy[:, 0] - grid.xs[c1 - 1]), 0.0)
+                dy = np.maximum(np.maximum(grid.ys[r0] - self.xy[:, 1], self.xy[:, 1] - grid.ys[r1 - 1]), 0.0)
+                hit |= dx * dx + dy * dy <= reach * reach
+        hit[i] = True
         self.camera |= hit
         if len(self.pairs):
             self.pair |= hit[self.pairs[:, 0]] | hit[self.pairs[:, 1]]
 
 
-def _improve_camera(state: CoverageCounts | RequirementCounts, cams: list[PTZCamera], i: int, cands: LevelCandidates,
-                    bounds: np.ndarray, steps: np.ndarray) -> str | None:
-    """Move camera ``i`` to the best of its re-aim and pattern moves if that raises F; the kind of move, or None."""
+def _improve_camera(state: CoverageCounts | RequirementCounts, cams: list[PTZCamera], i: int, cands,
+                    steps: np.ndarray) -> str | None:
+    """Move camera ``i`` to the best of its re-aim and pattern moves if that raises F; the kind of move, or None.
+
+    ``cands``: the candidates (:class:`_StoreCandidates` or :class:`_GridCandidates`).
+    """
     cam = cams[i]
     state.lift(i)
     here = state.indices[i]
     best_gain, best, kind = state.gain(here) + GAIN_TOL, None, None
     # Re-aim: every grid candidate of this camera at once.
-    lo, hi = bounds[i], bounds[i + 1]
-    if hi > lo:
-        per_row = state.row_gains(cands, lo, hi)
+    per_row = cands.gains(state, i)
+    if len(per_row):
         k = int(np.argmax(per_row))
         if per_row[k] > best_gain:
             best_gain, kind = float(per_row[k]), "re-aim"
-            best = (cam.with_ptz(*cands.set.poses[lo + k]), state.candidate_footprint(cands, lo + k))
-    trials = _pattern(cam, steps)
-    for trial, fp in zip(trials, state.cover_many(trials)):
+            best = (cam.with_ptz(*cands.pose(i, k)), cands.footprint(state, i, k))
+    trials = _pattern_poses(cam, steps)
+    for trial, fp in zip(trials, state.cover_poses(cam, trials)):
         g = state.gain(fp)
         if g > best_gain:
-            best_gain, best, kind = g, (trial, fp), "pattern"
+            best_gain, best, kind = g, (cam.with_ptz(*trial), fp), "pattern"
     if best is None:
         state.place(i, here)
         return None
@@ -402,30 +503,44 @@ def _improve_camera(state: CoverageCounts | RequirementCounts, cams: list[PTZCam
     return kind
 
 
-def _pattern(cam: PTZCamera, steps: np.ndarray) -> list[PTZCamera]:
-    """The pattern moves of one camera: pan, tilt and zoom one step each way, within its ranges (no repeats)."""
+def _pattern_poses(cam: PTZCamera, steps: np.ndarray) -> np.ndarray:
+    """(m, 3) the pattern moves of one camera as ``(pan, tilt, zoom)``: pan, tilt and zoom one step each
+    way, within its ranges (no repeats)."""
     dp, dt, dz = steps
     lo, hi = cam.tilt_range
     zlo, zhi = cam.zoom_range
-    out = [cam.with_ptz(pan=(cam.pan + s * dp) % (2.0 * math.pi)) for s in (1, -1)]
+    out = [((cam.pan + s * dp) % (2.0 * math.pi), cam.tilt, cam.zoom) for s in (1, -1)]
     for s in (1, -1):
         t = float(np.clip(cam.tilt + s * dt, lo, hi))
         if t != cam.tilt:
-            out.append(cam.with_ptz(tilt=t))
+            out.append((cam.pan, t, cam.zoom))
         z = float(np.clip(cam.zoom * 2.0 ** (s * dz), zlo, zhi))
         if z != cam.zoom:
-            out.append(cam.with_ptz(zoom=z))
-    return out
+            out.append((cam.pan, cam.tilt, z))
+    return np.array(out, dtype=float)
 
 
-def _nearest_neighbours(cams: list[PTZCamera]) -> list[tuple[int, int]]:
-    """Each camera with its nearest other camera (by mount position), each pair once, in order."""
+def _pattern(cam: PTZCamera, steps: np.ndarray) -> list[PTZCamera]:
+    """:func:`_pattern_poses` as cameras."""
+    return [cam.with_ptz(*pose) for pose in _pattern_poses(cam, steps)]
+
+
+def _nearest_neighbours(cams: list[PTZCamera], chunk: int = 1024) -> list[tuple[int, int]]:
+    """Each camera with its nearest other camera (by mount position), each pair once, in order.
+
+    Ties go to the lower camera. The distances go ``chunk`` cameras at a time, so memory stays bounded.
+    """
     if len(cams) < 2:
         return []
     xyz = np.array([c.position for c in cams], dtype=float)
-    d = np.linalg.norm(xyz[:, None] - xyz[None], axis=2)
-    np.fill_diagonal(d, np.inf)
-    return sorted({tuple(sorted((i, int(np.argmin(d[i]))))) for i in range(len(cams))})
+    pairs = set()
+    for start in range(0, len(cams), chunk):
+        d = np.linalg.norm(xyz[start:start + chunk, None] - xyz[None], axis=2)
+        rows = np.arange(len(d))
+        d[rows, start + rows] = np.inf
+        for i, j in zip((start + rows).tolist(), np.argmin(d, axis=1).tolist()):
+            pairs.add((min(i, j), max(i, j)))
+    return sorted(pairs)
 
 
 def _try_swap(state: CoverageCounts, cams: list[PTZCamera], i: int, j: int) -> bool:

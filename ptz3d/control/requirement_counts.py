@@ -128,6 +128,10 @@ class RequirementCounts:
     def cover(self, cam: PTZCamera) -> Footprint:
         return self.cover_many([cam])[0]
 
+    def cover_poses(self, cam: PTZCamera, poses: np.ndarray) -> list[Footprint]:
+        """The footprints of ``cam`` at each ``(pan, tilt, zoom)`` of ``poses``."""
+        return self.cover_many([cam.with_ptz(*pose) for pose in poses])
+
     def cover_many(self, cams: Sequence[PTZCamera]) -> list[Footprint]:
         """The footprints of several poses, their line of sight asked in one batch."""
         fps = self.problem.level_footprints(cams)
