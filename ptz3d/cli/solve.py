@@ -14,7 +14,8 @@ from ptz3d.errors import UsageError
 
 # Sizes and timings of a method's model: in result.json's extra, not printed (a user does not act on them).
 INTERNAL_EXTRA = frozenset({"poses", "candidates", "nonzeros_raw", "nonzeros", "samples_coverable", "sample_classes",
-                            "build_s", "solve_s", "nodes", "variables", "constraints", "bound_source"})
+                            "build_s", "solve_s", "nodes", "variables", "constraints", "bound_source",
+                            "candidate_builds", "candidate_peak_bytes", "tiles", "tile_passes"})
 
 
 def check_method(method: str, options: dict) -> None:
@@ -39,6 +40,59 @@ def _solve(site, method: str, options: dict, status: str | None = None, box_sour
         return problem, solve(problem, method, progress=lambda k, cameras: update(k), **options)
 
 
+def _plan(scene, method: str, tiles_arg: str, options: dict, rho_min: float):
+    """The tiles of ``--tiles``, refused before the site is built when the method or the count cannot be tiled."""
+    from ptz3d.control import options_for
+    from ptz3d.tiling import METHOD, TilingError, plan_tiles
+
+    if method != METHOD:
+        raise UsageError(f"--tiles: only {METHOD} solves by tiles (each tile's cameras moved, its halo's held); "
+                         f"use --method {METHOD}, or drop --tiles")
+    if tiles_arg != "auto" and not (tiles_arg.isdigit() and int(tiles_arg) > 0):
+        raise UsageError(f"--tiles {tiles_arg}: give auto or a positive whole number of tiles, for example --tiles 4")
+    try:
+        return plan_tiles(scene, "auto" if tiles_arg == "auto" else int(tiles_arg), options_for(method, **options),
+                          rho_min)
+    except TilingError as err:
+        raise UsageError(str(err)) from None
+
+
+def _solve_tiled(site, scene_file, tiles, options: dict, rho_min: float, dask: str | None):
+    """Solve by tiles (on Dask with ``dask``), then score the merged cameras on the whole site."""
+    import contextlib
+    import time
+
+    from ptz3d.cli.common import progress_bar
+    from ptz3d.control import Problem, options_for
+    from ptz3d.control.base import finish, history_entry
+    from ptz3d.tiling import METHOD, ROUNDS, TilingError, dask_client, solve_tiled
+
+    started = time.perf_counter()
+    try:
+        client = dask_client(dask) if dask is not None else None
+    except TilingError as err:
+        raise UsageError(str(err)) from None
+    with contextlib.ExitStack() as stack:
+        if client is not None:
+            stack.enter_context(client)
+            if client.cluster is not None:
+                stack.enter_context(client.cluster)
+        with progress_bar(f"solving {len(tiles)} tiles with {METHOD}", ROUNDS * len(tiles), unit="tile run") as update:
+            try:
+                tiled = solve_tiled(scene_file, site.scene, tiles, options, rho_min, client,
+                                    progress=lambda done, total: update(done))
+            except Exception as err:
+                if client is None:
+                    raise
+                raise RuntimeError(f"a tile failed on its Dask worker after its retries ({type(err).__name__}: "
+                                   f"{err}); nothing was written") from None
+    problem = Problem(site, tiled.cameras)
+    history = [history_entry(problem.with_cameras(site.cameras), 0, site.cameras), history_entry(problem, 1, tiled.cameras)]
+    result = finish(METHOD, problem, tiled.cameras, history, started, options_for(METHOD, **options), tiled.passes,
+                    tiles=len(tiles), tile_passes=tiled.passes)
+    return problem, result, tiled
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
     from ptz3d.files.output_set import output_set
@@ -51,11 +105,20 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.boxes != "analytic" and args.method != "pq-vpf":
         raise UsageError(f"--boxes {args.boxes}: only pq-vpf's pedestrian stage reads measured boxes; "
                          "use --method pq-vpf or drop --boxes")
+    if args.dask is not None and args.tiles is None:
+        raise UsageError("--dask: runs the tiles of a tiled solve; add --tiles auto (or a number of tiles)")
+    if args.tiles is not None:
+        tiles = _plan(scene, args.method, args.tiles, options, args.rho_min)
     site = load_site(scene, args.rho_min)
-    source = box_source(args.boxes, site)
-    problem, result = _solve(site, args.method, options, box_source=source)
+    if args.tiles is not None:
+        problem, result, tiled = _solve_tiled(site, args.file, tiles, options, args.rho_min, args.dask)
+    else:
+        source = box_source(args.boxes, site)
+        problem, result = _solve(site, args.method, options, box_source=source)
     scores = problem.site_scores(result.cameras, result.coverage)
     doc = to_jsonable(result_document(result.to_dict(), scores, args.file, versions()))
+    if args.tiles is not None:
+        doc["tiles"] = to_jsonable(tiled.section())
     if args.boxes != "analytic":
         from ptz3d.render.sources import source_tally
 
@@ -88,6 +151,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
     for key, value in result.extra.items():
         if isinstance(value, (int, float, str, bool)) and key not in INTERNAL_EXTRA:
             con.print(f"  {key}: {value}")
+    if "tiles" in doc:
+        t = doc["tiles"]
+        slowest = max(r["time_s"] for r in t["runs"])
+        con.print(f"  {t['count']} tiles in {t['passes']} passes on {len(t['workers'])} worker(s), "
+                  f"{t['time_s']:.1f} s; the slowest tile run {slowest:.1f} s")
     if args.output:
         con.print(f"  wrote {args.output}/result.json, scene.toml (with the files it names), map.png")
     return 0
@@ -152,6 +220,9 @@ def add_parser(sub) -> None:
     so.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and map.png")
     so.add_argument("--json", action="store_true", help="print the result as one JSON object")
     so.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN, help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    so.add_argument("--tiles", metavar="auto|N", help="solve by tiles (local-search): auto, or about N tiles")
+    so.add_argument("--dask", metavar="local[:WORKERS]|ADDRESS",
+                    help="run the tiles on Dask: a local cluster of WORKERS processes, or the scheduler at ADDRESS")
     so.set_defaults(func=cmd_solve)
 
     co = sub.add_parser("compare", help="solve one scene with several methods, side by side")

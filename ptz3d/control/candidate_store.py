@@ -29,7 +29,7 @@ from ptz3d import kernels
 from ptz3d.budget import RAISE, human, memory_budget
 from ptz3d.camera import footprint_polygon
 from ptz3d.control.base import Problem
-from ptz3d.control.candidates import CandidateOptions, camera_candidates, candidate_poses
+from ptz3d.control.candidates import CandidateOptions, camera_candidates, candidate_poses, pose_rows
 from ptz3d.errors import BudgetError
 from ptz3d.site import estimate_bytes
 
@@ -117,6 +117,8 @@ class CandidateStore:
     budget_bytes : int
         Most bytes the kept grids hold together; the least recently used go first
         (one camera's grid is always kept, however large).
+    fixed : (n,) bool, optional
+        Cameras that keep their pose: their one candidate is where they point now.
 
     Attributes
     ----------
@@ -129,9 +131,10 @@ class CandidateStore:
         Grids built so far, rebuilds after an eviction included.
     """
 
-    def __init__(self, problem: Problem, options: CandidateOptions, budget_bytes: int):
+    def __init__(self, problem: Problem, options: CandidateOptions, budget_bytes: int, fixed: np.ndarray | None = None):
         self.problem, self.options, self.budget_bytes = problem, options, int(budget_bytes)
         n = len(problem.cameras)
+        self.fixed = np.zeros(n, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
         self.sizes = np.full(n, -1, dtype=np.int64)
         self.reach = np.full(n, np.nan)
         self.tried = np.zeros(n, dtype=np.int64)
@@ -151,8 +154,12 @@ class CandidateStore:
             return found
         cam = self.problem.cameras[i]
         o = self.options
-        found = CameraCandidates.from_rows(*camera_candidates(self.problem, cam, o.pan_step_deg, o.tilt_values_deg,
-                                                              o.zooms))
+        if self.fixed[i]:
+            here = np.array([[cam.pan, cam.tilt, cam.zoom]])
+            found = CameraCandidates.from_rows(here, pose_rows(self.problem, cam, here), 1)
+        else:
+            found = CameraCandidates.from_rows(*camera_candidates(self.problem, cam, o.pan_step_deg,
+                                                                  o.tilt_values_deg, o.zooms))
         self.builds += 1
         if self.sizes[i] < 0:
             self.sizes[i], self.tried[i], self.nonzeros[i] = len(found), found.tried, len(found.local)

@@ -90,6 +90,9 @@ class LocalSearchOptions(CandidateOptions):
         Do not try again a camera (or pair) that found no move, while nothing
         within its reach has moved since (default True). Exact: the result is
         the same either way, only faster on large sites.
+    fixed : tuple of str
+        Names of cameras that keep their pose: they count, but nothing moves
+        them (the halo of a tile, :mod:`ptz3d.tiling`). Default none.
 
     ``iterations`` bounds the sweeps; ``seed`` seeds the restarts.
     """
@@ -102,9 +105,11 @@ class LocalSearchOptions(CandidateOptions):
     min_step_deg: float = MIN_STEP_DEG
     swaps: bool = True
     skip_settled: bool = True
+    fixed: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        object.__setattr__(self, "fixed", tuple(str(n) for n in self.fixed))
         if not self.overlap_weight >= 0.0:
             raise ValueError(f"overlap_weight must be >= 0, got {self.overlap_weight}")
         for key in ("step_pan_deg", "step_tilt_deg", "step_log2_zoom", "min_step_deg"):
@@ -204,12 +209,14 @@ class LocalSearch(Controller):
     def run(self, problem: Problem, options: LocalSearchOptions) -> Run:
         if not problem.cameras:
             return Run((), [history_entry(problem, 0, ())], 0, objective_f=0.0, start="current")
+        fixed = np.array([c.name in options.fixed for c in problem.cameras], dtype=bool)
         if problem.requirements.implicit:
-            starts, scored, cands, sizes = _coverage_starts(problem, options)
+            starts, scored, cands, sizes = _coverage_starts(problem, options, fixed)
             reach_rho = problem.rho_min
         else:
             starts, scored, cands, sizes = _requirement_starts(problem, options)
             reach_rho = float(problem.requirements.levels[0])
+        _hold(problem, starts, scored, fixed)
         start_objectives = {name: s.objective() for name, s in scored.items()}
         start = max(start_objectives, key=start_objectives.get)  # ties: the first (current, then greedy)
         state, cams = scored[start], list(starts[start])
@@ -218,7 +225,10 @@ class LocalSearch(Controller):
         steps = np.array([math.radians(options.step_pan_deg), math.radians(options.step_tilt_deg), options.step_log2_zoom])
         moves = {"re-aim": 0, "pattern": 0, "swap": 0}
         neighbours = _nearest_neighbours(cams)
+        neighbours = [(i, j) for i, j in neighbours if not (fixed[i] or fixed[j])]
         stale = _Stale(cams, reach_rho, cands.reach, neighbours, problem.grid)
+        stale.camera[fixed] = False
+        stale.hold(fixed)
         if isinstance(state, RequirementCounts):
             stale.watch_shares(state.share_reach(cams), state.min_share)
         sweep = 0
@@ -226,7 +236,7 @@ class LocalSearch(Controller):
             sweep += 1
             moved = 0
             for i in range(len(cams)):
-                if options.skip_settled and not stale.camera[i]:
+                if fixed[i] or (options.skip_settled and not stale.camera[i]):
                     continue  # nothing it could see changed since it last found no move: it would find none again
                 before = cams[i]
                 seen, shares = state.seen_pedestrians(i), state.share_snapshot()
@@ -263,7 +273,7 @@ class LocalSearch(Controller):
                    start_objectives=start_objectives, moves=moves, **sizes)
 
 
-def _coverage_starts(problem: Problem, options: LocalSearchOptions):
+def _coverage_starts(problem: Problem, options: LocalSearchOptions, fixed: np.ndarray):
     """The starts on today's objective F (no ``[[requirements]]``): current, greedy, seeded random picks.
 
     Each camera's candidate grid is built on first use and kept within the
@@ -272,7 +282,7 @@ def _coverage_starts(problem: Problem, options: LocalSearchOptions):
     """
     t0 = time.perf_counter()
     weights = problem.rho_weights()
-    store = CandidateStore(problem, options, store_budget(problem, options))
+    store = CandidateStore(problem, options, store_budget(problem, options), fixed=fixed)
     store.build_all()
     if store.nonzeros.sum() <= CLASS_GREEDY_MAX_NONZEROS:
         chosen = _class_greedy(problem, store, weights, options.overlap_weight)
@@ -286,6 +296,18 @@ def _coverage_starts(problem: Problem, options: LocalSearchOptions):
         rows = [store[i].footprint(c) for i, c in enumerate(pick)]
         scored[name] = CoverageCounts(problem, starts[name], weights, options.overlap_weight, indices=rows)
     return starts, scored, _StoreCandidates(store), {"build_s": time.perf_counter() - t0}
+
+
+def _hold(problem: Problem, starts: dict, scored: dict, fixed: np.ndarray) -> None:
+    """Put every fixed camera of every start back where it stands (the requirement starts pick for all)."""
+    for i in np.flatnonzero(fixed):
+        cam = problem.cameras[i]
+        for name, cams in starts.items():
+            if cams[i] != cam:
+                state = scored[name]
+                state.lift(i)
+                state.place(i, state.cover(cam))
+                starts[name] = cams[:i] + (cam,) + cams[i + 1:]
 
 
 def _class_greedy(problem: Problem, store: CandidateStore, weights: np.ndarray, overlap_weight: float) -> np.ndarray:
@@ -419,6 +441,7 @@ class _Stale:
         self.camera = np.ones(len(cams), dtype=bool)
         self.pair = np.ones(len(self.pairs), dtype=bool)
         self.share_reach: np.ndarray | None = None
+        self.fixed = np.zeros(len(cams), dtype=bool)
         self.min_share: np.ndarray | None = None
 
     def watch_shares(self, share_reach: np.ndarray, min_share: np.ndarray) -> None:
@@ -432,8 +455,13 @@ class _Stale:
         """
         self.share_reach, self.min_share = np.asarray(share_reach, dtype=float), np.asarray(min_share, dtype=float)
 
+    def hold(self, fixed: np.ndarray) -> None:
+        """Never mark these cameras stale (they keep their pose)."""
+        self.fixed = np.asarray(fixed, dtype=bool)
+        self.camera &= ~self.fixed
+
     def all(self) -> None:
-        self.camera[:] = True
+        self.camera[:] = ~self.fixed
         self.pair[:] = True
 
     def moved(self, i: int, before: PTZCamera, after: PTZCamera, steps: np.ndarray, pedestrians: bool = False,
@@ -453,7 +481,7 @@ class _Stale:
                 m, a = self.min_share[r], self.share_reach[:, r]
                 # A hair inside the cap, so that float rounding never puts a camera on the wrong side.
                 steady = ((old[r] + a <= m - 1e-9) & (new[r] + a <= m - 1e-9)) | ((old[r] >= m) & (new[r] >= m))
-                self.camera |= ~steady
+                self.camera |= ~steady & ~self.fixed
                 if len(self.pairs):
                     self.pair |= ~steady[self.pairs[:, 0]] | ~steady[self.pairs[:, 1]]
         self.zoom[i] = after.zoom
@@ -468,7 +496,7 @@ class _Stale:
                 dy = np.maximum(np.maximum(grid.ys[r0] - self.xy[:, 1], self.xy[:, 1] - grid.ys[r1 - 1]), 0.0)
                 hit |= dx * dx + dy * dy <= reach * reach
         hit[i] = True
-        self.camera |= hit
+        self.camera |= hit & ~self.fixed
         if len(self.pairs):
             self.pair |= hit[self.pairs[:, 0]] | hit[self.pairs[:, 1]]
 
