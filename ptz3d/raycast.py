@@ -94,6 +94,14 @@ def raycasting_scene(mesh: trimesh.Trimesh):
     return scene
 
 
+def cast_rays(raycaster, rays: np.ndarray) -> np.ndarray:
+    """(m,) float32 distance to the first hit of each ray, ``inf`` where none: Open3D's ``cast_rays`` itself.
+
+    ``rays``: (m, 6) float32, origin then unit direction, as Open3D takes them.
+    """
+    return raycaster.cast_rays(_open3d().core.Tensor(rays), nthreads=0)["t_hit"].numpy()
+
+
 def first_hits(raycaster, origins: np.ndarray, directions: np.ndarray, chunk: int = defaults.RAY_CHUNK) -> np.ndarray:
     """Distance along each ray to its first hit, ``inf`` where it hits nothing.
 
@@ -111,8 +119,6 @@ def first_hits(raycaster, origins: np.ndarray, directions: np.ndarray, chunk: in
     -------
     (m,) float32
     """
-    o3d = _open3d()
-
     directions = np.asarray(directions)
     origins = np.asarray(origins)
     out = np.empty(len(directions), dtype=np.float32)
@@ -121,7 +127,7 @@ def first_hits(raycaster, origins: np.ndarray, directions: np.ndarray, chunk: in
         rays = np.empty((stop - start, 6), dtype=np.float32)
         rays[:, :3] = origins if origins.ndim == 1 else origins[start:stop]
         rays[:, 3:] = directions[start:stop]
-        out[start:stop] = raycaster.cast_rays(o3d.core.Tensor(rays), nthreads=0)["t_hit"].numpy()
+        out[start:stop] = cast_rays(raycaster, rays)
     return out
 
 

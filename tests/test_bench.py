@@ -71,7 +71,7 @@ def test_acquisition_benchmark_reports_every_number():
 def test_scale_benchmark_runs_each_city_in_its_own_process_and_reports_growth():
     from ptz3d.bench.scale import run_scale_benchmark, scale_table
 
-    res = run_scale_benchmark(sizes=(60.0, 120.0), iterations=2)
+    res = run_scale_benchmark(sizes=(60.0, 120.0), iterations=2, tiled_sizes=(120.0,))
     small, big = res["cities"]
     assert (small["cameras"], big["cameras"]) == (4, 14)  # one per 1,000 m^2
     assert big["growth"]["samples"] == pytest.approx(big["samples"] / small["samples"])
@@ -79,8 +79,17 @@ def test_scale_benchmark_runs_each_city_in_its_own_process_and_reports_growth():
     for city in (small, big):
         assert city["peak_rss_bytes"] > 0 and city["pq_vpf_iterations"] == 2
         assert city["evaluate_rays"] > 0 and city["cache_bytes"] > 0
+        assert city["evaluate_ray_ratio"] == pytest.approx(city["evaluate_s"] / city["evaluate_rays_s"])
+        assert city["nadir"]["rays"] > 0 and city["evaluate_warm_s"] > 0
+        commands = city["commands"]
+        assert commands["ratio"] == pytest.approx(commands["local_search"]["wall_s"] / commands["pq_vpf"]["wall_s"])
+        assert 0 < commands["local_search"]["coverage"] <= 1 and commands["local_search"]["peak_rss_bytes"] > 0
+    tiled = big["commands"]["tiled_2"]
+    assert tiled["tiles"]["count"] == 1 and len(tiled["tiles"]["run_s"]) == 2   # 14 cameras: one tile, two rounds
+    assert "tiled_1" not in small["commands"]
     table = scale_table(res)
     assert "| 60 m |" in table and "| 120 m |" in table and "pq-vpf, 2 it." in table
+    assert "| 120 m | tiled, 2 workers |" in table
 
 
 @pytest.mark.slow

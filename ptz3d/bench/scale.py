@@ -1,4 +1,4 @@
-"""Scale benchmark: box cities of 250 m to 1 km, built, evaluated and solved (``ptz3d bench --scale``).
+"""Scale benchmark: box cities of 250 m to 2 km, built, evaluated and solved (``ptz3d bench --scale``).
 
 Each city (:func:`ptz3d.procedural.box_city`: one camera per 1,000 m^2 on a
 10 m pole, one building per 3,300 m^2, interval 1 m, seeded) runs in a fresh
@@ -7,8 +7,17 @@ process, so that its peak resident set is its own. In it are timed:
 * the site set-up (:meth:`Site.from_scene`: box mesh, raycaster, grid, ROI);
 * one evaluation of the cameras as the city installs them, from a cold
   line-of-sight cache (every ray it needs is cast here), metrics included:
-  the median of five;
+  the median of five; beside it Open3D's own time to cast that
+  evaluation's rays (the same rays, ``cast_rays`` alone, the median of
+  five) and the ratio; then a warm evaluation (the cache full), and both
+  again with every camera looking straight down (nadir);
 * ``pq-vpf`` at 50 iterations on the same site.
+
+Then, per city, ``ptz3d solve`` as a user runs it (the whole command, in a
+child process whose peak resident set is read when it ends): the default
+``local-search``, and ``pq-vpf`` at 50 iterations, for the ratio of the
+two; and on the largest cities (``tiled_sizes``) the tiled solve
+(``--tiles auto``) on a local Dask cluster of 1 and of 2 workers.
 
 The growth ratios are taken from the smallest city, in the same run; for
 the evaluation, from evaluations of all cities timed in turn in one process
@@ -33,7 +42,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-SIZES = (250.0, 500.0, 1000.0)
+SIZES = (250.0, 500.0, 1000.0, 2000.0)
+TILED_SIZES = (1000.0, 2000.0)
 
 
 def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | None = None,
@@ -61,6 +71,17 @@ def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | 
     ev = cold_evaluation()
     rays_evaluate = site.visibility.rays_cast
     evaluate_s = median_ms(cold_evaluation, repeat) / 1000.0
+    rays = own_rays(site, problem)
+    warm_s = median_ms(lambda: problem.evaluate(problem.cameras), repeat) / 1000.0
+    nadir = problem.with_cameras([c.with_ptz(tilt=c.tilt_range[1]) for c in problem.cameras])
+
+    def cold_nadir():
+        site.visibility.clear_cache()
+        return nadir.evaluate(nadir.cameras)
+
+    nadir_cold_s = median_ms(cold_nadir, repeat) / 1000.0
+    nadir_rays = own_rays(site, nadir)
+    nadir_warm_s = median_ms(lambda: nadir.evaluate(nadir.cameras), repeat) / 1000.0
     t2 = time.perf_counter()
     result = solve(problem, "pq-vpf", iterations=iterations, seed=seed)
     t3 = time.perf_counter()
@@ -68,10 +89,95 @@ def run_city(size: float, seed: int = 0, iterations: int = 50, n_cameras: int | 
         "size_m": size, "samples": site.grid.n_samples, "cameras": len(scene.cameras),
         "buildings": len(scene.buildings), "site_s": t1 - t0, "evaluate_s": evaluate_s,
         "evaluate_repeat": repeat, "evaluate_rays": rays_evaluate, "evaluate_coverage": ev.coverage,
+        "evaluate_rays_s": rays["open3d_s"], "evaluate_ray_ratio": evaluate_s / rays["open3d_s"],
+        "evaluate_warm_s": warm_s, "nadir": {"cold_s": nadir_cold_s, "warm_s": nadir_warm_s, "rays": nadir_rays["rays"],
+                                             "rays_s": nadir_rays["open3d_s"],
+                                             "ray_ratio": nadir_cold_s / nadir_rays["open3d_s"]},
         "pq_vpf_s": t3 - t2, "pq_vpf_iterations": result.iterations, "pq_vpf_coverage": result.evaluation.coverage,
         "rays_total": site.visibility.rays_cast, "cache_bytes": site.visibility.cached_bytes,
         "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }
+
+
+def own_rays(site, problem, repeat: int = 5) -> dict[str, Any]:
+    """The rays one cold evaluation casts, and Open3D's time to cast those alone (``cast_rays``, the median).
+
+    The rays are caught on their way to :func:`ptz3d.raycast.line_of_sight`
+    (the one call that casts them) and cast again, as Open3D takes them.
+    """
+    import numpy as np
+
+    from ptz3d import visibility
+    from ptz3d.bench.core import median_ms
+    from ptz3d.raycast import cast_rays
+
+    caught = []
+    real = visibility.line_of_sight
+
+    def catch(raycaster, origins, targets, **kw):
+        caught.append((np.array(origins, dtype=float), np.array(targets, dtype=float)))
+        return real(raycaster, origins, targets, **kw)
+
+    site.visibility.clear_cache()
+    visibility.line_of_sight = catch
+    try:
+        problem.evaluate(problem.cameras)
+    finally:
+        visibility.line_of_sight = real
+    if not caught or site.raycaster is None:
+        return {"rays": 0, "open3d_s": float("nan")}
+    o = np.concatenate([np.broadcast_to(a, b.shape) for a, b in caught])
+    t = np.concatenate([b for _, b in caught])
+    d = t - o
+    rays = np.concatenate([o, d / np.linalg.norm(d, axis=1)[:, None]], axis=1).astype(np.float32)
+    return {"rays": len(rays), "open3d_s": median_ms(lambda: cast_rays(site.raycaster, rays), repeat) / 1e3}
+
+
+def time_solve_command(scene_file: Path, *argv: str) -> dict[str, Any]:
+    """``ptz3d solve FILE ARGV -o TMP`` as a user runs it: wall seconds, the child's peak RSS, and its result."""
+    import json
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-c", "import sys; from ptz3d.cli import main; sys.exit(main(sys.argv[1:]))",
+               "solve", str(scene_file), *argv, "-o", str(Path(tmp) / "out")]
+        t0 = time.perf_counter()
+        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _, status, usage = os.wait4(child.pid, 0)
+        elapsed = time.perf_counter() - t0
+        err = child.stderr.read()
+        child.stderr.close()
+        child.returncode = os.waitstatus_to_exitcode(status)
+        if child.returncode != 0:
+            raise RuntimeError(f"ptz3d solve {' '.join(argv)} failed: {err.strip()[-300:]}")
+        doc = json.loads((Path(tmp) / "out" / "result.json").read_text())
+    out = {"wall_s": elapsed, "peak_rss_bytes": usage.ru_maxrss * 1024, "coverage": doc["coverage"],
+           "overlap": doc["overlap"], "solve_s": doc["time_s"]}
+    if "tiles" in doc:
+        t = doc["tiles"]
+        out["tiles"] = {"count": t["count"], "passes": t["passes"], "workers": len(t["workers"]),
+                        "worker_peak_rss_bytes": max(r["peak_rss_bytes"] for r in t["runs"]),
+                        "run_s": [r["time_s"] for r in t["runs"]], "site_s": [r["site_s"] for r in t["runs"]],
+                        "samples": [r["samples"] for r in t["runs"]]}
+    return out
+
+
+def solve_commands(size: float, seed: int = 0, iterations: int = 50, tiled: bool = False) -> dict[str, Any]:
+    """The whole ``ptz3d solve`` of one city: local-search, pq-vpf at ``iterations``, and (``tiled``) by tiles."""
+    from ptz3d.files.scene_writer import write_scene
+    from ptz3d.procedural import box_city
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_scene(box_city(size, seed), Path(tmp) / "city.toml")
+        out = {"local_search": time_solve_command(path, "--seed", str(seed)),
+               "pq_vpf": time_solve_command(path, "--method", "pq-vpf", "--iterations", str(iterations),
+                                            "--seed", str(seed))}
+        out["ratio"] = out["local_search"]["wall_s"] / out["pq_vpf"]["wall_s"]
+        if tiled:
+            for workers in (1, 2):
+                out[f"tiled_{workers}"] = time_solve_command(path, "--tiles", "auto", "--dask", f"local:{workers}",
+                                                             "--seed", str(seed))
+            out["tiled_speedup"] = out["tiled_2"]["wall_s"] / out["tiled_1"]["wall_s"]
+    return out
 
 
 def _in_fresh_process(fn: Callable, *args) -> Any:
@@ -161,13 +267,16 @@ def interleaved_evaluations(sizes, seed: int = 0, rounds: int = 7) -> dict[str, 
 
 
 def run_scale_benchmark(sizes=SIZES, seed: int = 0, iterations: int = 50, baseline: str | Path | None = None,
-                        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Every city in its own process, the growth ratios from the first, and the baseline comparison."""
+                        progress: Callable[[str], None] | None = None, tiled_sizes=TILED_SIZES) -> dict[str, Any]:
+    """Every city in its own process, its ``ptz3d solve`` commands, the growth ratios from the first, the baseline."""
     rows = []
     for size in sizes:
         if progress is not None:
             progress(f"city {size:g} m")
         rows.append(_in_fresh_process(run_city, float(size), seed, iterations))
+        if progress is not None:
+            progress(f"ptz3d solve of the {size:g} m city")
+        rows[-1]["commands"] = solve_commands(float(size), seed, iterations, tiled=float(size) in tiled_sizes)
     if progress is not None:
         progress("evaluations of every city in turn")
     turns = _in_fresh_process(interleaved_evaluations, tuple(float(s) for s in sizes), seed)
@@ -201,6 +310,40 @@ def scale_table(res: dict[str, Any]) -> str:
     lines.append("")
     lines.append("evaluate: the median of five in the city's own process; in turn: the median of seven with the "
                  "cities taken in turn in one process (the growth column).")
+    lines += ["", "Evaluation against the ray-casting limit: a cold evaluation (its site built, every ray it needs "
+              "cast), Open3D's time to cast those same rays alone (`cast_rays`), the ratio, and a warm evaluation; "
+              "as installed, and with every camera looking straight down.", "",
+              "| city | cameras | rays | cold (s) | its rays alone (s) | ratio | warm (s) | nadir: rays | cold (s) "
+              "| its rays alone (s) | ratio | warm (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in res["cities"]:
+        n = r["nadir"]
+        lines.append(f"| {r['size_m']:g} m | {r['cameras']:,} | {r['evaluate_rays']:,} | {r['evaluate_s']:.3f} "
+                     f"| {r['evaluate_rays_s']:.4f} | {r['evaluate_ray_ratio']:.1f}x | {r['evaluate_warm_s']:.3f} "
+                     f"| {n['rays']:,} | {n['cold_s']:.3f} | {n['rays_s']:.4f} | {n['ray_ratio']:.1f}x "
+                     f"| {n['warm_s']:.3f} |")
+    lines += ["", "`ptz3d solve` as a user runs it (the whole command; peak RSS of the command, and of the "
+              "busiest Dask worker for the tiled solves): the default local-search, pq-vpf at "
+              f"{res['iterations']} iterations, and local-search by tiles (`--tiles auto --dask local:N`).", "",
+              "| city | method | wall (s) | peak RSS (GiB) | worker peak (GiB) | coverage | overlap | note |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in res["cities"]:
+        c = r.get("commands")
+        if not c:
+            continue
+        rows = [("local-search", c["local_search"], f"{c['ratio']:.2f}x pq-vpf's wall"), ("pq-vpf", c["pq_vpf"], "")]
+        for workers in (1, 2):
+            t = c.get(f"tiled_{workers}")
+            if t:
+                note = f"{t['tiles']['count']} tiles, {t['tiles']['passes']} passes"
+                if workers == 2:
+                    note += f"; {c['tiled_speedup']:.2f}x the wall of 1 worker"
+                rows.append((f"tiled, {workers} worker{'s' if workers > 1 else ''}", t, note))
+        for name, t, note in rows:
+            worker = t.get("tiles", {}).get("worker_peak_rss_bytes")
+            lines.append(f"| {r['size_m']:g} m | {name} | {t['wall_s']:.1f} | {t['peak_rss_bytes'] / 2**30:.2f} "
+                         f"| {worker / 2**30:.2f} |" if worker else
+                         f"| {r['size_m']:g} m | {name} | {t['wall_s']:.1f} | {t['peak_rss_bytes'] / 2**30:.2f} | - |")
+            lines[-1] += f" {100 * t['coverage']:.2f} % | {100 * t['overlap']:.2f} % | {note} |"
     same = res.get("same_cameras")
     if same:
         per = ", ".join(f"{size} m: {us:.0f} us" for size, us in same["us_per_camera"].items())

@@ -96,8 +96,8 @@ def _bench_scale(args: argparse.Namespace) -> int:
     if args.baseline is not None and not (Path(args.baseline) / "ptz3d" / "__init__.py").is_file():
         raise UsageError(f"--baseline: {args.baseline} holds no ptz3d package; give a checkout of an earlier ptz3d (git worktree add DIR COMMIT)")
     with Progress(transient=True, disable=args.json) as bar:
-        # One part per city, the cities' evaluations in turn, and the baseline comparison.
-        task = bar.add_task("scale benchmark", total=len(sizes) + 1 + (args.baseline is not None))
+        # Two parts per city (in its process, then its solve commands), the evaluations in turn, the baseline.
+        task = bar.add_task("scale benchmark", total=2 * len(sizes) + 1 + (args.baseline is not None))
         started = []
 
         def progress(what: str) -> None:
@@ -195,8 +195,8 @@ def add_parser(sub) -> None:
     be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
     be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
     be.add_argument("--scale", action="store_true",
-                    help="instead: box cities of 250 m, 500 m and 1 km (site set-up, one evaluation, pq-vpf, peak memory)")
-    be.add_argument("--sizes", default="250,500,1000", help="--scale: city sides in metres (default 250,500,1000)")
+                    help="instead: box cities of 250 m to 2 km (site set-up, evaluation beside its rays, pq-vpf, ptz3d solve by method and by tiles, peak memory)")
+    be.add_argument("--sizes", default="250,500,1000,2000", help="--scale: city sides in metres (default 250,500,1000,2000)")
     be.add_argument("--iterations", type=non_negative_int, default=50, help="--scale: pq-vpf iterations (default 50)")
     be.add_argument("--baseline", help="--scale: a checkout of an earlier ptz3d; times its `ptz3d evaluate` of the 300 m city beside this one")
     be.add_argument("-o", "--output", type=output_folder, help="--scale: folder for scale.md and scale.json")
