@@ -37,6 +37,7 @@ import dataclasses
 import functools
 import math
 import os
+import pickle
 import resource
 import socket
 import time
@@ -255,9 +256,15 @@ def _crop_mesh(mesh, window):
 
 
 @functools.lru_cache(maxsize=1)
+def _scene(path: str, mtime: float) -> Scene:
+    """The scene file as read, kept per process (keyed by its time of change): a worker solves many tiles of it."""
+    return read_scene(path)
+
+
+@functools.lru_cache(maxsize=1)
 def _whole_mesh(path: str, mtime: float):
-    """The whole scene's occluder mesh, kept per process: a worker solves many tiles of one scene."""
-    return scene_mesh(read_scene(path))
+    """The whole scene's occluder mesh, kept per process like the scene."""
+    return scene_mesh(_scene(path, mtime))
 
 
 def solve_tile(scene_file: str, tile: Tile, poses: Sequence[tuple[str, float, float, float]], options: dict,
@@ -269,11 +276,12 @@ def solve_tile(scene_file: str, tile: Tile, poses: Sequence[tuple[str, float, fl
     hold theirs.
     """
     t0 = time.perf_counter()
-    scene = read_scene(scene_file)
+    mtime = os.path.getmtime(scene_file)
+    scene = _scene(str(Path(scene_file).resolve()), mtime)
     by_name = {c.name: c for c in scene.cameras}
     cams = tuple(by_name[name].with_ptz(pan, tilt, zoom) for name, pan, tilt, zoom in poses)
     scene = scene.with_cameras(cams)
-    mesh = _whole_mesh(str(Path(scene_file).resolve()), os.path.getmtime(scene_file)) if scene.has_terrain else None
+    mesh = _whole_mesh(str(Path(scene_file).resolve()), mtime) if scene.has_terrain else None
     sub, cropped = tile_scene(scene, tile.window, mesh)
     xy = np.array([c.position[:2] for c in cams], dtype=float).reshape(-1, 2)
     own = in_core(xy, tile, scene.size)
@@ -317,7 +325,8 @@ class TiledSolve:
 
     def section(self) -> dict[str, Any]:
         """The ``tiles`` section of result.json: the tiles, and each run of one (its pass, worker and times)."""
-        keys = ("pass", "worker", "time_s", "site_s", "solve_s", "samples", "halo_cameras", "peak_rss_bytes")
+        keys = ("pass", "worker", "time_s", "site_s", "solve_s", "samples", "halo_cameras", "peak_rss_bytes",
+                "sent_bytes", "returned_bytes")
         return {"count": len(self.tiles), "passes": self.passes, "workers": sorted({r["worker"] for r in self.reports}),
                 "time_s": self.time_s, "tiles": [t.to_dict() for t in self.tiles],
                 "runs": [{"index": r["index"]} | {k: r[k] for k in keys} | {"cameras": len(r["cameras"])}
@@ -365,10 +374,12 @@ def solve_tiled(scene_file: str | Path, scene: Scene, tiles: list[Tile], options
                 if progress is not None:
                     progress(done, rounds * len(tiles))
             results = client.gather(futures)
-        for r in results:
+        for r, a, t in zip(results, args, batch):
             for name, pan, tilt, zoom in r["cameras"]:
                 poses[name] = (pan, tilt, zoom)
-            r["pass"] = step
+            # What crosses the network for this run, both ways, as Dask pickles it.
+            r |= {"pass": step, "sent_bytes": len(pickle.dumps((path, t, a, options, rho_min))),
+                  "returned_bytes": len(pickle.dumps(r))}
         reports.extend(results)
     cameras = tuple(c.with_ptz(*poses[c.name]) for c in scene.cameras)
     return TiledSolve(cameras, tiles, reports, rounds * len(colours), time.perf_counter() - t0)

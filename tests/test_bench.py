@@ -109,3 +109,19 @@ def test_scale_cli_refuses_bad_sizes_and_baselines(tmp_path, capsys):
     assert "--sizes" in capsys.readouterr().err
     assert main(["bench", "--scale", "--baseline", str(tmp_path)]) == 2
     assert "--baseline" in capsys.readouterr().err
+
+
+def test_the_city_on_paper_multiplies_the_measured_tile_runs():
+    # 4,000 cameras in 64 tiles here; 100,000 cameras are 1,600 tiles, 400 a colour, in 2 rounds of 4 passes.
+    from ptz3d.bench.scale import city_on_paper
+
+    runs = {"run_s": [1.0, 2.0, 3.0], "samples": [10, 20, 30], "cameras": [60, 64, 70], "halo_cameras": [1, 2, 3],
+            "sent_bytes": [1000, 1000, 1000], "returned_bytes": [100, 100, 100]}
+    tiled = {"tiles": {"count": 64, "worker_peak_rss_bytes": 2**30} | runs}
+    res = {"cities": [{"size_m": 2000.0, "cameras": 4000,
+                       "commands": {"tiled_1": tiled, "scene_read_bytes": 2**20, "scene_file_bytes": 2**19}}]}
+    paper = city_on_paper(res)
+    assert paper["tiles"] == 1600 and paper["passes"] == 8 and paper["tile_run_s"] == 2.0
+    assert paper["wall_s"] == {"10": 8 * 40 * 2.0, "100": 8 * 4 * 2.0}
+    assert paper["worker_bytes"] == 2**30 + 24 * 2**20           # the scene held: 25 MiB instead of 1 MiB
+    assert paper["sent_bytes"] == 1000 * 1600 * 2

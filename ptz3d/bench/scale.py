@@ -32,9 +32,11 @@ city is also timed end to end with both versions, in this run.
 from __future__ import annotations
 
 import concurrent.futures
+import math
 import multiprocessing
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -157,7 +159,10 @@ def time_solve_command(scene_file: Path, *argv: str) -> dict[str, Any]:
         out["tiles"] = {"count": t["count"], "passes": t["passes"], "workers": len(t["workers"]),
                         "worker_peak_rss_bytes": max(r["peak_rss_bytes"] for r in t["runs"]),
                         "run_s": [r["time_s"] for r in t["runs"]], "site_s": [r["site_s"] for r in t["runs"]],
-                        "samples": [r["samples"] for r in t["runs"]]}
+                        "samples": [r["samples"] for r in t["runs"]], "cameras": [r["cameras"] for r in t["runs"]],
+                        "halo_cameras": [r["halo_cameras"] for r in t["runs"]],
+                        "sent_bytes": [r["sent_bytes"] for r in t["runs"]],
+                        "returned_bytes": [r["returned_bytes"] for r in t["runs"]]}
     return out
 
 
@@ -168,7 +173,8 @@ def solve_commands(size: float, seed: int = 0, iterations: int = 50, tiled: bool
 
     with tempfile.TemporaryDirectory() as tmp:
         path = write_scene(box_city(size, seed), Path(tmp) / "city.toml")
-        out = {"local_search": time_solve_command(path, "--seed", str(seed)),
+        out = {"scene_file_bytes": path.stat().st_size, "scene_read_bytes": _read_bytes(path),
+               "local_search": time_solve_command(path, "--seed", str(seed)),
                "pq_vpf": time_solve_command(path, "--method", "pq-vpf", "--iterations", str(iterations),
                                             "--seed", str(seed))}
         out["ratio"] = out["local_search"]["wall_s"] / out["pq_vpf"]["wall_s"]
@@ -177,6 +183,61 @@ def solve_commands(size: float, seed: int = 0, iterations: int = 50, tiled: bool
                 out[f"tiled_{workers}"] = time_solve_command(path, "--tiles", "auto", "--dask", f"local:{workers}",
                                                              "--seed", str(seed))
             out["tiled_speedup"] = out["tiled_2"]["wall_s"] / out["tiled_1"]["wall_s"]
+    return out
+
+
+def _read_bytes(path: Path) -> int:
+    """Peak bytes Python allocates to read and keep the scene file (tracemalloc): what each worker holds of it."""
+    import tracemalloc
+
+    from ptz3d.files.scene_file import read_scene
+
+    tracemalloc.start()
+    try:
+        scene = read_scene(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    del scene
+    return peak
+
+
+def city_on_paper(res: dict[str, Any], area_km2: float = 100.0, cameras: int = 100_000,
+                  workers=(10, 100)) -> dict[str, Any] | None:
+    """A city of ``area_km2`` with ``cameras`` solved by tiles, extrapolated from this run's largest tiled city.
+
+    At the same density of cameras and buildings the tiles are the same size,
+    so each tile run costs what it cost here (the median run of the 1-worker
+    solve), holds what a worker held here plus the larger scene file it keeps,
+    and sends and returns what it did here. The tiles multiply with the
+    cameras; a pass runs its colour's tiles on every worker at once.
+    """
+    from ptz3d.tiling import ROUNDS
+
+    measured = [r for r in res["cities"] if r.get("commands", {}).get("tiled_1")]
+    if not measured:
+        return None
+    city = measured[-1]
+    c = city["commands"]
+    t = c["tiled_1"]["tiles"]
+    scale = cameras / city["cameras"]
+    tiles = math.ceil(t["count"] * scale)
+    colours = 4
+    run_s = statistics.median(t["run_s"])
+    per_pass = math.ceil(tiles / colours)
+    scene_bytes = c["scene_read_bytes"] * scale
+    worker = t["worker_peak_rss_bytes"] + scene_bytes - c["scene_read_bytes"]
+    sent = statistics.mean(t["sent_bytes"]) * tiles * ROUNDS
+    returned = statistics.mean(t["returned_bytes"]) * tiles * ROUNDS
+    out = {"area_km2": area_km2, "cameras": cameras, "from_city_m": city["size_m"], "from_cameras": city["cameras"],
+           "from_tiles": t["count"], "tiles": tiles, "rounds": ROUNDS, "passes": ROUNDS * colours,
+           "tile_run_s": run_s, "tile_samples": statistics.median(t["samples"]),
+           "tile_cameras": statistics.median(t["cameras"]), "tile_halo_cameras": statistics.median(t["halo_cameras"]),
+           "worker_bytes": worker, "scene_file_bytes": c["scene_file_bytes"] * scale, "scene_read_bytes": scene_bytes,
+           "sent_bytes": sent, "returned_bytes": returned,
+           "sent_per_run_bytes": statistics.mean(t["sent_bytes"]), "wall_s": {}}
+    for w in workers:
+        out["wall_s"][str(w)] = ROUNDS * colours * math.ceil(per_pass / w) * run_s
     return out
 
 
@@ -289,6 +350,7 @@ def run_scale_benchmark(sizes=SIZES, seed: int = 0, iterations: int = 50, baseli
                                    "peak_rss_bytes")}
     out: dict[str, Any] = {"seed": seed, "iterations": iterations, "cities": rows,
                            "same_cameras": same_cameras_on_sites((sizes[0], sizes[-1]), seed=seed)}
+    out["on_paper"] = city_on_paper(out)
     if baseline is not None:
         if progress is not None:
             progress("ptz3d evaluate beside the baseline")
@@ -344,6 +406,25 @@ def scale_table(res: dict[str, Any]) -> str:
                          f"| {worker / 2**30:.2f} |" if worker else
                          f"| {r['size_m']:g} m | {name} | {t['wall_s']:.1f} | {t['peak_rss_bytes'] / 2**30:.2f} | - |")
             lines[-1] += f" {100 * t['coverage']:.2f} % | {100 * t['overlap']:.2f} % | {note} |"
+    paper = res.get("on_paper")
+    if paper:
+        walls = ", ".join(f"{w} workers: {s / 3600:.2f} h ({s:,.0f} s)" for w, s in paper["wall_s"].items())
+        lines += ["", f"**On paper: {paper['area_km2']:g} km² with {paper['cameras']:,} cameras**, extrapolated from "
+                  f"the {paper['from_city_m']:g} m city's tiled solve in this run ({paper['from_cameras']:,} cameras, "
+                  f"{paper['from_tiles']} tiles). At the same density the tiles are the same size, so each tile "
+                  "run costs what it cost here:", "",
+                  f"- tiles: {paper['tiles']:,} (about {paper['tile_cameras']:.0f} cameras each, with "
+                  f"{paper['tile_halo_cameras']:.0f} held in the window), in {paper['passes']} passes "
+                  f"({paper['rounds']} rounds of 4 colours);",
+                  f"- one tile run: {paper['tile_run_s']:.2f} s (the median here), on a site of "
+                  f"{paper['tile_samples']:,.0f} samples;",
+                  f"- memory per worker: {paper['worker_bytes'] / 2**30:.2f} GiB (the busiest worker here, with the "
+                  f"{paper['scene_read_bytes'] / 2**20:,.0f} MiB that the parsed scene file of {paper['cameras']:,} "
+                  "cameras takes instead of this one's);",
+                  f"- across the network: {paper['sent_per_run_bytes'] / 1024:.1f} KiB to each tile run, "
+                  f"{paper['sent_bytes'] / 2**20:,.1f} MiB out and {paper['returned_bytes'] / 2**20:,.1f} MiB back in "
+                  f"all, and the scene file ({paper['scene_file_bytes'] / 2**20:,.1f} MiB) once to each worker;",
+                  f"- wall time: {walls}."]
     same = res.get("same_cameras")
     if same:
         per = ", ".join(f"{size} m: {us:.0f} us" for size, us in same["us_per_camera"].items())
