@@ -92,8 +92,10 @@ def memory_budget() -> int:
 
 
 def human(n: float) -> str:
-    """Bytes as ``12.3 GiB`` or ``456 MiB``."""
-    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.0f} MiB"
+    """Bytes as ``12.3 GiB``, ``456 MiB`` or, below one MiB, ``78 KiB``."""
+    if n >= 2**30:
+        return f"{n / 2**30:.1f} GiB"
+    return f"{n / 2**20:.0f} MiB" if n >= 2**20 else f"{max(n, 0) / 2**10:.0f} KiB"
 
 
 def _where(source) -> str:

@@ -8,7 +8,7 @@ cover), so the tile's cameras cover samples within one halo of its core
 only, and every camera that can see one of those samples stands within two.
 A tile's *window* is its core grown by two halos: it is solved on a site of
 its window alone, with ``local-search`` moving its own cameras while the
-other cameras of the window hold their pose (``fixed``) and count. Its own
+other cameras of the window hold their pose (``hold``) and count. Its own
 cameras' search then sees every count it can change, as on the whole site.
 
 Tiles go in colour passes (a checkerboard: four colours, or two on a strip
@@ -289,7 +289,7 @@ def solve_tile(scene_file: str, tile: Tile, poses: Sequence[tuple[str, float, fl
     site = Site.from_scene(sub, rho_min, mesh=cropped)
     t1 = time.perf_counter()
     if own.any():
-        result = solve(Problem(site), METHOD, **(options | {"fixed": fixed}))
+        result = solve(Problem(site), METHOD, **(options | {"hold": fixed}))
         solved = [(c.name, c.pan, c.tilt, c.zoom) for c in result.cameras if c.name not in fixed]
     else:
         solved = []

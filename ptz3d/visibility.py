@@ -117,6 +117,7 @@ class Visibility:
         self.grow = int(grow)
         self._windows: collections.OrderedDict[tuple, _Window] = collections.OrderedDict()
         self._bytes = 0
+        self._ranges: dict[tuple, float] = {}
         self.rays_cast = 0
 
     @property
@@ -125,8 +126,12 @@ class Visibility:
         return self._bytes
 
     def full_range(self, cam: PTZCamera) -> float:
-        """``R(L_max)``: the farthest any zoom of the camera covers, metres."""
-        return float(cam.range(self.rho_min, zoom=cam.zoom_range[1]))
+        """``R(L_max)``: the farthest any zoom of the camera covers, metres (kept per lens: asked for every camera)."""
+        lens = (cam.hfov, cam.resolution[0], cam.zoom_range[1])
+        found = self._ranges.get(lens)
+        if found is None:
+            found = self._ranges[lens] = float(cam.range(self.rho_min, zoom=cam.zoom_range[1]))
+        return found
 
     def range_window(self, cam: PTZCamera) -> tuple[slice, slice]:
         """The grid window of the bounding box of the camera's range sphere at full zoom."""
@@ -263,41 +268,45 @@ class Visibility:
 
     def _test(self, runs: list, windows: dict, lin: np.ndarray, todo: np.ndarray) -> None:
         """Answer the untested cells of ``todo`` in their windows: off the ground or out of range
-        hidden, the rest cast in one batch of rays (each window cell once)."""
+        hidden, the rest cast in one batch of rays (each window cell once, however many runs ask)."""
         grid = self.grid
-        ground = grid.ground.reshape(-1)
-        nx = grid.shape[1]
-        jobs = []            # (window, its untested cells' numbers in the window, in range, centre, targets)
-        for key, cam, a, b in runs:
-            if not todo[a:b].any():
-                continue
-            win = windows[key]
-            mark = np.zeros(win.state.size, dtype=bool)
-            mark[lin[a:b][todo[a:b]]] = True
-            mark &= win.flat == UNTESTED      # an earlier run at this position answered some
-            cells = np.flatnonzero(mark)                    # each once, however many poses asked
-            w = win.state.shape[1]
-            flat = (cells // w + win.r0) * nx + (cells % w + win.c0)
-            on = ground[flat]
-            p = grid.cells.reshape(-1, 3)[flat[on]]
-            reach = self.full_range(cam)
-            ok = np.zeros(len(cells), dtype=bool)
-            ok[on] = np.sum((p - cam.center) ** 2, axis=-1) <= reach * reach
-            # Provisional answers, so that a later run at this position does not cast them again.
-            win.flat[cells] = np.where(ok, VISIBLE, HIDDEN)
-            jobs.append((win, cells[ok], cam.center, p[ok[on]]))
-        if self.raycaster is None:
-            return
-        jobs = [j for j in jobs if len(j[1])]
-        if not jobs:
-            return
-        origins = np.concatenate([np.broadcast_to(j[2], (len(j[3]), 3)) for j in jobs])
-        clear = line_of_sight(self.raycaster, origins, np.concatenate([j[3] for j in jobs]), chunk=defaults.RAY_CHUNK)
-        self.rays_cast += len(origins)
-        start = 0
-        for win, cells, _, t in jobs:
-            win.flat[cells] = np.where(clear[start:start + len(t)], VISIBLE, HIDDEN)
-            start += len(t)
+        keys = list(windows)
+        number = {key: n for n, key in enumerate(keys)}
+        first = {}
+        for key, cam, _, _ in runs:
+            first.setdefault(key, cam)
+        wins = [windows[key] for key in keys]
+        # Each untested cell as (window number, position in the window), once.
+        idx = np.flatnonzero(todo)
+        run_start = np.array([run[2] for run in runs])
+        run_key = np.array([number[run[0]] for run in runs])
+        key = run_key[np.searchsorted(run_start, idx, side="right") - 1]
+        # Marks over every window end to end: linear, where a sort of the cells would not be.
+        sizes = np.array([w.state.size for w in wins])
+        offset = np.concatenate([[0], np.cumsum(sizes)])
+        mark = np.zeros(int(offset[-1]), dtype=bool)
+        mark[offset[key] + lin[idx]] = True
+        code = np.flatnonzero(mark)
+        key = np.searchsorted(offset, code, side="right") - 1
+        cell = code - offset[key]
+        r0 = np.array([w.r0 for w in wins])
+        c0 = np.array([w.c0 for w in wins])
+        width = np.array([w.state.shape[1] for w in wins])
+        flat = (r0[key] + cell // width[key]) * grid.shape[1] + (c0[key] + cell % width[key])
+        centre = np.array([first[k].position for k in keys], dtype=float)
+        reach = np.array([self.full_range(first[k]) for k in keys])
+        p = grid.cells.reshape(-1, 3)[flat]
+        ok = grid.ground_flat[flat] & (np.sum((p - centre[key]) ** 2, axis=-1) <= reach[key] ** 2)
+        result = np.where(ok, VISIBLE, HIDDEN).astype(np.uint8)
+        if self.raycaster is not None and ok.any():
+            clear = line_of_sight(self.raycaster, centre[key[ok]], p[ok], chunk=defaults.RAY_CHUNK)
+            self.rays_cast += int(ok.sum())
+            result[ok] = np.where(clear, VISIBLE, HIDDEN)
+        # The codes are sorted by window: one write per window.
+        bounds = np.searchsorted(key, np.arange(len(keys) + 1)).tolist()
+        for n, win in enumerate(wins):
+            if bounds[n + 1] > bounds[n]:
+                win.flat[cell[bounds[n]:bounds[n + 1]]] = result[bounds[n]:bounds[n + 1]]
 
     def visible(self, cam: PTZCamera, rows: slice, cols: slice, need: np.ndarray) -> np.ndarray:
         """(h, w) bool: the cells of ``need`` in the window that are visible from the camera."""

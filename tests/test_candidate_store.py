@@ -74,10 +74,24 @@ def test_the_estimate_bounds_the_grids_and_a_budget_too_small_is_refused_before_
         store_budget(problem, CandidateOptions(), budget_bytes=1 << 20)
 
 
-def test_fixed_cameras_keep_their_pose_and_the_others_move():
+def test_held_cameras_keep_their_pose_and_the_others_move():
     problem = small_problem("buildings", cameras=6)
     held = tuple(c.name for c in problem.cameras[:2])
-    result = solve(problem, "local-search", iterations=20, fixed=held)
+    result = solve(problem, "local-search", iterations=20, hold=held)
     for before, after in zip(problem.cameras, result.cameras):
         same = (before.pan, before.tilt, before.zoom) == (after.pan, after.tilt, after.zoom)
         assert same == (before.name in held)
+
+
+def test_a_solve_whose_grids_cannot_fit_beside_the_site_is_refused_in_one_line(tmp_path, capsys):
+    from conftest import assert_bad_input, run_main
+    from ptz3d.files.scene_writer import write_scene
+    from ptz3d.site import estimate_bytes
+
+    problem = small_problem("empty", cameras=3)
+    path = write_scene(problem.site.scene, tmp_path / "s.toml")
+    _, largest = store_estimate(problem, CandidateOptions())
+    budget = estimate_bytes(problem.site.scene) + largest          # the site fits; half the rest is below one grid
+    rc, _, err = run_main(capsys, "--max-memory", str(budget), "solve", path, "-o", tmp_path / "out")
+    assert_bad_input(rc, err, "local-search", "one camera's candidate grid", "--max-memory")
+    assert not (tmp_path / "out").exists()

@@ -239,7 +239,9 @@ def progress_bar(description: str, total: int | None = None, unit: str = "iterat
     columns = [SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                TextColumn(f"{unit} {{task.completed:.0f}}/{{task.total:.0f}}" if total is not None else f"{unit} {{task.completed:.0f}}"),
                TimeElapsedColumn()]
-    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+    console = Console(stderr=True)
+    # Off a terminal (a log, a pipe) there is nothing to redraw: no bar, and no line left behind.
+    with Progress(*columns, console=console, transient=True, disable=not console.is_terminal) as bar:
         task = bar.add_task(description, total=total)
 
         def update(k: int, n: int | None = None) -> None:

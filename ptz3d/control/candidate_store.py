@@ -117,7 +117,7 @@ class CandidateStore:
     budget_bytes : int
         Most bytes the kept grids hold together; the least recently used go first
         (one camera's grid is always kept, however large).
-    fixed : (n,) bool, optional
+    held : (n,) bool, optional
         Cameras that keep their pose: their one candidate is where they point now.
 
     Attributes
@@ -131,10 +131,10 @@ class CandidateStore:
         Grids built so far, rebuilds after an eviction included.
     """
 
-    def __init__(self, problem: Problem, options: CandidateOptions, budget_bytes: int, fixed: np.ndarray | None = None):
+    def __init__(self, problem: Problem, options: CandidateOptions, budget_bytes: int, held: np.ndarray | None = None):
         self.problem, self.options, self.budget_bytes = problem, options, int(budget_bytes)
         n = len(problem.cameras)
-        self.fixed = np.zeros(n, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
+        self.held = np.zeros(n, dtype=bool) if held is None else np.asarray(held, dtype=bool)
         self.sizes = np.full(n, -1, dtype=np.int64)
         self.reach = np.full(n, np.nan)
         self.tried = np.zeros(n, dtype=np.int64)
@@ -154,7 +154,7 @@ class CandidateStore:
             return found
         cam = self.problem.cameras[i]
         o = self.options
-        if self.fixed[i]:
+        if self.held[i]:
             here = np.array([[cam.pan, cam.tilt, cam.zoom]])
             found = CameraCandidates.from_rows(here, pose_rows(self.problem, cam, here), 1)
         else:

@@ -17,7 +17,10 @@ stays under 8 % on empty and target scenes (docs/results/tuning/local-search.txt
 1. **Start.** Lazy greedy over the candidate grid of ``greedy`` (24 pans x 9
    tilts by default), the cameras as given (``init = current``), and
    ``restarts`` seeded random picks from the grid; the start with the largest
-   F is kept.
+   F is kept. Each camera's grid is built from its own footprint windows
+   when first asked for, and kept within the memory budget
+   (:mod:`ptz3d.control.candidate_store`): never one incidence of every
+   camera x every pose.
 2. **Sweeps.** In each sweep every camera in turn (in scene order) takes the
    best of these moves, if it raises F:
 
@@ -32,9 +35,11 @@ stays under 8 % on empty and target scenes (docs/results/tuning/local-search.txt
    the pan step falls below ``min_step_deg``, or after ``iterations`` sweeps.
 
 A move re-evaluates only the moved camera: its covered samples (range-culled,
-with the site's cached line of sight) against the others' counts. A camera
-that found no move is not tried again until a camera within its reach moves
-or the steps halve (``skip_settled``, exact: see :class:`_Stale`). Every
+with the site's cached line of sight, its trial poses in one array pass)
+against the others' counts. A camera that found no move is not tried again
+until a camera moves whose footprint windows, before or after, come within
+its reach, or the steps halve (``skip_settled``, exact: see :class:`_Stale`).
+Cameras named in ``hold`` keep their pose and count. Every
 move raises F, camera order is fixed and the restarts are seeded, so a run
 is deterministic per seed and F never falls. History: iteration 0 the start,
 then one entry per sweep, with ``objective_f`` (F) and the moves taken.
@@ -90,9 +95,9 @@ class LocalSearchOptions(CandidateOptions):
         Do not try again a camera (or pair) that found no move, while nothing
         within its reach has moved since (default True). Exact: the result is
         the same either way, only faster on large sites.
-    fixed : tuple of str
+    hold : tuple of str
         Names of cameras that keep their pose: they count, but nothing moves
-        them (the halo of a tile, :mod:`ptz3d.tiling`). Default none.
+        them (the halo of a tile, :mod:`ptz3d.tiling`; as ``vpf`` 's option). Default none.
 
     ``iterations`` bounds the sweeps; ``seed`` seeds the restarts.
     """
@@ -105,11 +110,11 @@ class LocalSearchOptions(CandidateOptions):
     min_step_deg: float = MIN_STEP_DEG
     swaps: bool = True
     skip_settled: bool = True
-    fixed: tuple[str, ...] = ()
+    hold: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "fixed", tuple(str(n) for n in self.fixed))
+        object.__setattr__(self, "hold", tuple(str(n) for n in self.hold))
         if not self.overlap_weight >= 0.0:
             raise ValueError(f"overlap_weight must be >= 0, got {self.overlap_weight}")
         for key in ("step_pan_deg", "step_tilt_deg", "step_log2_zoom", "min_step_deg"):
@@ -209,7 +214,7 @@ class LocalSearch(Controller):
     def run(self, problem: Problem, options: LocalSearchOptions) -> Run:
         if not problem.cameras:
             return Run((), [history_entry(problem, 0, ())], 0, objective_f=0.0, start="current")
-        fixed = np.array([c.name in options.fixed for c in problem.cameras], dtype=bool)
+        fixed = np.array([c.name in options.hold for c in problem.cameras], dtype=bool)
         if problem.requirements.implicit:
             starts, scored, cands, sizes = _coverage_starts(problem, options, fixed)
             reach_rho = problem.rho_min
@@ -227,7 +232,6 @@ class LocalSearch(Controller):
         neighbours = _nearest_neighbours(cams)
         neighbours = [(i, j) for i, j in neighbours if not (fixed[i] or fixed[j])]
         stale = _Stale(cams, reach_rho, cands.reach, neighbours, problem.grid)
-        stale.camera[fixed] = False
         stale.hold(fixed)
         if isinstance(state, RequirementCounts):
             stale.watch_shares(state.share_reach(cams), state.min_share)
@@ -282,7 +286,7 @@ def _coverage_starts(problem: Problem, options: LocalSearchOptions, fixed: np.nd
     """
     t0 = time.perf_counter()
     weights = problem.rho_weights()
-    store = CandidateStore(problem, options, store_budget(problem, options), fixed=fixed)
+    store = CandidateStore(problem, options, store_budget(problem, options), held=fixed)
     store.build_all()
     if store.nonzeros.sum() <= CLASS_GREEDY_MAX_NONZEROS:
         chosen = _class_greedy(problem, store, weights, options.overlap_weight)
