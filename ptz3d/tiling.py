@@ -12,11 +12,11 @@ other cameras of the window hold their pose (``hold``) and count. Its own
 cameras' search then sees every count it can change, as on the whole site.
 
 Tiles go in colour passes (a checkerboard: four colours, or two on a strip
-of tiles): the tiles of a colour are solved at once, each with its
-neighbours' cameras held where the earlier passes left them (or as
-installed), so that neighbours see each other's result. Tiles of one colour are at least one tile apart, and a tile
-is at least twice as wide as its halo, so no two of them move cameras that
-see the same sample.
+of tiles), in :data:`ROUNDS` rounds: the tiles of a colour are solved at
+once, each with its neighbours' cameras held where the earlier passes left
+them (or as installed), so that neighbours see each other's result. Tiles
+of one colour are at least one tile apart, and a tile is at least twice as
+wide as its halo, so no two of them move cameras that see the same sample.
 
 A tile is solved by :func:`solve_tile`, which builds its own site from the
 scene file and its window: what crosses the network is the file's path, the
