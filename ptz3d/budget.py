@@ -124,13 +124,15 @@ def site_bytes(size: Sequence[float], interval: float, faces: int = 0, cameras: 
     The line-of-sight cache holds at most a byte per cell per camera
     position, and never more than ``defaults.VISIBILITY_CACHE_BYTES``
     (``cameras=None``: the cap, and no camera counted). ``window``: the
-    cells of the largest camera footprint window (:func:`footprint_windows`),
-    whose points and projections exist one camera at a time.
+    cells of the largest camera footprint window (:func:`footprint_windows`);
+    the batched coverage holds the windows of many cameras in one pass, up to
+    ``defaults.COVERAGE_BATCH_CELLS`` cells (or one window, when larger).
     """
     cells = grid_cells(size, interval)
     n = 0 if cameras is None else cameras
     cache = defaults.VISIBILITY_CACHE_BYTES if cameras is None else min(defaults.VISIBILITY_CACHE_BYTES, n * cells)
-    return (defaults.BASE_BYTES + cells * defaults.BYTES_PER_CELL + window * defaults.BYTES_PER_WINDOW_CELL
+    batch = min(max(window, n * window), max(window, defaults.COVERAGE_BATCH_CELLS))
+    return (defaults.BASE_BYTES + cells * defaults.BYTES_PER_CELL + batch * defaults.BYTES_PER_WINDOW_CELL
             + faces * defaults.BYTES_PER_FACE + n * defaults.BYTES_PER_CAMERA + cache)
 
 

@@ -184,8 +184,6 @@ class CameraCoverage(NamedTuple):
     frame: np.ndarray
 
 
-# Most window cells one pass of the batched coverage holds (about 100 bytes each).
-BATCH_CELLS = 1 << 20
 
 
 def covered_poses(poses: PoseArrays, positions: Sequence[PTZCamera], which: np.ndarray, grid: GroundGrid,
@@ -205,25 +203,26 @@ def covered_poses(poses: PoseArrays, positions: Sequence[PTZCamera], which: np.n
     The image and range tests run on each pose's footprint window, for the
     cells of every window at once; line of sight is then asked for the cells
     that pass, in one batch (:meth:`Visibility.ensure_cells`). Poses go in
-    passes of at most :data:`BATCH_CELLS` window cells, so the arrays stay
-    bounded whatever the number of poses.
+    passes of at most ``defaults.COVERAGE_BATCH_CELLS`` window cells, so the
+    arrays stay bounded whatever the number of poses.
     """
     rho = _check_rho(visibility, rho_min)
     n = len(poses.focal)
     which = np.asarray(which, dtype=np.int64)
     win = footprint_windows(poses, grid, rho)
     sizes = (win[:, 1] - win[:, 0]) * (win[:, 3] - win[:, 2])
+    ends = np.cumsum(sizes)
     out: list = []
     start = 0
     while start < n:
-        stop = start + max(1, int(np.searchsorted(np.cumsum(sizes[start:]), BATCH_CELLS, side="right")))
-        out.extend(_covered_pass(poses, positions, which, win, sizes, start, min(stop, n), grid, visibility, rho,
-                                 frames))
+        before = ends[start - 1] if start else 0
+        stop = max(start + 1, int(np.searchsorted(ends, before + defaults.COVERAGE_BATCH_CELLS, side="right")))
+        out.extend(_covered_pass(poses, positions, which, win, start, min(stop, n), grid, visibility, rho, frames))
         start = stop
     return out
 
 
-def _covered_pass(poses, positions, which, win, sizes, start, stop, grid, visibility, rho, frames):
+def _covered_pass(poses, positions, which, win, start, stop, grid, visibility, rho, frames):
     """:func:`covered_poses` of poses ``start..stop-1``."""
     sl = slice(start, stop)
     m = stop - start

@@ -64,7 +64,8 @@ BASE_BYTES = 384 << 20             # bytes, the interpreter with numpy, scipy, t
 RAY_CHUNK = 1 << 20                # most rays cast in one Open3D call (24 MiB of float32 rays)
 VISIBILITY_CACHE_BYTES = 512 << 20  # line-of-sight cache of a site, all camera positions together
 BYTES_PER_CELL = 160               # bytes a job holds per grid cell (grid arrays, quality maps, heightmap rays, potentials)
-BYTES_PER_WINDOW_CELL = 200        # bytes per cell of the largest camera footprint window (its points, projections, masks)
+BYTES_PER_WINDOW_CELL = 200        # bytes per window cell in one pass of the batched coverage (its points, projections, masks)
+COVERAGE_BATCH_CELLS = 1 << 18     # most footprint-window cells one pass of the batched coverage holds (ptz3d.coverage)
 BYTES_PER_FACE = 200               # bytes a site holds per mesh triangle (trimesh + Embree)
 # Cameras: each is a scene-file table, a PTZCamera and its footprint arrays (9 KiB measured at 5,000 cameras);
 # an evaluation costs each about SECONDS_PER_CAMERA (0.2-0.4 ms measured). 50,000 cameras are 50 times the

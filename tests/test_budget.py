@@ -234,7 +234,7 @@ def test_a_bounded_track_fits():
 def test_estimates_are_exact_sums_of_the_documented_costs():
     cells = 80 * 60
     assert budget.site_bytes((80.0, 60.0), 1.0, faces=10, cameras=2, window=100) == (
-        defaults.BASE_BYTES + cells * defaults.BYTES_PER_CELL + 100 * defaults.BYTES_PER_WINDOW_CELL
+        defaults.BASE_BYTES + cells * defaults.BYTES_PER_CELL + 2 * 100 * defaults.BYTES_PER_WINDOW_CELL
         + 10 * defaults.BYTES_PER_FACE + 2 * defaults.BYTES_PER_CAMERA + 2 * cells)
     assert budget.view_bytes([(10, 10), (20, 10)], depth=True) == (
         300 * (defaults.COLOR_BYTES_PER_PIXEL + defaults.DEPTH_BYTES_PER_PIXEL) + 200 * defaults.FRAMEBUFFER_BYTES_PER_PIXEL)

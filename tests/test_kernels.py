@@ -77,3 +77,12 @@ def test_batched_coverage_is_one_camera_at_a_time_with_either_kernel(city, monke
         reference = covered_by_camera(cam, city.grid, city.visibility, cull=False)   # every sample of the grid
         assert np.array_equal(a.indices, reference) and np.array_equal(b.indices, reference)
         assert np.array_equal(a.frame, b.frame)
+
+
+def test_passes_of_a_few_cells_give_the_one_pass_answer(city, monkeypatch):
+    rng = np.random.default_rng(11)
+    cams = [c.with_ptz(*pose) for c in city.cameras[:6] for pose in _random_poses(c, rng, 5)]
+    whole = covered_in_frames(cams, city.grid, city.visibility)
+    monkeypatch.setattr(defaults, "COVERAGE_BATCH_CELLS", 500)       # many passes, some of one pose only
+    split = covered_in_frames(cams, city.grid, city.visibility)
+    assert all(np.array_equal(a.indices, b.indices) and np.array_equal(a.frame, b.frame) for a, b in zip(whole, split))
