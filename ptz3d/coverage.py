@@ -118,50 +118,12 @@ def footprint_windows(poses: PoseArrays, grid: GroundGrid, rho_min: float = defa
     that looks above the horizon to what it sees before the range ends.
     Every pose at once, in arrays.
     """
-    n = len(poses.focal)
-    c, rot = poses.center, poses.rotation
-    r = poses.focal / rho_min
     lo, hi = grid.height_range
     # A hair wider and deeper than exact, like the inclusive tests of the model (the
     # window only bounds the cells tested, so its own rounding never changes a result).
     grow = 1.0 + 10.0 * defaults.BORDER_RTOL
-    found = kernels.windows(c, rot, poses.focal, poses.size, rho_min, grow, lo, hi, grid.interval, grid.shape[1],
-                            grid.shape[0]) if n else None
-    if found is not None:
-        return found
-    tx, ty = grow * 0.5 * poses.size[:, 0] / poses.focal, grow * 0.5 * poses.size[:, 1] / poses.focal
-    rays = np.empty((n, 4, 3))                       # camera frame, through the image corners, depth 1
-    rays[:, :, 0] = tx[:, None] * _CORNER_SIGNS[:, 0]
-    rays[:, :, 1] = ty[:, None] * _CORNER_SIGNS[:, 1]
-    rays[:, :, 2] = 1.0
-    corners = np.empty((n, 5, 3))                    # the apex, then the base at depth R
-    corners[:, 0] = c
-    corners[:, 1:] = c[:, None] + (grow * r)[:, None, None] * np.matmul(rays, rot.transpose(0, 2, 1))
-    z = corners[:, :, 2]
-    a, b = corners[:, _EDGES[:, 0]], corners[:, _EDGES[:, 1]]           # (n, 8, 3)
-    dz = (b[..., 2] - a[..., 2])[..., None]
-    planes = np.array([lo, hi])
-    with np.errstate(divide="ignore", invalid="ignore"):   # edges parallel to the planes cross nowhere
-        t = (planes - a[..., 2, None]) / dz                              # (n, 8, 2)
-        cross = (dz != 0.0) & (t >= 0.0) & (t <= 1.0)
-        xs = np.concatenate([corners[:, :, 0], (a[..., 0, None] + t * (b[..., 0] - a[..., 0])[..., None]).reshape(n, -1)], 1)
-        ys = np.concatenate([corners[:, :, 1], (a[..., 1, None] + t * (b[..., 1] - a[..., 1])[..., None]).reshape(n, -1)], 1)
-    ok = np.concatenate([(lo <= z) & (z <= hi), cross.reshape(n, -1)], axis=1)
-    xmin = np.maximum(c[:, 0] - r, np.where(ok, xs, np.inf).min(axis=1))
-    xmax = np.minimum(c[:, 0] + r, np.where(ok, xs, -np.inf).max(axis=1))
-    ymin = np.maximum(c[:, 1] - r, np.where(ok, ys, np.inf).min(axis=1))
-    ymax = np.minimum(c[:, 1] + r, np.where(ok, ys, -np.inf).max(axis=1))
-    # Widen by a hair so that a sample exactly on a border is not lost to rounding.
-    pad = 1e-9 * np.maximum(1.0, r)
-    out = grid.windows(xmin - pad, xmax + pad, ymin - pad, ymax + pad)
-    out[~ok.any(axis=1)] = 0
-    return out
-
-
-# The image corners (u, v) = (0, 0), (W, 0), (W, H), (0, H) as signs of x and y in the camera frame,
-# and the pyramid's edges: apex to each base corner, then around the base.
-_CORNER_SIGNS = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
-_EDGES = np.array([(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)])
+    return kernels.windows(poses.center, poses.rotation, poses.focal, poses.size, rho_min, grow, lo, hi,
+                           grid.interval, grid.shape[1], grid.shape[0])
 
 
 def footprint_window(cam: PTZCamera, grid: GroundGrid, rho_min: float = defaults.RHO_MIN) -> tuple[slice, slice]:
@@ -182,9 +144,6 @@ class CameraCoverage(NamedTuple):
 
     indices: np.ndarray
     frame: np.ndarray
-
-
-
 
 def covered_poses(poses: PoseArrays, positions: Sequence[PTZCamera], which: np.ndarray, grid: GroundGrid,
                   visibility: Visibility, rho_min: float | None = None, frames: bool = False) -> list:

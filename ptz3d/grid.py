@@ -107,19 +107,6 @@ class GroundGrid:
         r1 = min(int(np.floor(ymax / h - 0.5)) + 1, len(self.ys))
         return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
 
-    def windows(self, xmin: np.ndarray, xmax: np.ndarray, ymin: np.ndarray, ymax: np.ndarray) -> np.ndarray:
-        """:meth:`window` of many boxes: (n, 4) int ``(row0, row1, col0, col1)``, empty ones with ``row1 == row0``."""
-        h = self.interval
-        with np.errstate(invalid="ignore"):
-            c0 = np.maximum(np.ceil(np.asarray(xmin) / h - 0.5), 0)
-            c1 = np.minimum(np.floor(np.asarray(xmax) / h - 0.5) + 1, len(self.xs))
-            r0 = np.maximum(np.ceil(np.asarray(ymin) / h - 0.5), 0)
-            r1 = np.minimum(np.floor(np.asarray(ymax) / h - 0.5) + 1, len(self.ys))
-        out = np.column_stack([r0, np.maximum(r0, r1), c0, np.maximum(c0, c1)])
-        # A box with no corner at all (inf bounds) is empty.
-        out[~np.isfinite(out).all(axis=1)] = 0
-        return out.astype(np.int64)
-
     def window_points(self, rows: slice, cols: slice) -> np.ndarray:
         """(h, w, 3) world coordinates of the cells of a window (ground or not); a view."""
         return self.cells[rows, cols]

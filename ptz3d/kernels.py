@@ -1,8 +1,9 @@
 """Compiled inner loops of the coverage model (numba), each with the numpy code it replaces.
 
-Two loops run millions of times in a solve and cost more in numpy's
+Three loops run millions of times in a solve and cost more in numpy's
 per-operation overhead and temporaries than in arithmetic:
 
+* :func:`windows`: each pose's footprint window (:func:`ptz3d.coverage.footprint_windows`);
 * :func:`window_cells`: the image and range tests of every cell of every
   pose's footprint window (the first two tests of :mod:`ptz3d.coverage`);
 * :func:`row_sums`: each candidate's sum of its samples' values (the gains of
@@ -239,15 +240,60 @@ def _windows_loops(center, rot, focal, size, rho, grow, lo, hi, interval, nx, ny
     return out
 
 
+def windows_numpy(center, rot, focal, size, rho, grow, lo, hi, interval, nx, ny) -> np.ndarray:
+    """:func:`_windows_loops` in array operations over every pose at once: (n, 4) int ``(row0, row1, col0, col1)``."""
+    n = len(focal)
+    r = focal / rho
+    tx, ty = grow * 0.5 * size[:, 0] / focal, grow * 0.5 * size[:, 1] / focal
+    rays = np.empty((n, 4, 3))                       # camera frame, through the image corners, depth 1
+    rays[:, :, 0] = tx[:, None] * _CORNER_SIGNS[:, 0]
+    rays[:, :, 1] = ty[:, None] * _CORNER_SIGNS[:, 1]
+    rays[:, :, 2] = 1.0
+    corners = np.empty((n, 5, 3))                    # the apex, then the base at depth R
+    corners[:, 0] = center
+    corners[:, 1:] = center[:, None] + (grow * r)[:, None, None] * np.matmul(rays, rot.transpose(0, 2, 1))
+    z = corners[:, :, 2]
+    a, b = corners[:, _EDGES[:, 0]], corners[:, _EDGES[:, 1]]           # (n, 8, 3)
+    dz = (b[..., 2] - a[..., 2])[..., None]
+    planes = np.array([lo, hi])
+    with np.errstate(divide="ignore", invalid="ignore"):   # edges parallel to the planes cross nowhere
+        t = (planes - a[..., 2, None]) / dz                              # (n, 8, 2)
+        cross = (dz != 0.0) & (t >= 0.0) & (t <= 1.0)
+        xs = np.concatenate([corners[:, :, 0], (a[..., 0, None] + t * (b[..., 0] - a[..., 0])[..., None]).reshape(n, -1)], 1)
+        ys = np.concatenate([corners[:, :, 1], (a[..., 1, None] + t * (b[..., 1] - a[..., 1])[..., None]).reshape(n, -1)], 1)
+    ok = np.concatenate([(lo <= z) & (z <= hi), cross.reshape(n, -1)], axis=1)
+    pad = 1e-9 * np.maximum(1.0, r)
+    xmin = np.maximum(center[:, 0] - r, np.where(ok, xs, np.inf).min(axis=1)) - pad
+    xmax = np.minimum(center[:, 0] + r, np.where(ok, xs, -np.inf).max(axis=1)) + pad
+    ymin = np.maximum(center[:, 1] - r, np.where(ok, ys, np.inf).min(axis=1)) - pad
+    ymax = np.minimum(center[:, 1] + r, np.where(ok, ys, -np.inf).max(axis=1)) + pad
+    with np.errstate(invalid="ignore"):
+        c0 = np.maximum(np.ceil(xmin / interval - 0.5), 0.0)
+        c1 = np.minimum(np.floor(xmax / interval - 0.5) + 1.0, nx)
+        r0 = np.maximum(np.ceil(ymin / interval - 0.5), 0.0)
+        r1 = np.minimum(np.floor(ymax / interval - 0.5) + 1.0, ny)
+    out = np.column_stack([r0, np.maximum(r0, r1), c0, np.maximum(c0, c1)])
+    out[~ok.any(axis=1)] = 0                         # no corner in the slab: sees no ground
+    return out.astype(np.int64)
+
+
+# The image corners (u, v) = (0, 0), (W, 0), (W, H), (0, H) as signs of x and y in the camera frame,
+# and the pyramid's edges: apex to each base corner, then around the base.
+_CORNER_SIGNS = np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
+_EDGES = np.array([(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)])
+
+
 @functools.cache
 def _windows_compiled():
     return _numba().njit(cache=True, nogil=True)(_windows_loops)
 
 
-def windows(center, rot, focal, size, rho, grow, lo, hi, interval, nx, ny) -> np.ndarray | None:
-    """The compiled footprint windows, or None without numba (the caller's numpy code then runs)."""
-    if not compiled():
-        return None
+def windows(center, rot, focal, size, rho, grow, lo, hi, interval, nx, ny) -> np.ndarray:
+    """The footprint windows of :func:`ptz3d.coverage.footprint_windows`, compiled when numba is there."""
+    if not compiled() or not len(focal):
+        return windows_numpy(np.asarray(center, dtype=float), np.asarray(rot, dtype=float),
+                             np.asarray(focal, dtype=float), np.asarray(size, dtype=float), float(rho), float(grow),
+                             float(lo), float(hi), float(interval), int(nx), int(ny))
     return _windows_compiled()(np.ascontiguousarray(center, dtype=float), np.ascontiguousarray(rot, dtype=float),
                                np.ascontiguousarray(focal, dtype=float), np.ascontiguousarray(size, dtype=float),
                                float(rho), float(grow), float(lo), float(hi), float(interval), int(nx), int(ny))
