@@ -87,9 +87,11 @@ def _solve_tiled(site, scene_file, tiles, options: dict, rho_min: float, dask: s
                 raise RuntimeError(f"a tile failed on its Dask worker after its retries ({type(err).__name__}: "
                                    f"{err}); nothing was written") from None
     problem = Problem(site, tiled.cameras)
-    history = [history_entry(problem.with_cameras(site.cameras), 0, site.cameras), history_entry(problem, 1, tiled.cameras)]
+    cov = problem.coverage(tiled.cameras)              # the whole site's, once: the history's last entry and the result
+    history = [history_entry(problem.with_cameras(site.cameras), 0, site.cameras),
+               history_entry(problem, 1, tiled.cameras, cov=cov)]
     result = finish(METHOD, problem, tiled.cameras, history, started, options_for(METHOD, **options), tiled.passes,
-                    tiles=len(tiles), tile_passes=tiled.passes)
+                    cov=cov, tiles=len(tiles), tile_passes=tiled.passes)
     return problem, result, tiled
 
 
