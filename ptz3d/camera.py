@@ -427,6 +427,9 @@ class PTZCamera:
         Radians.
     onvif : OnvifMapping or None
         The scene file's ``onvif`` table; None when it has none (the defaults apply).
+    model : str or None
+        The name of the scene's camera model this camera is (``[[camera_models]]``),
+        whose lens and ranges it has; None: its own.
     """
 
     name: str
@@ -441,6 +444,7 @@ class PTZCamera:
     panorama: str | None = None      # equirectangular image from this camera's position
     pano_yaw_offset: float = 0.0     # radians, pan of the panorama's centre column
     onvif: OnvifMapping | None = None  # how ONVIF generic PTZ values map to these angles (ptz3d.export)
+    model: str | None = None           # the scene's camera model it is, by name
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))

@@ -103,6 +103,18 @@ POLE_REACH = 30.0                  # metres, farthest a suggested mount stands f
 POLE_AREA = 900.0                  # square metres of open ground per suggested camera (about 30 m x 30 m)
 DRAFT_MAX_CAMERAS = 12             # most cameras a draft suggests (--cameras asks for more)
 DRAFT_TILT_DEG = 30.0              # tilt of a suggested camera, degrees below the horizon
+# Candidate mounts of ``ptz3d plan`` (ptz3d.mounts.auto_mounts): denser than a draft's cameras, so that
+# the plan has a choice at every corner and along every block.
+PLAN_POLE_AREA = POLE_AREA / 4     # 225 m2 of open ground per candidate pole at most: four per draft camera
+# metres, the least distance between two automatic candidates of one kind (poles; wall brackets facing the same way;
+# roof edges): about half the 44 m range of the default camera at zoom 1 (RHO_MIN), so a neighbour sees much the
+# same; on Etoile (854 m x 676 m at 2 m) it gives about 1,500 candidates, 15 m over 3,000 (past PLAN_MAX_AUTO_MOUNTS).
+PLAN_MOUNT_SPACING = 25.0
+WALL_MOUNT_HEIGHT = 5.0            # metres above the ground of a wall bracket: typical, over a shop front, out of reach
+WALL_ROOF_MARGIN = 0.5             # metres a wall bracket stays under its roof (a lower facade gets it lower)
+MOUNT_MIN_HEIGHT = 2.5             # metres above the ground, the lowest automatic bracket: out of a passer-by's reach
+ROOF_MOUNT_OFFSET = 1.0            # metres above the roof of a roof-edge bracket (on the parapet, clear of the roof)
+PLAN_MAX_AUTO_MOUNTS = 2000        # most automatic candidates of a plan: its pose grid stays in memory and minutes
 
 # --- untrusted input (scene files, poses files, results: DESIGN.md section 6) ---
 # Names that become file names (cameras, pedestrians, poses) are at most this

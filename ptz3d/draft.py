@@ -40,20 +40,12 @@ from ptz3d.errors import MeshError, SceneError, UsageError
 from ptz3d.files.scene_file import scene_from_dict
 from ptz3d.files.scene_writer import toml_dumps
 from ptz3d.mesh import MESH_EXTENT, READABLE, Y_UP_TO_Z_UP, load_mesh, read_mesh_file
-from ptz3d.raycast import first_hits
+from ptz3d.mounts import PoleSpot, open_ground_mounts
 from ptz3d.scene import Scene
 from ptz3d.site import Site, estimate_bytes
 
 # Metres per unit that the units guess tries, in order, with their names.
 UNIT_GUESSES = ((1.0, "metres"), (0.01, "centimetres"), (0.001, "millimetres"), (1000.0, "kilometres"))
-
-
-class Mount(NamedTuple):
-    """A suggested camera mount: ``position`` (x, y, z) metres, ``clearance`` to the nearest obstacle, metres."""
-
-    position: tuple[float, float, float]
-    clearance: float
-    pan_deg: float
 
 
 class Draft(NamedTuple):
@@ -65,7 +57,7 @@ class Draft(NamedTuple):
         Cells of the grid at ``interval`` (the ground samples are those not under a building).
     estimate_bytes : int
         Memory of the site, bytes (:func:`ptz3d.site.estimate_bytes`).
-    mounts : list of Mount
+    mounts : list of PoleSpot
     text : str
         The scene file.
     """
@@ -77,7 +69,7 @@ class Draft(NamedTuple):
     interval: float
     samples: int
     estimate_bytes: int
-    mounts: list[Mount]
+    mounts: list[PoleSpot]
     text: str
 
 
@@ -139,86 +131,6 @@ def pick_interval(size: tuple[float, float], faces: int, budget: int) -> tuple[f
     return smallest, 1, estimate_bytes(Scene("draft", size, smallest), faces), "the ROI is small: one cell"
 
 
-def open_ground_mounts(site: Site, count: int | None = None) -> list[Mount]:
-    """Camera mounts on poles over the open ground of a site, at the centres of its free space.
-
-    The clearance of a ground cell is its distance to the nearest obstacle
-    cell or the ROI border (scipy's Euclidean distance transform). Candidates
-    are the cells whose clearance is at least
-    :data:`~ptz3d.defaults.POLE_CLEARANCE` and that lie within
-    :data:`~ptz3d.defaults.POLE_REACH` of a building (streets, not the empty
-    land around a city; without buildings, any open ground). The first mount
-    takes the most open candidate; each next one the candidate that maximises
-    its distance to the mounts chosen times the square root of its clearance,
-    halved off the medial axis (farthest-point sampling that prefers street
-    centre lines, junctions and squares to the kerb), until the farthest is
-    under twice the clearance from a chosen mount. ``count`` defaults to one per :data:`~ptz3d.defaults.POLE_AREA`
-    of open ground, at most :data:`~ptz3d.defaults.DRAFT_MAX_CAMERAS`.
-
-    Only cells where the mesh has ground count (not the void of a bounding box
-    the mesh does not fill). Each pole stands
-    :data:`~ptz3d.defaults.POLE_HEIGHT` above the ground of its cell;
-    ``pan_deg`` faces the ROI's centre.
-    """
-    from scipy import ndimage
-
-    grid = site.grid
-    free = grid.ground & site.roi & _under_the_mesh(site)
-    if not free.any():
-        return []
-    h = grid.interval
-    # Metres to the nearest obstacle (cells off the ground) and to the ROI border (a padding of obstacles).
-    # (scipy measures from a phantom corner cell when there is no obstacle at all: then nothing is near one.)
-    obstacle = ~grid.ground
-    to_building = ndimage.distance_transform_edt(~obstacle) * h if obstacle.any() else np.full(obstacle.shape, np.inf)
-    clear = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * h
-    wide = free & (clear >= defaults.POLE_CLEARANCE)
-    # Streets and squares: open ground within reach of a building; open land far from any is the fallback.
-    near = wide & (to_building <= defaults.POLE_REACH)
-    candidates = near if near.any() else wide
-    if not candidates.any():  # no open ground that wide: the most open cells
-        candidates = free & (clear >= clear[free].max())
-    # The medial axis (the clearance peaks among its 3 x 3 neighbours: street centre lines, the
-    # middle of squares) is preferred two to one; the rest keeps a wide square from one cluster.
-    ridge = clear >= ndimage.maximum_filter(clear, size=3)
-    if count is None:
-        count = int(np.clip(round(free.sum() * h * h / defaults.POLE_AREA), 1, defaults.DRAFT_MAX_CAMERAS))
-    rows, cols = np.nonzero(candidates)
-    xy = np.column_stack([grid.xs[cols], grid.ys[rows]])
-    weight = np.sqrt(clear[rows, cols]) * np.where(ridge[rows, cols], 1.0, 0.5)
-    chosen = [int(np.argmax(clear[rows, cols]))]
-    nearest = np.linalg.norm(xy - xy[chosen[0]], axis=1)
-    for _ in range(min(count, len(xy)) - 1):
-        k = int(np.argmax(nearest * weight))
-        if nearest[k] < 2 * defaults.POLE_CLEARANCE:  # the rest would crowd the poles chosen
-            break
-        chosen.append(k)
-        nearest = np.minimum(nearest, np.linalg.norm(xy - xy[k], axis=1))
-    centre = np.array(site.scene.size) / 2
-    mounts = []
-    for k in chosen:
-        r, c = rows[k], cols[k]
-        x, y = float(grid.xs[c]), float(grid.ys[r])
-        pan = math.degrees(math.atan2(centre[1] - y, centre[0] - x)) % 360.0 if np.hypot(*(centre - (x, y))) > h else 0.0
-        mounts.append(Mount((x, y, float(grid.height[r, c]) + defaults.POLE_HEIGHT), float(clear[r, c]), round(pan, 1)))
-    return mounts
-
-
-def _under_the_mesh(site: Site) -> np.ndarray:
-    """The grid cells a downward ray from above hits (ny, nx): where the mesh has ground, not the void around it.
-
-    A scanned or modelled city often covers less than its bounding box; a pole
-    there would stand on nothing. Without a mesh every cell counts.
-    """
-    grid = site.grid
-    if site.raycaster is None or site.mesh is None:
-        return np.ones(grid.ground.shape, dtype=bool)
-    top = float(site.mesh.bounds[1][2]) + 1.0
-    origins = np.column_stack([grid.cells[..., 0].ravel(), grid.cells[..., 1].ravel(), np.full(grid.cells[..., 0].size, top)])
-    down = np.broadcast_to([0.0, 0.0, -1.0], origins.shape)
-    return np.isfinite(first_hits(site.raycaster, origins, down)).reshape(grid.ground.shape)
-
-
 def _line(key: str, value) -> str:
     return toml_dumps({key: value}).strip()
 
@@ -232,7 +144,7 @@ def draft_scene(mesh_path: str | Path, output: str | Path, cameras: int | None =
                 budget: int | None = None) -> Draft:
     """The commented draft scene file for a mesh, to be written at ``output``; validated, not written.
 
-    ``cameras`` is the number of suggested mounts (default: :func:`open_ground_mounts`'s);
+    ``cameras`` is the number of suggested mounts (default: :func:`ptz3d.mounts.open_ground_mounts`'s);
     ``budget`` the memory budget in bytes (default :func:`ptz3d.budget.memory_budget`).
 
     Raises

@@ -96,6 +96,49 @@ class Requirement:
 
 
 @dataclasses.dataclass(frozen=True)
+class CameraModel:
+    """A camera model a mount may take (``[[camera_models]]``): its lens, sensor and price.
+
+    hfov : horizontal field of view at zoom 1, radians.
+    resolution : (width, height) pixels.
+    zoom_range : (min, max) optical zoom factors.
+    tilt_range : (min, max) radians below the horizon.
+    cost : > 0, what one camera of this model costs (in the scene's own unit; 1 by default).
+    """
+
+    name: str
+    hfov: float
+    resolution: tuple[int, int]
+    zoom_range: tuple[float, float]
+    tilt_range: tuple[float, float]
+    cost: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Mount:
+    """A place a camera could go (``[[mounts]]``): a pole, a wall bracket, a roof edge.
+
+    name : a safe name, unique in its scene; a camera placed there takes it.
+    position : (x, y, z) metres, the camera centre; or None with ``ground`` and ``height``.
+    ground : (x, y) metres of a pole's foot, whose ``height`` above the ground there
+        gives the centre (:func:`ptz3d.mounts.mount_positions` reads the ground height off the grid).
+    cost : > 0, what installing a camera there costs (1 by default); a camera's cost is
+        its mount's plus its model's.
+    models : names of the camera models that fit; empty: every model of the scene.
+    kind : where it came from: ``"scene"`` (the file), or ``"pole"``, ``"wall"``,
+        ``"roof"`` (:func:`ptz3d.mounts.auto_mounts`), or ``"camera"`` (a scene camera's position).
+    """
+
+    name: str
+    position: tuple[float, float, float] | None = None
+    ground: tuple[float, float] | None = None
+    height: float | None = None
+    cost: float = 1.0
+    models: tuple[str, ...] = ()
+    kind: str = "scene"
+
+
+@dataclasses.dataclass(frozen=True)
 class Scene:
     """Everything ptz3d knows about a place.
 
@@ -110,6 +153,10 @@ class Scene:
     requirements : tuple of Requirement
         What must be seen and how well (:mod:`ptz3d.requirements`); empty:
         the implicit requirement, detect over the ROI as rho weighs it.
+    mounts : tuple of Mount
+        Candidate places for cameras (``ptz3d plan``, :mod:`ptz3d.placement`).
+    camera_models : tuple of CameraModel
+        The camera models a mount may take; a camera may name one (``PTZCamera.model``).
     mesh : Path or None
         Absolute path of the mesh file the scene's terrain and obstacles come
         from (None on a heightmap scene). :attr:`has_terrain` says whether the
@@ -152,6 +199,8 @@ class Scene:
     roi_mask: Path | None = None
     pedestrians_occlude: bool = True
     requirements: tuple[Requirement, ...] = ()
+    mounts: tuple[Mount, ...] = ()
+    camera_models: tuple[CameraModel, ...] = ()
 
     def __post_init__(self) -> None:
         if self.heightmap is not None and self.mesh is not None:

@@ -463,3 +463,66 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".").lower() or "png")
     return path
+
+
+# Plan figure: the chosen point, the knee, and the unused candidate mounts (grey, as the web tool shows them).
+PLAN_CHOSEN_COLOUR = "#c62828"
+PLAN_KNEE_COLOUR = "#1565c0"
+PLAN_UNUSED_COLOUR = "#9e9e9e"
+
+
+def plot_plan_curve(ax: Axes, plan: dict) -> None:
+    """The best requirement score against the number of cameras (or the cost, for a budget), knee and chosen point marked.
+
+    ``plan`` is result.json's ``plan`` section (:func:`ptz3d.cli.plan.plan_section`'s keys).
+    """
+    by_cost = plan["goal"]["kind"] == "budget"
+    key = "cost" if by_cost else "cameras"
+    x = [p[key] for p in plan["curve"]]
+    y = [100 * p["score"] for p in plan["curve"]]
+    ax.plot(x, y, "-o", ms=3, color="#424242", lw=1.2, label="best score found")
+    ax.axhline(100 * plan["ceiling"], color="#757575", ls=":", lw=1, label=f"ceiling of the candidates ({100 * plan['ceiling']:.1f} %)")
+    knee = plan.get("knee")
+    if knee is not None:
+        p = next(p for p in plan["curve"] if p["cameras"] == knee)
+        ax.plot([p[key]], [100 * p["score"]], "s", ms=9, mfc="none", mec=PLAN_KNEE_COLOUR, mew=2,
+                label=f"knee: {knee} cameras, {100 * p['score']:.1f} %")
+    c = plan["chosen_point"]
+    ax.plot([c[key]], [100 * c["score"]], "*", ms=14, color=PLAN_CHOSEN_COLOUR,
+            label=f"chosen: {c['cameras']} cameras, {100 * c['score']:.1f} %")
+    goal = plan["goal"]
+    if goal["kind"] == "score":
+        ax.axhline(100 * goal["value"], color=PLAN_CHOSEN_COLOUR, ls="--", lw=0.8, label=f"goal {100 * goal['value']:g} %")
+    elif goal["kind"] == "budget":
+        ax.axvline(goal["value"], color=PLAN_CHOSEN_COLOUR, ls="--", lw=0.8, label=f"budget {goal['value']:g}")
+    ax.set_xlabel("total cost" if by_cost else "cameras")
+    ax.set_ylabel("requirement score, %")
+    ax.set_ylim(0, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+
+
+def plot_plan_map(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, plan: dict) -> None:
+    """The coverage map of the chosen cameras, with every unused candidate mount in grey."""
+    plot_coverage(ax, scene, grid, cov, numbers=False)
+    unused = np.array([m["position"][:2] for m in plan["unused"]], dtype=float).reshape(-1, 2)
+    if len(unused):
+        ax.plot(unused[:, 0], unused[:, 1], "o", ms=3, mfc="none", mec=PLAN_UNUSED_COLOUR, mew=0.8, zorder=4)
+    handles, labels = ax.get_legend_handles_labels()
+    legend = ax.get_legend()
+    extra = [Line2D([], [], ls="none", marker="o", ms=4, mfc="none", mec=PLAN_UNUSED_COLOUR,
+                    label=f"unused candidate mounts ({len(unused)})")]
+    if legend is not None:
+        extra = list(legend.legend_handles) + extra
+    ax.legend(handles=extra, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def plan_figure(scene: Scene, grid: GroundGrid, cov: Coverage, plan: dict) -> Figure:
+    """``plan.png``: the score curve beside the map of chosen (and unused) mounts."""
+    fig = Figure(figsize=(14.0, 6.0), layout="constrained")
+    left, right = fig.subplots(1, 2, width_ratios=(1.0, 1.5))
+    plot_plan_curve(left, plan)
+    left.set_title(f"{scene.name}: best score against {'cost' if plan['goal']['kind'] == 'budget' else 'cameras'}")
+    plot_plan_map(right, scene, grid, cov, plan)
+    right.set_title(f"{plan['cameras']} cameras chosen of {plan['mounts']} mounts, score {100 * plan['score']:.1f} %")
+    return fig

@@ -37,8 +37,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("model", ("ptz3d.coverage", "ptz3d.quality", "ptz3d.pedestrians", "ptz3d.metrics", "ptz3d.alul", "ptz3d.reachable",
                "ptz3d.occlusion", "ptz3d.dori", "ptz3d.requirements")),
     ("control", ("ptz3d.control",)),
-    # built on the controllers: tiling (solve by tiles); placement and tours later.
-    ("design", ("ptz3d.tiling",)),
+    # built on the controllers: tiling (solve by tiles); mounts (candidate camera places); placement and tours later.
+    ("design", ("ptz3d.tiling", "ptz3d.mounts", "ptz3d.placement")),
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
     ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),

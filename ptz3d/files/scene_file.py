@@ -4,7 +4,11 @@ The schema is DESIGN.md section 6, plus the heightmap keys of
 :mod:`ptz3d.terrain` (``[scene] heightmap``, ``height_scale``, ``roi_mask``;
 with a heightmap, ``interval`` is its cell side and ``size`` may be left out),
 and ``[scene] pedestrians_occlude`` (true by default: :mod:`ptz3d.occlusion`),
-and a camera's optional ``onvif`` table (:mod:`ptz3d.export`; docs/conventions.md, "ONVIF presets").
+and a camera's optional ``onvif`` table (:mod:`ptz3d.export`; docs/conventions.md, "ONVIF presets"),
+and the places and models of camera placement (``ptz3d plan``): ``[[camera_models]]``
+(a lens, a sensor and a cost, which a camera takes with ``model = "NAME"``) and
+``[[mounts]]`` (a ``position``, or a pole's ``ground`` foot and ``height``; a cost, the
+models that fit).
 Every problem with a file is a
 :class:`SceneError` whose text is one line: the file, the field, what is wrong
 and how to fix it; a file is checked whole, and all its problems (up to
@@ -14,8 +18,9 @@ and how to fix it; a file is checked whole, and all its problems (up to
 
 Scene files travel, so what they name is untrusted:
 
-* **Names** that become file names (``cameras[i].name``, ``pedestrians[i].name``)
-  are safe file names, distinct after case folding (:mod:`ptz3d.files.names`);
+* **Names** that become file names (``cameras[i].name``, ``pedestrians[i].name``,
+  and the names of requirements, camera models and mounts)
+  are safe file names, distinct after case folding within their section (:mod:`ptz3d.files.names`);
   ``scene.name`` holds no control characters (it is printed).
 * **Paths** (``scene.mesh``, ``scene.heightmap``, ``scene.roi_mask``,
   ``cameras[i].panorama``, and any later one) follow one rule: a path is
@@ -44,7 +49,7 @@ from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.errors import RasterError, SceneError, SceneErrors
 from ptz3d.files.names import control_characters, name_problem
 from ptz3d.files.rasters import grid_shape, load_heightmap, load_roi_mask
-from ptz3d.scene import Building, Pedestrian, Requirement, Scene, Target
+from ptz3d.scene import Building, CameraModel, Mount, Pedestrian, Requirement, Scene, Target
 
 SCHEMA_VERSION = 1
 # EN 62676-4's levels, px/m (ptz3d.dori holds the same table, for the model).
@@ -62,7 +67,7 @@ LEVEL_ALIASES = {"recognize": "recognise", "detection": "detect", "observation":
 class Field:
     """One key of the schema: its kind, whether it is required, and its default."""
 
-    kind: str  # "str", "float", "int", "bool", "vec2", "vec3", "size2", "path", "table"
+    kind: str  # a key of _KIND_TEXT: "str", "float", "vec2", "names", ...
     required: bool = False
     default: Any = None
 
@@ -106,16 +111,23 @@ PEDESTRIAN_FIELDS = {
     "speed": Field("float", default=0.5),
     "loop": Field("bool", default=False),
 }
+# A lens and a sensor (degrees): a camera model's, or a camera's own (_check_lens checks both).
+LENS_FIELDS = {
+    "hfov": Field("float", default=defaults.HFOV_DEG),
+    "resolution": Field("size2", default=defaults.RESOLUTION),
+    "zoom_range": Field("vec2", default=defaults.ZOOM_RANGE),
+    "tilt_range": Field("vec2", default=defaults.TILT_RANGE_DEG),
+}
 CAMERA_FIELDS = {
     "name": Field("str", required=True),
     "position": Field("vec3", required=True),
     "pan": Field("float", default=defaults.PAN_DEG),
     "tilt": Field("float", default=defaults.TILT_DEG),
     "zoom": Field("float", default=defaults.ZOOM),
-    "hfov": Field("float", default=defaults.HFOV_DEG),
-    "resolution": Field("size2", default=defaults.RESOLUTION),
-    "zoom_range": Field("vec2", default=defaults.ZOOM_RANGE),
-    "tilt_range": Field("vec2", default=defaults.TILT_RANGE_DEG),
+    # None when left out: the camera's model gives it, else LENS_FIELDS' default (_camera_lens).
+    **{key: Field(spec.kind) for key, spec in LENS_FIELDS.items()},
+    # The name of a [[camera_models]] entry, whose lens the camera takes.
+    "model": Field("str"),
     "panorama": Field("str"),
     "pano_yaw_offset": Field("float", default=0.0),
     # How ONVIF generic PTZ values map to this camera's angles (ptz3d.export); None: the defaults.
@@ -141,10 +153,28 @@ REQUIREMENT_FIELDS = {
     "polygon": Field("path"),
     "pedestrians": Field("bool", default=False),
 }
+# A camera model (ptz3d plan): a lens, a sensor, and what one camera of it costs.
+CAMERA_MODEL_FIELDS = {
+    "name": Field("str", required=True),
+    **LENS_FIELDS,
+    "cost": Field("float", default=1.0),
+}
+# A place a camera could go (ptz3d plan): a position, or a pole's foot on the ground and its height.
+MOUNT_FIELDS = {
+    "name": Field("str", required=True),
+    "position": Field("vec3"),
+    "ground": Field("vec2"),
+    "height": Field("float"),
+    "cost": Field("float", default=1.0),
+    # None: every camera model fits.
+    "models": Field("names"),
+}
 SECTIONS = {
     "buildings": BUILDING_FIELDS,
     "targets": TARGET_FIELDS,
     "pedestrians": PEDESTRIAN_FIELDS,
+    "camera_models": CAMERA_MODEL_FIELDS,
+    "mounts": MOUNT_FIELDS,
     "cameras": CAMERA_FIELDS,
     "requirements": REQUIREMENT_FIELDS,
 }
@@ -159,6 +189,7 @@ _KIND_TEXT = {
     "size2": "a list of 2 positive integers",
     "path": "a list of [x, y] points",
     "table": "a table of keys",
+    "names": "a list of names (strings)",
     "level": 'a DORI level ("detect", "observe", "recognise", "identify") or a density in px/m',
 }
 
@@ -269,6 +300,10 @@ def _convert(value: Any, kind: str) -> Any:
         if not isinstance(value, dict):
             raise wrong()
         return value
+    if kind == "names":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise wrong()
+        return tuple(value)
     if kind == "path":
         if not isinstance(value, list):
             raise wrong()
@@ -449,6 +484,10 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
             targets.append(Target(position=t["position"], radius=t["radius"]))
 
     pedestrians = _pedestrians(sections["pedestrians"], buildings, outside_roi, errors)
+    camera_models, lens_of = _camera_models(sections["camera_models"], errors)
+    flat = head["mesh"] is None and head["heightmap"] is None
+    terrain = (heights, interval) if heights is not None and _valid(interval) else None
+    mounts = _mounts(sections["mounts"], lens_of, size, buildings, flat, terrain, errors)
     cameras = []
     for i, c in enumerate(sections["cameras"]):
         if c is None:
@@ -458,9 +497,10 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
             if problem is not None:
                 errors.add(f"cameras[{i}].name", problem)
                 c["name"] = INVALID
+        _camera_lens(c, i, lens_of, errors)
         cam = _camera(c, i, size, buildings, path, errors)
-        if cam is not None and heights is not None and _valid(interval):
-            _camera_above_heightmap(c, i, heights, interval, errors)
+        if cam is not None and terrain is not None:
+            _above_heightmap(c["position"], f"cameras[{i}].position", *terrain, errors)
         cameras.append((i, cam, c["name"]))
     _unique_names([(i, n) for i, _, n in cameras if _valid(n)], "cameras", "camera", errors)
     requirements = _requirements(sections["requirements"], size, len(pedestrians), errors)
@@ -472,6 +512,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
         heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
         pedestrians_occlude=head["pedestrians_occlude"], requirements=tuple(requirements),
+        mounts=tuple(mounts), camera_models=tuple(camera_models),
     )
 
 
@@ -676,54 +717,245 @@ def _requirements(rows: list[dict[str, Any] | None], size: Any, n_pedestrians: i
     return out
 
 
-def _camera_above_heightmap(c: dict[str, Any], i: int, heights: np.ndarray, cell: float, errors: ErrorList) -> None:
-    """Refuse a camera at or below the heightmap's top in its cell (inside a building or the ground)."""
-    x, y, z = c["position"]
+def _above_heightmap(position: tuple[float, float, float], field: str, heights: np.ndarray, cell: float,
+                     errors: ErrorList) -> None:
+    """Refuse a camera centre at or below the heightmap's top in its cell (inside a building or the ground)."""
+    x, y, z = position
     ny, nx = heights.shape
     col, row = min(int(x // cell), nx - 1), min(int(y // cell), ny - 1)
     top = float(heights[row, col])
     if z <= top:
-        errors.add(f"cameras[{i}].position", f"({x:g}, {y:g}, {z:g}) is at or below the heightmap's top "
+        errors.add(field, f"({x:g}, {y:g}, {z:g}) is at or below the heightmap's top "
                    f"({top:.2f} m in cell row {row}, column {col} from the south-west); raise it above {top:.2f} m or move it")
+
+
+def _check_position(position: Any, field: str, what: str, size: Any, buildings: list[tuple[int, Building]],
+                    errors: ErrorList, ground_at_zero: bool = True) -> None:
+    """Refuse a camera centre (a camera's or a mount's) outside the ROI, too high, or inside a box building.
+
+    ``ground_at_zero``: the scene is flat, so z <= 0 is below the ground (with
+    terrain the ground has its own height: :func:`_above_heightmap`, or the site).
+    """
+    if not _valid(position):
+        return
+    x, y, z = position
+    if _valid(size) and not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
+        errors.add(field, f"({x:g}, {y:g}) lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move the {what} inside")
+    elif ground_at_zero and z <= 0:
+        errors.add(field, f"height {z:g} is not above the ground; give z > 0 metres")
+    elif z > defaults.MAX_CAMERA_HEIGHT:
+        errors.add(field, f"height {z:g} m is above the highest mount ptz3d models "
+                   f"({defaults.MAX_CAMERA_HEIGHT:g} m); give the mounting height in metres (is it in millimetres?)")
+    else:
+        inside = next(((j, b) for j, b in buildings if b.contains(position)), None)
+        if inside is not None:
+            j, b = inside
+            errors.add(field, f"({x:g}, {y:g}, {z:g}) is inside buildings[{j}]; move it outside or above the roof (z > {b.size[2]:g})")
+
+
+def _check_lens(t: dict[str, Any], where: str, errors: ErrorList) -> None:
+    """Check the lens keys of a camera or a camera model (degrees, :data:`LENS_FIELDS`); a refused one becomes INVALID.
+
+    hfov in (0, 180); a resolution of at most RENDER_MAX_SIDE a side; a zoom
+    range within [1, MAX_ZOOM]; a tilt range within [-90, 90].
+    """
+    if _valid(t["hfov"]) and not 0.0 < t["hfov"] < 180.0:
+        errors.add(f"{where}.hfov", f"{t['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
+        t["hfov"] = INVALID
+    if _valid(t["resolution"]) and max(t["resolution"]) > defaults.RENDER_MAX_SIDE:
+        errors.add(f"{where}.resolution", f"{list(t['resolution'])} is larger than {defaults.RENDER_MAX_SIDE} pixels a side "
+                   "(what an offscreen GL framebuffer holds, and twice an 8K sensor); give the camera's image size in pixels")
+        t["resolution"] = INVALID
+    if _valid(t["zoom_range"]):
+        lo, hi = t["zoom_range"]
+        if not 1.0 <= lo <= hi:
+            errors.add(f"{where}.zoom_range", f"{[lo, hi]} is not an interval within [1, inf); give [min, max] with 1 <= min <= max")
+            t["zoom_range"] = INVALID
+        elif hi > defaults.MAX_ZOOM:
+            errors.add(f"{where}.zoom_range", f"the maximum zoom {hi:g} is above {defaults.MAX_ZOOM:g}; give the lens's optical zoom range")
+            t["zoom_range"] = INVALID
+    if _valid(t["tilt_range"]):
+        tlo, thi = t["tilt_range"]
+        if not -90.0 <= tlo <= thi <= 90.0:
+            errors.add(f"{where}.tilt_range", f"{[tlo, thi]} is not an interval within [-90, 90]; give [min, max] degrees")
+            t["tilt_range"] = INVALID
+
+
+def _shown(v: Any) -> str:
+    """A number or a list of numbers as an error line shows it."""
+    return f"{v:g}" if isinstance(v, float) else "[" + ", ".join(f"{x:g}" for x in v) + "]"
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Two values of a lens key agree (numbers to 1e-9, what a written file keeps)."""
+    a, b = (a,) if isinstance(a, float) else a, (b,) if isinstance(b, float) else b
+    return all(math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(a, b))
+
+
+def _unknown_model(name: str, lens_of: dict[str, tuple[int, dict[str, Any]]]) -> str:
+    """The ``problem; fix`` of a name that no [[camera_models]] entry has."""
+    shown = repr(name)[:40]
+    names = [n for n, (_, lens) in lens_of.items() if _valid(*lens.values())]  # refused ones are not offered
+    if not names:
+        return f"unknown model {shown}; add a [[camera_models]] entry with name = {shown} (the scene has none)"
+    listed = ", ".join(names[:10]) + (f", ... ({len(names)} in all)" if len(names) > 10 else "")
+    return f"unknown model {shown}; use one of: {listed}"
+
+
+def _camera_models(rows: list[dict[str, Any] | None], errors: ErrorList
+                   ) -> tuple[list[CameraModel], dict[str, tuple[int, dict[str, Any]]]]:
+    """Cross-field checks of the camera models, then their records (degrees to radians).
+
+    Also returns each name's index and checked lens keys (degrees), which a
+    camera naming the model takes; all INVALID for a model that was refused
+    (an unsafe name included), so that what names it is skipped, not reported again.
+    """
+    out, names, lens_of = [], [], {}
+    for k, t in enumerate(rows):
+        if t is None:
+            continue
+        where = f"camera_models[{k}]"
+        before = len(errors.found)
+        if _valid(t["name"]):
+            problem = name_problem(t["name"])
+            if problem is not None:
+                errors.add(f"{where}.name", problem)
+            else:
+                names.append((k, t["name"]))
+        _check_lens(t, where, errors)
+        if _valid(t["cost"]) and t["cost"] <= 0:
+            errors.add(f"{where}.cost", f"{t['cost']:g} is not positive; give what one camera of this model costs, > 0 (1 by default)")
+        good = len(errors.found) == before and all(_valid(v) for v in t.values())
+        if _valid(t["name"]) and t["name"] not in lens_of:
+            lens_of[t["name"]] = (k, {key: t[key] if good else INVALID for key in LENS_FIELDS})
+        if good:
+            out.append(CameraModel(name=t["name"], hfov=math.radians(t["hfov"]), resolution=t["resolution"],
+                                   zoom_range=t["zoom_range"], tilt_range=tuple(math.radians(v) for v in t["tilt_range"]),
+                                   cost=t["cost"]))
+    _unique_names(names, "camera_models", "camera model", errors)
+    return out, lens_of
+
+
+def _mounts(rows: list[dict[str, Any] | None], lens_of: dict[str, tuple[int, dict[str, Any]]], size: Any,
+            buildings: list[tuple[int, Building]], flat: bool, terrain: tuple[np.ndarray, float] | None,
+            errors: ErrorList) -> list[Mount]:
+    """Cross-field checks of the mounts, then their records (kind ``"scene"``).
+
+    ``flat``: the scene has no mesh or heightmap, so a ``position`` needs z > 0;
+    ``terrain``: a heightmap's heights and cell side, whose top a ``position``
+    must clear. Mesh buildings are the site's to check.
+    """
+    out, names = [], []
+    for i, m in enumerate(rows):
+        if m is None:
+            continue
+        where = f"mounts[{i}]"
+        before = len(errors.found)
+        if _valid(m["name"]):
+            problem = name_problem(m["name"])
+            if problem is not None:
+                errors.add(f"{where}.name", problem)
+            else:
+                names.append((i, m["name"]))
+        position, ground, height = m["position"], m["ground"], m["height"]
+        if position is not None and ground is not None:
+            errors.add(f"{where}.ground", "a mount has a position or a pole's ground (with height), not both; "
+                       "remove ground, or remove position")
+        elif position is None and ground is None:
+            errors.add(f"{where}.position", "missing; give position = [x, y, z] (the camera centre, metres) "
+                       "or ground = [x, y] with height (a pole's foot, and its height above the ground there)")
+        elif position is not None:
+            if height is not None and _valid(height):
+                errors.add(f"{where}.height", "applies to a pole (ground = [x, y]) only; remove it "
+                           "(position's z is the height) or give ground instead of position")
+            before_position = len(errors.found)
+            _check_position(position, f"{where}.position", "mount", size, buildings, errors, ground_at_zero=flat)
+            if terrain is not None and _valid(position) and len(errors.found) == before_position:
+                _above_heightmap(position, f"{where}.position", *terrain, errors)
+        else:
+            if height is None:
+                errors.add(f"{where}.height", "missing; give the pole's height above the ground at its foot, metres")
+            elif _valid(height) and not 0.0 < height <= defaults.MAX_CAMERA_HEIGHT:
+                errors.add(f"{where}.height", f"{height:g} is outside (0, {defaults.MAX_CAMERA_HEIGHT:g}] m; "
+                           "give the pole's height above the ground in metres")
+            if _valid(ground):
+                x, y = ground
+                inside = next((j for j, b in buildings if b.contains_xy(x, y)), None)
+                if _valid(size) and not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
+                    errors.add(f"{where}.ground", f"({x:g}, {y:g}) lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; "
+                               "move the mount inside")
+                elif inside is not None:
+                    errors.add(f"{where}.ground", f"({x:g}, {y:g}) is inside buildings[{inside}]'s footprint, and a pole "
+                               "stands on open ground; move its foot off the building, or give position = [x, y, z] "
+                               "for a mount on it")
+        if _valid(m["cost"]) and m["cost"] <= 0:
+            errors.add(f"{where}.cost", f"{m['cost']:g} is not positive; give what installing a camera here costs, > 0 (1 by default)")
+        models = m["models"]
+        if models is not None and _valid(models):
+            if not models:
+                errors.add(f"{where}.models", "is empty, so no camera model fits; list the [[camera_models]] names "
+                           "that fit, or remove models (then every model fits)")
+            seen = set()
+            for name in models:
+                if name in seen:
+                    errors.add(f"{where}.models", f"lists {repr(name)[:40]} twice; list each model once")
+                elif name not in lens_of:
+                    errors.add(f"{where}.models", _unknown_model(name, lens_of))
+                seen.add(name)
+        if len(errors.found) > before or not all(_valid(v) for v in m.values()):
+            continue
+        out.append(Mount(name=m["name"], position=position, ground=ground, height=height, cost=m["cost"],
+                         models=tuple(models or ()), kind="scene"))
+    _unique_names(names, "mounts", "mount", errors)
+    return out
+
+
+def _camera_lens(c: dict[str, Any], i: int, lens_of: dict[str, tuple[int, dict[str, Any]]], errors: ErrorList) -> None:
+    """Fill in the lens keys a camera leaves out (degrees): its model's, else the defaults.
+
+    A key the camera gives must equal its model's; one that differs, or a model
+    that no [[camera_models]] entry has, is refused.
+    """
+    name = c["model"]
+    if name is None:
+        for key, spec in LENS_FIELDS.items():
+            if c[key] is None:
+                c[key] = spec.default
+        return
+    if _valid(name) and name not in lens_of:
+        errors.add(f"cameras[{i}].model", _unknown_model(name, lens_of))
+    if not _valid(name) or name not in lens_of:
+        for key in LENS_FIELDS:  # the lens is unknown: the checks that read it are skipped
+            if c[key] is None:
+                c[key] = INVALID
+        return
+    k, lens = lens_of[name]
+    for key in LENS_FIELDS:
+        given, model_value = c[key], lens[key]
+        if given is None:
+            c[key] = model_value
+        elif _valid(given, model_value) and not _same(given, model_value):
+            errors.add(f"cameras[{i}].{key}", f"{_shown(given)} differs from camera_models[{k}] ({name}: {_shown(model_value)}); "
+                       "remove it (the model gives it) or remove model")
 
 
 def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Building]], path: Path | None,
             errors: ErrorList) -> PTZCamera | None:
-    """Cross-field checks of one camera, then the record (degrees to radians); None when refused."""
+    """Cross-field checks of one camera, then the record (degrees to radians); None when refused.
+
+    Its lens keys are filled in first (:func:`_camera_lens`).
+    """
     where = f"cameras[{i}]"
     before = len(errors.found)
-    if _valid(c["position"]):
-        x, y, z = c["position"]
-        if _valid(size) and not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
-            errors.add(f"{where}.position", f"({x:g}, {y:g}) lies outside the ROI [0, {size[0]:g}] x [0, {size[1]:g}]; move the camera inside")
-        elif z <= 0:
-            errors.add(f"{where}.position", f"height {z:g} is not above the ground; give z > 0 metres")
-        elif z > defaults.MAX_CAMERA_HEIGHT:
-            errors.add(f"{where}.position", f"height {z:g} m is above the highest mount ptz3d models "
-                       f"({defaults.MAX_CAMERA_HEIGHT:g} m); give the mounting height in metres (is it in millimetres?)")
-        else:
-            inside = next(((j, b) for j, b in buildings if b.contains(c["position"])), None)
-            if inside is not None:
-                j, b = inside
-                errors.add(f"{where}.position", f"({x:g}, {y:g}, {z:g}) is inside buildings[{j}]; move it outside or above the roof (z > {b.size[2]:g})")
-    if _valid(c["hfov"]) and not 0.0 < c["hfov"] < 180.0:
-        errors.add(f"{where}.hfov", f"{c['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
-    if _valid(c["resolution"]) and max(c["resolution"]) > defaults.RENDER_MAX_SIDE:
-        errors.add(f"{where}.resolution", f"{list(c['resolution'])} is larger than {defaults.RENDER_MAX_SIDE} pixels a side "
-                   "(what an offscreen GL framebuffer holds, and twice an 8K sensor); give the camera's image size in pixels")
-    if _valid(c["zoom_range"]):
+    _check_position(c["position"], f"{where}.position", "camera", size, buildings, errors)
+    _check_lens(c, where, errors)
+    if _valid(c["zoom_range"], c["zoom"]):
         lo, hi = c["zoom_range"]
-        if not 1.0 <= lo <= hi:
-            errors.add(f"{where}.zoom_range", f"{[lo, hi]} is not an interval within [1, inf); give [min, max] with 1 <= min <= max")
-        elif hi > defaults.MAX_ZOOM:
-            errors.add(f"{where}.zoom_range", f"the maximum zoom {hi:g} is above {defaults.MAX_ZOOM:g}; give the lens's optical zoom range")
-        elif _valid(c["zoom"]) and not lo <= c["zoom"] <= hi:
+        if not lo <= c["zoom"] <= hi:
             errors.add(f"{where}.zoom", f"{c['zoom']:g} is outside zoom_range [{lo:g}, {hi:g}]; use a zoom within it")
-    if _valid(c["tilt_range"]):
+    if _valid(c["tilt_range"], c["tilt"]):
         tlo, thi = c["tilt_range"]
-        if not -90.0 <= tlo <= thi <= 90.0:
-            errors.add(f"{where}.tilt_range", f"{[tlo, thi]} is not an interval within [-90, 90]; give [min, max] degrees")
-        elif _valid(c["tilt"]) and not tlo <= c["tilt"] <= thi:
+        if not tlo <= c["tilt"] <= thi:
             errors.add(f"{where}.tilt", f"{c['tilt']:g} is outside tilt_range [{tlo:g}, {thi:g}]; use a tilt within it (90 = straight down)")
     pano = _referenced_file(c["panorama"], f"{where}.panorama", "panorama", path, errors)
     onvif = _onvif(c["onvif"], f"{where}.onvif", errors)
@@ -734,7 +966,7 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
         zoom=c["zoom"], hfov=math.radians(c["hfov"]), resolution=c["resolution"],
         zoom_range=c["zoom_range"], tilt_range=(math.radians(c["tilt_range"][0]), math.radians(c["tilt_range"][1])),
         panorama=None if pano is None else str(pano), pano_yaw_offset=math.radians(c["pano_yaw_offset"]),
-        onvif=onvif,
+        onvif=onvif, model=c["model"],
     )
 
 

@@ -25,7 +25,7 @@ from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.files.scene_file import SCHEMA_VERSION
 from ptz3d.mesh import mesh_resources
-from ptz3d.scene import Requirement, Scene
+from ptz3d.scene import CameraModel, Mount, Requirement, Scene
 
 
 def _deg(rad: float) -> float:
@@ -43,19 +43,32 @@ def _file_path(path: str | Path, relative_to: Path | None) -> str:
     return str(path)
 
 
-def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None) -> dict[str, Any]:
-    """One camera as a file table (degrees); a panorama path relative to ``relative_to``."""
+def _lens_to_dict(lens: PTZCamera | CameraModel) -> dict[str, Any]:
+    """The lens keys of a camera or a camera model (degrees)."""
+    return {"hfov": _deg(lens.hfov), "resolution": list(lens.resolution), "zoom_range": list(lens.zoom_range),
+            "tilt_range": [_deg(t) for t in lens.tilt_range]}
+
+
+def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None, model: CameraModel | None = None) -> dict[str, Any]:
+    """One camera as a file table (degrees); a panorama path relative to ``relative_to``.
+
+    A camera of a model (``cam.model``) writes ``model`` and leaves out the lens
+    keys the model gives; given ``model``, the record, a lens key that differs
+    from it is written, so that a reader refuses it rather than lose it.
+    """
     doc = {
         "name": cam.name,
         "position": list(cam.position),
         "pan": _deg(cam.pan),
         "tilt": _deg(cam.tilt),
         "zoom": float(cam.zoom),
-        "hfov": _deg(cam.hfov),
-        "resolution": list(cam.resolution),
-        "zoom_range": list(cam.zoom_range),
-        "tilt_range": [_deg(t) for t in cam.tilt_range],
     }
+    lens = _lens_to_dict(cam)
+    if cam.model is not None:
+        doc["model"] = cam.model
+        given = _lens_to_dict(model) if model is not None else lens
+        lens = {k: v for k, v in lens.items() if v != given[k]}
+    doc.update(lens)
     if cam.panorama is not None:
         doc["panorama"] = _file_path(cam.panorama, relative_to)
         doc["pano_yaw_offset"] = _deg(cam.pano_yaw_offset)
@@ -74,6 +87,26 @@ def onvif_to_dict(mapping: OnvifMapping) -> dict[str, Any]:
         doc["zoom_range"] = list(mapping.zoom_range)
     if mapping.profile is not None:
         doc["profile"] = mapping.profile
+    return doc
+
+
+def camera_model_to_dict(model: CameraModel) -> dict[str, Any]:
+    """A ``[[camera_models]]`` table (degrees)."""
+    return {"name": model.name, **_lens_to_dict(model), "cost": float(model.cost)}
+
+
+def mount_to_dict(mount: Mount) -> dict[str, Any]:
+    """A ``[[mounts]]`` table: ``position``, or ``ground`` and ``height``, as the record holds them (its kind is not written)."""
+    doc: dict[str, Any] = {"name": mount.name}
+    if mount.position is not None:
+        doc["position"] = list(mount.position)
+    if mount.ground is not None:
+        doc["ground"] = list(mount.ground)
+    if mount.height is not None:
+        doc["height"] = float(mount.height)
+    doc["cost"] = float(mount.cost)
+    if mount.models:  # none: every model fits
+        doc["models"] = list(mount.models)
     return doc
 
 
@@ -103,8 +136,13 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
                 d.update(path=[list(q) for q in p.path], speed=p.speed, loop=p.loop)
             peds.append(d)
         doc["pedestrians"] = peds
+    if scene.camera_models:
+        doc["camera_models"] = [camera_model_to_dict(m) for m in scene.camera_models]
+    if scene.mounts:
+        doc["mounts"] = [mount_to_dict(m) for m in scene.mounts]
     if scene.cameras:
-        doc["cameras"] = [camera_to_dict(c, relative_to) for c in scene.cameras]
+        models = {m.name: m for m in scene.camera_models}
+        doc["cameras"] = [camera_to_dict(c, relative_to, models.get(c.model)) for c in scene.cameras]
     if scene.requirements:
         doc["requirements"] = [requirement_to_dict(r) for r in scene.requirements]
     return doc

@@ -1,0 +1,141 @@
+"""``ptz3d plan``: choose the mounts, a model for each, and their pointing for a goal (:mod:`ptz3d.placement`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from ptz3d import defaults
+from ptz3d.cli.common import console, load, load_site, output_folder, positive_float, positive_int
+from ptz3d.errors import UsageError
+
+
+def _score(text: str) -> float:
+    """``--score``: a requirement score in (0, 1], or a percentage written ``90%``."""
+    value = text.strip()
+    scale = 100.0 if value.endswith("%") else 1.0
+    try:
+        x = float(value.rstrip("%")) / scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; give a requirement score such as 0.9 (or 90%)") from None
+    if not 0.0 < x <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside (0, 1]; give a requirement score such as 0.9 (or 90%)")
+    return x
+
+
+def plan_section(plan, mounts, source: str, scene) -> dict:
+    """The ``plan`` section of result.json: goal, chosen and unused mounts, costs, the curve, its knee."""
+    from ptz3d.files.scene_writer import camera_to_dict
+
+    chosen = []
+    used = set()
+    for c, cam in zip(plan.chosen, plan.cameras):
+        cand = plan.candidates[c]
+        m = mounts[cand.mount]
+        used.add(cand.mount)
+        chosen.append({"name": cam.name, "mount": m.name, "kind": m.kind, "model": cand.model,
+                       "cost": cand.cost, "mount_cost": m.cost, "position": list(cam.position),
+                       **{k: v for k, v in camera_to_dict(cam).items() if k in ("pan", "tilt", "zoom")}})
+    positions = {}
+    for cand in plan.candidates:
+        positions.setdefault(cand.mount, list(cand.camera.position))
+    unused = [{"name": m.name, "kind": m.kind, "position": positions[i], "cost": m.cost}
+              for i, m in enumerate(mounts) if i not in used and i in positions]
+    scene_cameras = {c.name for c in scene.cameras}
+    kept = {c["name"] for c in chosen}
+    k = len(plan.cameras)
+    return {
+        "goal": {"kind": plan.goal.kind, "value": getattr(plan.goal, plan.goal.kind)},
+        "mounts_source": source,
+        "mounts": len(positions),
+        "candidates": len(plan.candidates),
+        "chosen": chosen,
+        "unused": unused,
+        "cameras": k,
+        "cost": plan.cost,
+        "score": plan.score,
+        "ceiling": plan.ceiling,
+        "curve": plan.curve,
+        "knee": plan.knee(),
+        "chosen_point": {"cameras": k, "cost": plan.cost, "score": plan.score},
+        "removable": sorted(scene_cameras - kept) if source in ("scene", "both") else [],
+        "stages": plan.stages,
+    }
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ptz3d import viz
+    from ptz3d.cli.common import progress_bar
+    from ptz3d.control.base import Problem, finish, history_entry
+    from ptz3d.files.output_set import output_set
+    from ptz3d.files.results import result_document, to_jsonable, versions, write_result
+    from ptz3d.files.scene_writer import write_scene
+    from ptz3d.placement import Goal, PlanOptions, check_goal, check_plan_budget, plan, plan_candidates
+
+    goal = Goal(cameras=args.cameras, score=args.score, budget=args.budget)
+    scene = load(args.file)
+    site = load_site(scene, args.rho_min)
+    mounts, candidates = plan_candidates(site, args.mounts)
+    check_goal(goal, np.array([c.mount for c in candidates]), np.array([c.cost for c in candidates]))
+    options = PlanOptions(seed=args.seed)
+    check_plan_budget(site, candidates, options)
+    with progress_bar(f"planning: {goal.describe()} of {len(candidates)} candidates", None, unit="step") as update:
+        result = plan(site, candidates, goal, options, progress=lambda stage, done, total: update(done, total))
+    problem = Problem(site, result.cameras)
+    cov = problem.coverage(result.cameras)
+    history = [history_entry(problem, 0, result.cameras, cov=cov)]
+    run = finish("plan", problem, result.cameras, history, time.perf_counter() - result.stages["total_s"], options,
+                 1, cov=cov)
+    doc = to_jsonable(result_document(run.to_dict(), problem.site_scores(result.cameras, cov), args.file, versions()))
+    doc["plan"] = to_jsonable(plan_section(result, mounts, args.mounts, scene))
+    planned = scene.with_cameras(result.cameras)
+    if args.output:
+        with output_set(args.output, "plan") as out:
+            write_result(out / "result.json", doc)
+            fig = viz.plan_figure(planned, site.grid, cov, doc["plan"])
+            viz.save_figure(fig, out / "plan.png")
+            try:
+                write_scene(planned, out / "scene.toml", folder=args.output)
+            except ValueError as err:
+                raise UsageError(f"-o: {err}") from None
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    section = doc["plan"]
+    con = console()
+    con.print(f"[bold]{scene.name}[/bold]: {goal.describe()}, from {section['candidates']} candidates on "
+              f"{section['mounts']} mounts ({args.mounts}), in {result.stages['total_s']:.1f} s")
+    con.print(f"  {section['cameras']} cameras, cost {section['cost']:g}, requirement score {section['score']:.4f} "
+              f"(the candidates' ceiling {section['ceiling']:.4f}); knee of the curve at {section['knee']} cameras")
+    for c in section["chosen"]:
+        con.print(f"  {c['name']:<16} {c['kind']:<7} {c['model']:<12} pan {c['pan']:6.1f}  tilt {c['tilt']:5.1f}  "
+                  f"zoom {c['zoom']:5.2f}  cost {c['cost']:g}")
+    if section["removable"]:
+        con.print(f"  removable: {', '.join(section['removable'])}")
+    if args.output:
+        con.print(f"  wrote {args.output}/result.json, scene.toml (with the files it names), plan.png")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``plan`` to the ``ptz3d`` subcommands."""
+    from ptz3d.placement import MOUNT_SOURCES
+
+    pl = sub.add_parser("plan", help="choose mounts, camera models and pointing: how many cameras a requirement needs")
+    pl.add_argument("file")
+    pl.add_argument("--mounts", choices=MOUNT_SOURCES, default="scene",
+                    help="candidates: the scene's [[mounts]] and cameras, automatic ones (poles, walls, roof edges), "
+                         "or both (default scene)")
+    goal = pl.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--cameras", type=positive_int, help="the best N cameras")
+    goal.add_argument("--score", type=_score, help="the fewest cameras whose requirement score reaches S (0-1, or 90%%)")
+    goal.add_argument("--budget", type=positive_float, help="the best score within a total cost (mounts' plus models' costs)")
+    pl.add_argument("--seed", type=int, default=0, help="seed of the pointing's restarts (default 0)")
+    pl.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and plan.png")
+    pl.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,
+                    help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    pl.set_defaults(func=cmd_plan)
