@@ -289,8 +289,9 @@ def check_mounts(mounts: Sequence[Mount], positions: np.ndarray, grid: GroundGri
 def auto_mounts(site: Site, kinds: Sequence[MountKind] = KINDS) -> list[Mount]:
     """Candidate mounts for ``ptz3d plan``: poles, wall brackets and roof edges, each passing :func:`check_mounts`.
 
-    * ``"pole"``: :func:`open_ground_mounts` at one per
-      :data:`~ptz3d.defaults.PLAN_POLE_AREA` of open ground, each
+    * ``"pole"``: :func:`open_ground_mounts` at most one per
+      :data:`~ptz3d.defaults.PLAN_POLE_AREA` of open ground and
+      :data:`~ptz3d.defaults.PLAN_MOUNT_SPACING` apart, each
       ``Mount(name, ground=(x, y), height=POLE_HEIGHT, kind="pole")``.
     * ``"wall"``: a bracket on each facade element, a building cell (an
       obstacle of the grid) with a 4-neighbour of open ground in the ROI where

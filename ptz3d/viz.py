@@ -465,10 +465,12 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
     return path
 
 
-# Plan figure: the chosen point, the knee, and the unused candidate mounts (grey, as the web tool shows them).
+# Plan figure: the chosen point, the knee, and the unused candidate mounts (grey, as the web tool shows them,
+# filled and edged dark so that they read on the light uncovered ground, the green and the dark buildings alike).
 PLAN_CHOSEN_COLOUR = "#c62828"
 PLAN_KNEE_COLOUR = "#1565c0"
 PLAN_UNUSED_COLOUR = "#9e9e9e"
+PLAN_UNUSED_EDGE = "#424242"
 
 
 def plot_plan_curve(ax: Axes, plan: dict) -> None:
@@ -483,8 +485,8 @@ def plot_plan_curve(ax: Axes, plan: dict) -> None:
     ax.plot(x, y, "-o", ms=3, color="#424242", lw=1.2, label="best score found")
     ax.axhline(100 * plan["ceiling"], color="#757575", ls=":", lw=1, label=f"ceiling of the candidates ({100 * plan['ceiling']:.1f} %)")
     knee = plan.get("knee")
-    if knee is not None:
-        p = next(p for p in plan["curve"] if p["cameras"] == knee)
+    p = next((p for p in plan["curve"] if p["cameras"] == knee), None) if knee is not None else None
+    if p is not None:
         ax.plot([p[key]], [100 * p["score"]], "s", ms=9, mfc="none", mec=PLAN_KNEE_COLOUR, mew=2,
                 label=f"knee: {knee} cameras, {100 * p['score']:.1f} %")
     c = plan["chosen_point"]
@@ -496,6 +498,10 @@ def plot_plan_curve(ax: Axes, plan: dict) -> None:
     elif goal["kind"] == "budget":
         ax.axvline(goal["value"], color=PLAN_CHOSEN_COLOUR, ls="--", lw=0.8, label=f"budget {goal['value']:g}")
     ax.set_xlabel("total cost" if by_cost else "cameras")
+    if not by_cost:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # whole cameras: no tick at 2.5
     ax.set_ylabel("requirement score, %")
     ax.set_ylim(0, 102)
     ax.grid(alpha=0.3)
@@ -507,14 +513,22 @@ def plot_plan_map(ax: Axes, scene: Scene, grid: GroundGrid, cov: Coverage, plan:
     plot_coverage(ax, scene, grid, cov, numbers=False)
     unused = np.array([m["position"][:2] for m in plan["unused"]], dtype=float).reshape(-1, 2)
     if len(unused):
-        ax.plot(unused[:, 0], unused[:, 1], "o", ms=3, mfc="none", mec=PLAN_UNUSED_COLOUR, mew=0.8, zorder=4)
-    handles, labels = ax.get_legend_handles_labels()
+        ax.plot(unused[:, 0], unused[:, 1], "o", ms=4.5, mfc=PLAN_UNUSED_COLOUR, mec=PLAN_UNUSED_EDGE, mew=0.6, zorder=4)
     legend = ax.get_legend()
-    extra = [Line2D([], [], ls="none", marker="o", ms=4, mfc="none", mec=PLAN_UNUSED_COLOUR,
+    extra = [Line2D([], [], ls="none", marker="o", ms=4.5, mfc=PLAN_UNUSED_COLOUR, mec=PLAN_UNUSED_EDGE, mew=0.6,
                     label=f"unused candidate mounts ({len(unused)})")]
     if legend is not None:
         extra = list(legend.legend_handles) + extra
     ax.legend(handles=extra, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def plan_curve_figure(plan: dict, title: str | None = None) -> Figure:
+    """The score curve of a plan alone (:func:`plot_plan_curve`), as the design report shows it."""
+    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+    ax = fig.subplots()
+    plot_plan_curve(ax, plan)
+    ax.set_title(title or f"best requirement score against {'cost' if plan['goal']['kind'] == 'budget' else 'cameras'}")
+    return fig
 
 
 def plan_figure(scene: Scene, grid: GroundGrid, cov: Coverage, plan: dict) -> Figure:

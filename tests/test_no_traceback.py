@@ -64,7 +64,7 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     (d / "poses.json").write_text(json.dumps([{"name": "V1", "pan": 0, "tilt": 0, "size": [16, 12]}]))
     return {"file": str(SCENE), "mesh": str(ASSETS / "intersection.glb"), "pano": str(d / "pano.png"),
             "images": str(d / "V1.png"), "poses": str(d / "poses.json"), "method": "initial", "methods": "initial",
-            "camera": "C1", "duration": "1", "seed": "0", "pan": "0", "tilt": "0"}
+            "camera": "C1", "duration": "1", "seed": "0", "pan": "0", "tilt": "0", "cameras": "1"}
 
 
 # Optional values a command still needs to get as far as the hostile one (pano extract's one view).
@@ -87,6 +87,10 @@ def base_argv(words, parser, inputs, out_dir: Path) -> list[str]:
         else:
             value = inputs[a.dest]
         argv += [a.option_strings[0], value] if a.option_strings else [value]
+    for group in parser._mutually_exclusive_groups:   # one of a required group (plan's goal)
+        if group.required and not any(a.option_strings[0] in argv for a in group._group_actions):
+            first = group._group_actions[0]
+            argv += [first.option_strings[0], inputs[first.dest]]
     return argv
 
 
