@@ -115,6 +115,18 @@ WALL_ROOF_MARGIN = 0.5             # metres a wall bracket stays under its roof 
 MOUNT_MIN_HEIGHT = 2.5             # metres above the ground, the lowest automatic bracket: out of a passer-by's reach
 ROOF_MOUNT_OFFSET = 1.0            # metres above the roof of a roof-edge bracket (on the parapet, clear of the roof)
 PLAN_MAX_AUTO_MOUNTS = 2000        # most automatic candidates of a plan: its pose grid stays in memory and minutes
+# The pose grid of a plan's candidates. A mount's worth is mostly its long sightlines, which only a
+# zoomed pose low on the horizon reaches: on Etoile the best 10 of 150 mounts at the grid's poses score
+# 0.023 with zoom 1 and tilts 10-90, 0.19 with these zooms and tilts (docs/results/placement).
+PLAN_ZOOMS = (1.0, 2.0, 4.0, 8.0)
+PLAN_TILTS_DEG = (2.0, 4.0, 7.0, 12.0, 20.0, 35.0, 60.0, 90.0)
+# A plan's (candidate, pose, sample) triples: about 40 bytes each at the peak of building them. Past this
+# many (measured on a sample of candidates), the plan chooses on a coarser grid of the same scene
+# (interval doubled, up to PLAN_MAX_COARSENING times), and the chosen cameras' pointing is refined and
+# scored on the scene's own grid.
+PLAN_MAX_NONZEROS = 25_000_000
+PLAN_MAX_COARSENING = 3
+PLAN_SAMPLE_CANDIDATES = 40         # candidates measured to estimate the triples of all
 
 # --- untrusted input (scene files, poses files, results: DESIGN.md section 6) ---
 # Names that become file names (cameras, pedestrians, poses) are at most this

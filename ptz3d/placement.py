@@ -123,11 +123,21 @@ class PlanOptions(CandidateOptions):
         Refine the chosen cameras' pointing with ``local-search`` (default True).
     relocate : bool
         Run the relocation sweeps (default True; False leaves greedy's choice, the baseline).
+    pan_step_deg, tilt_values_deg, zooms
+        The pose grid (default pan every 15 degrees, :data:`~ptz3d.defaults.PLAN_TILTS_DEG`,
+        :data:`~ptz3d.defaults.PLAN_ZOOMS`: zoomed poses low on the horizon are what reach far).
+    interval : float or None
+        The sampling step the choice is made on; None: the scene's, or coarser when the
+        candidates' poses would be too many (:func:`planning_interval`).
     """
 
     overlap_weight: float = 0.0
     refine: bool = True
     relocate: bool = True
+    pan_step_deg: float = 15.0
+    tilt_values_deg: tuple[float, ...] = defaults.PLAN_TILTS_DEG
+    zooms: tuple[float, ...] = defaults.PLAN_ZOOMS
+    interval: float | None = None
 
 
 @dataclasses.dataclass
@@ -408,26 +418,96 @@ def relocate(choice: Choice, goal: Goal, sweeps: int = RELOCATION_SWEEPS) -> int
     Each chosen candidate is taken out and the best row of its own mount or a
     free one put in its place, when it raises the objective by more than
     :data:`GAIN_TOL` (and, with a budget, keeps the cost within it).
+
+    The gains of every row are kept between moves (:class:`RowGains`): a move
+    changes the counts on the samples of the rows taken out and put in only,
+    so only the rows whose footprint's box meets theirs are scored again.
+    That is exact while no requirement's cap is within reach of one row
+    (the gain is then linear in the counts); otherwise, and with pedestrian
+    requirements, every row is scored again at each step.
     """
     moves = 0
+    gains = RowGains(choice)
     for _ in range(sweeps):
         moved = False
         for i in list(choice.order):
             row = choice.remove(i)
-            gains = choice.gains()
-            here = float(choice.state.gain(choice.cands.footprint(row)))
+            g = gains.now([row])
+            here = float(g[row])
+            g = g.copy()
+            g[choice.mount_used[choice.row_mount]] = -np.inf
             if goal.kind == "budget":
-                gains[choice.total_cost + choice.row_cost > goal.budget + 1e-9] = -np.inf
-            best = int(np.argmax(gains))
-            if gains[best] > here + GAIN_TOL:
+                g[choice.total_cost + choice.row_cost > goal.budget + 1e-9] = -np.inf
+            best = int(np.argmax(g))
+            if g[best] > here + GAIN_TOL:
                 choice.add(best)
+                gains.moved([row, best])
                 moves += 1
                 moved = True
             else:
                 choice.add(row)
+                gains.moved([row])
         if not moved:
             break
     return moves
+
+
+class RowGains:
+    """Every row's gain given the chosen rows, kept up to date by re-scoring the rows near each change.
+
+    ``now(changed)`` is the (K,) gains after the rows ``changed`` were taken out
+    or put in since the last call (unmasked: rows of used mounts included);
+    ``moved(changed)`` records a change made after it.
+    """
+
+    def __init__(self, choice: Choice):
+        self.choice = choice
+        state, cands = choice.state, choice.cands
+        a = cands.set.incidence
+        self.local = not len(state.peds) and a.nnz > 0
+        owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
+        xy = choice.problem.grid.points[a.indices, :2]
+        self.box = np.full((a.shape[0], 4), np.nan)             # x0, y0, x1, y1 of each row's samples
+        filled = np.diff(a.indptr) > 0
+        starts = a.indptr[:-1][filled]
+        for k, (op, col) in enumerate(((np.minimum, 0), (np.minimum, 1), (np.maximum, 0), (np.maximum, 1))):
+            self.box[filled, k] = op.reduceat(xy[:, col], starts)
+        # The most one row adds to each ground requirement's share: the cap is out of reach while met + this < m.
+        self.most = np.zeros(len(state.met))
+        for g, r in enumerate(state.ground):
+            self.most[r] = np.bincount(owner, weights=state.weights[g, a.indices], minlength=a.shape[0]).max(initial=0.0)
+        self.gains = None
+        self.pending: list[int] = []
+
+    def _linear(self) -> bool:
+        s = self.choice.state
+        return self.local and bool(np.all(s.met + self.most < s.min_share - 1e-12))
+
+    def _near(self, rows: Sequence[int]) -> np.ndarray:
+        box = self.box[np.asarray(rows, dtype=np.int64)]
+        box = box[np.isfinite(box).all(axis=1)]
+        if not len(box):
+            return np.zeros(0, dtype=np.int64)
+        b = self.box
+        hit = np.zeros(len(b), dtype=bool)
+        with np.errstate(invalid="ignore"):
+            for x0, y0, x1, y1 in box:
+                hit |= (b[:, 0] <= x1) & (b[:, 2] >= x0) & (b[:, 1] <= y1) & (b[:, 3] >= y0)
+        return np.flatnonzero(hit)
+
+    def moved(self, rows: Sequence[int]) -> None:
+        self.pending += [int(r) for r in rows]
+
+    def now(self, rows: Sequence[int] = ()) -> np.ndarray:
+        self.moved(rows)
+        state, cands = self.choice.state, self.choice.cands
+        if self.gains is None or not self._linear():
+            self.gains = state.row_gains(cands, 0, cands.set.incidence.shape[0])
+        elif self.pending:
+            near = self._near(self.pending)
+            self.gains[near] = state.gains_of_rows(cands, near)
+        self.pending = []
+        return self.gains
 
 
 def fewer_cameras(choice: Choice, goal: Goal, on_step: Callable[[Choice], None] | None = None) -> int:
@@ -486,6 +566,44 @@ def prepare(site: Site, candidates: Sequence[Candidate], options: PlanOptions,
     return problem, level_candidates(problem, empty, options)
 
 
+def planning_interval(site: Site, candidates: Sequence[Candidate], options: PlanOptions) -> tuple[float, int]:
+    """``(interval, triples)``: the sampling step to choose on, and the (candidate, pose, sample) triples there.
+
+    The triples are measured on :data:`~ptz3d.defaults.PLAN_SAMPLE_CANDIDATES`
+    seeded candidates and scaled to all. Past :data:`~ptz3d.defaults.PLAN_MAX_NONZEROS`
+    the step doubles (a quarter of the triples), at most
+    :data:`~ptz3d.defaults.PLAN_MAX_COARSENING` times; a heightmap scene and one
+    with an ROI mask keep theirs (their rasters are at that step).
+    """
+    scene = site.scene
+    rng = np.random.default_rng(options.seed)
+    pick = rng.choice(len(candidates), min(len(candidates), defaults.PLAN_SAMPLE_CANDIDATES), replace=False)
+    sample = [candidates[int(k)] for k in np.sort(pick)]
+    _, cands = prepare(site, sample, options)
+    triples = int(cands.set.incidence.nnz * len(candidates) / max(len(sample), 1))
+    interval = scene.interval
+    if scene.heightmap is not None or scene.roi_mask is not None:
+        return interval, triples
+    for _ in range(defaults.PLAN_MAX_COARSENING):
+        if triples <= defaults.PLAN_MAX_NONZEROS:
+            break
+        interval, triples = 2.0 * interval, triples // 4
+    return interval, triples
+
+
+def planning_site(site: Site, interval: float) -> Site:
+    """The site on a coarser grid (same mesh, same requirements), or ``site`` itself at its own step."""
+    if interval == site.scene.interval:
+        return site
+    coarse = dataclasses.replace(site.scene, interval=float(interval), cameras=())
+    try:
+        out = Site.from_scene(coarse, site.rho_min, mesh=site.mesh)
+        Problem(out, ()).requirements            # a zone narrower than the coarse step holds no sample there
+    except SceneError:
+        return site
+    return out
+
+
 def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanOptions | None = None,
          progress: Callable[[str, int, int | None], None] | None = None, prepared=None) -> Plan:
     """Choose cameras among ``candidates`` for ``goal`` (module header).
@@ -507,7 +625,16 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     cost = np.array([c.cost for c in candidates], dtype=float)
     check_goal(goal, mount, cost)
     report("candidate poses", 0, None)
-    problem, cands = prepared if prepared is not None else prepare(site, candidates, options)
+    choose_on = site
+    if prepared is None:
+        interval = options.interval
+        if interval is None:
+            interval, stages["triples_estimate"] = planning_interval(site, candidates, options)
+        choose_on = planning_site(site, interval)
+        prepared = prepare(choose_on, candidates, options)
+    problem, cands = prepared
+    choose_on = problem.site
+    stages["interval"] = choose_on.scene.interval
     stages["candidate_poses_s"] = time.perf_counter() - started
     stages["rows"] = int(cands.set.incidence.shape[0])
     stages["nonzeros"] = int(cands.set.incidence.nnz)
@@ -561,9 +688,6 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
         cameras = refine_pointing(site, cameras, options, pedestrians=problem.pedestrians)
     stages["pointing_s"] = time.perf_counter() - t
     score = Problem(site, cameras, problem.pedestrians).requirement_score(cameras).score if cameras else 0.0
-    k = len(cameras)
-    if k and (k not in curve or score > curve[k][1]):
-        curve[k] = (choice.total_cost, score)
     stages["total_s"] = time.perf_counter() - started
     points = [{"cameras": n, "cost": round(c, 9), "score": s} for n, (c, s) in sorted(curve.items())]
     # The best score with k cameras is at least the best with fewer (a camera can look at nothing new).

@@ -4,7 +4,8 @@
 dict (the same metrics as ``ptz3d evaluate --json``: coverage, overlap,
 reachable, targets, pedestrians and ``pedestrian_details``, the operational
 requirements with their shares and the requirement score, plus a camera
-table with DORI distances); :func:`write_report` draws the figures, renders
+table with DORI distances, and a plan's ``plan`` section when the cameras come
+from ``ptz3d plan``, checked by :func:`placement_numbers`); :func:`write_report` draws the figures, renders
 each camera's view (and cuts it from the camera's panorama where it has one)
 and writes ``report.html`` and ``images/*.png`` into a folder. The HTML has no
 network resources, an inline stylesheet, and a page break before each camera
@@ -34,6 +35,8 @@ VIEW_WIDTH = 640
 PDF_TIMEOUT_S = 120.0
 # Browsers :func:`find_browser` looks for on PATH, in this order.
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+# Rows of the Placement section's table of unused candidate mounts; the others are counted ("and N more").
+UNUSED_MOUNT_ROWS = 50
 
 
 class ReportData(NamedTuple):
@@ -64,7 +67,7 @@ class ReportData(NamedTuple):
 
 
 def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
-                  versions: dict[str, str] | None = None) -> ReportData:
+                  versions: dict[str, str] | None = None, plan: dict | None = None) -> ReportData:
     """Every number of the report, computed with the same functions as ``ptz3d evaluate``.
 
     Parameters
@@ -76,6 +79,9 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         The method that chose them (a result's ``method``); None for the scene file's own.
     versions : dict or None
         Package versions (``ptz3d.files.results.versions``).
+    plan : dict or None
+        A result's ``plan`` section (``ptz3d plan``, :func:`ptz3d.cli.plan.plan_section`): the report
+        gets a Placement section. Checked by :func:`placement_numbers` (a ValueError names the field).
 
     Returns
     -------
@@ -86,13 +92,14 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         ``requirements``, ``requirement_score``, ``requirements_implicit``: as
         ``evaluate --json`` (:meth:`ptz3d.control.Problem.site_scores`);
         ``cameras``: one row per camera (degrees, metres, ``covered`` samples);
-        ``pedestrian_details``: as ``evaluate --json``.
+        ``pedestrian_details``: as ``evaluate --json``; ``plan``: :func:`placement_numbers` of ``plan``, or None.
     """
     from ptz3d.control import Problem
     from ptz3d.dori import dori_coverage, dori_distances, site_dori_levels
     from ptz3d.metrics import evaluate_coverage
     from ptz3d.reachable import reachable_share
 
+    placement = None if plan is None else placement_numbers(plan)
     scene = site.scene.with_cameras(list(cameras))
     problem = Problem(site)
     cov = problem.coverage(scene.cameras)
@@ -119,7 +126,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         })
     numbers = {"scene": scene.name, "samples": ev.samples, "rho_min": float(site.rho_min), "method": method, "versions": dict(versions or {}),
                "metrics": metrics, "dori": dori_coverage(levels)} | required.to_dict() | {
-               "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras)}
+               "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras), "plan": placement}
     return ReportData(numbers, cov, ev, levels, required, problem.requirements.samples, met)
 
 
@@ -164,6 +171,9 @@ def write_report(folder: str | Path, site, cameras: Sequence[PTZCamera], data: R
     dori = figure(viz.dori_figure(scene, grid, data.levels), "dori.png")
     required = figure(viz.requirements_figure(scene, grid, data.requirements, data.requirement_samples,
                                               data.requirement_met), "requirements.png")
+    maps = {"overview": overview, "coverage": coverage, "dori": dori, "requirements": required}
+    if data.numbers.get("plan") is not None:
+        maps["plan"] = figure(viz.plan_curve_figure(data.numbers["plan"]), "plan-curve.png")
     say(f"rendering {len(scene.cameras)} camera views...")
     views = render_views(scene, scene.cameras, site.mesh, backend=backend, grid=grid) if scene.cameras else []
     shown: dict[str, tuple[str, str | None]] = {}
@@ -180,8 +190,7 @@ def write_report(folder: str | Path, site, cameras: Sequence[PTZCamera], data: R
                              f"camera-{i + 1}-panorama.png", images)
         shown[cam.name] = (rendered, cut)
     used = views[0].backend if views else top.backend
-    page = report_html(data.numbers, {"overview": overview, "coverage": coverage, "dori": dori,
-                                      "requirements": required}, shown, used)
+    page = report_html(data.numbers, maps, shown, used)
     path = folder / "report.html"
     atomic_write_text(path, page)
     return Report(path, tuple(images), used)
@@ -240,7 +249,8 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]], names: int = 1) -
 
 def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, tuple[str, str | None]],
                 backend: str = "") -> str:
-    """The report's HTML: ``maps`` (overview, coverage, dori, requirements) and ``views`` (camera name -> render, cut) are image paths."""
+    """The report's HTML: ``maps`` (overview, coverage, dori, requirements; plan, a plan's curve) and ``views``
+    (camera name -> render, cut) are image paths."""
     m = numbers["metrics"]
     name = _e(numbers["scene"])
     method = numbers["method"]
@@ -286,6 +296,8 @@ def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, 
               '<p class="muted">Pan counter-clockwise from east, tilt below the horizon; hfov at the zoom shown; '
               "DORI columns: the distance out to which the camera reaches each level; height above the ground "
               "under the camera.</p>"]
+    if numbers.get("plan") is not None:
+        parts += placement_html(numbers["plan"], maps.get("plan"))
     peds = numbers["pedestrian_details"]
     if peds:
         ped_rows = [(_e(p["name"]), "yes" if p["covered"] else "no", _e(p["camera"] or "-"),
@@ -351,6 +363,161 @@ def requirements_html(numbers: dict[str, Any], figure: str | None = None) -> lis
               "area met; reachable: the part some camera could meet at some pan, tilt and zoom. The score is "
               "&sum; w min(share / min share, 1) / &sum; w, as <code>ptz3d evaluate --json</code>'s "
               "<code>requirement_score</code>.</p>"]
+    return parts
+
+
+# --------------------------------------------------------------------------
+# the placement (a plan's result)
+# --------------------------------------------------------------------------
+
+GOAL_KINDS = ("cameras", "score", "budget")
+# What each ``--mounts`` source offered, in the report's words.
+MOUNT_SOURCES = {"scene": "the scene's <code>[[mounts]]</code> and its cameras' places",
+                 "auto": "automatic mounts (poles on open ground, wall brackets, roof edges)",
+                 "both": "the scene's <code>[[mounts]]</code> and cameras, and automatic mounts"}
+
+
+def _field(where: str, problem: str) -> ValueError:
+    return ValueError(f"{where}: {problem}; give the result.json that `ptz3d plan -o` wrote")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _field(where, f"{value!r} is not a finite number")
+    return float(value)
+
+
+def _whole(value: Any, where: str) -> int:
+    if _number(value, where) != int(value) or value < 0:
+        raise _field(where, f"{value!r} is not a whole number >= 0")
+    return int(value)
+
+
+def _text(value: Any, where: str) -> str:
+    if not isinstance(value, str):
+        raise _field(where, f"{value!r} is not a string")
+    return value
+
+
+def _record(row: Any, where: str, keys: dict[str, Any]) -> dict[str, Any]:
+    """An object with ``keys`` (name -> check(value, where)), as a plain dict of those keys."""
+    if not isinstance(row, dict):
+        raise _field(where, "not an object")
+    missing = [k for k in keys if k not in row]
+    if missing:
+        raise _field(f"{where}.{missing[0]}", "missing")
+    return {k: check(row[k], f"{where}.{k}") for k, check in keys.items()}
+
+
+def _records(value: Any, where: str, keys: dict[str, Any]) -> list[dict[str, Any]]:
+    if not isinstance(value, list):
+        raise _field(where, "not a list")
+    return [_record(row, f"{where}[{i}]", keys) for i, row in enumerate(value)]
+
+
+def _position(value: Any, where: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise _field(where, f"{value!r} is not [x, y, z]")
+    return [_number(v, f"{where}[{j}]") for j, v in enumerate(value)]
+
+
+def placement_numbers(plan: Any) -> dict[str, Any]:
+    """A result's ``plan`` section (:func:`ptz3d.cli.plan.plan_section`), checked, with the keys the report shows.
+
+    ``goal`` (``kind``: cameras, score or budget; ``value``), ``mounts_source``,
+    ``mounts``, ``candidates``, ``cameras``, ``cost``, ``score``, ``ceiling``;
+    ``chosen`` (name, mount, kind, model, cost, position, pan, tilt, zoom:
+    degrees), ``unused`` (name, kind, position, metres), ``curve`` (cameras,
+    cost, score), ``knee`` (cameras, or None), ``chosen_point``, ``removable``
+    (camera names). Its timings (``stages``) are left out.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field (``plan.chosen[2].pan``) that is missing or of the wrong type.
+    """
+    if not isinstance(plan, dict):
+        raise _field("plan", "not an object")
+    missing = [k for k in ("goal", "mounts_source", "mounts", "candidates", "chosen", "unused", "cameras", "cost",
+                           "score", "ceiling", "curve", "knee", "chosen_point", "removable") if k not in plan]
+    if missing:
+        raise _field(f"plan.{missing[0]}", "missing")
+    goal = plan["goal"]
+    if not isinstance(goal, dict) or goal.get("kind") not in GOAL_KINDS:
+        raise _field("plan.goal.kind", f"not one of {', '.join(GOAL_KINDS)}")
+    value = (_whole if goal["kind"] == "cameras" else _number)(goal.get("value"), "plan.goal.value")
+    source = _text(plan["mounts_source"], "plan.mounts_source")
+    point = {"cameras": _whole, "cost": _number, "score": _number}
+    removable = plan["removable"]
+    if not isinstance(removable, list):
+        raise _field("plan.removable", "not a list")
+    return {
+        "goal": {"kind": goal["kind"], "value": value},
+        "mounts_source": source,
+        "mounts": _whole(plan["mounts"], "plan.mounts"),
+        "candidates": _whole(plan["candidates"], "plan.candidates"),
+        "chosen": _records(plan["chosen"], "plan.chosen", {
+            "name": _text, "mount": _text, "kind": _text, "model": _text, "cost": _number, "position": _position,
+            "pan": _number, "tilt": _number, "zoom": _number}),
+        "unused": _records(plan["unused"], "plan.unused", {"name": _text, "kind": _text, "position": _position}),
+        "cameras": _whole(plan["cameras"], "plan.cameras"),
+        "cost": _number(plan["cost"], "plan.cost"),
+        "score": _number(plan["score"], "plan.score"),
+        "ceiling": _number(plan["ceiling"], "plan.ceiling"),
+        "curve": _records(plan["curve"], "plan.curve", point),
+        "knee": None if plan["knee"] is None else _whole(plan["knee"], "plan.knee"),
+        "chosen_point": _record(plan["chosen_point"], "plan.chosen_point", point),
+        "removable": [_text(v, f"plan.removable[{i}]") for i, v in enumerate(removable)],
+    }
+
+
+def placement_html(plan: dict[str, Any], figure: str | None = None) -> list[str]:
+    """The "Placement" section: the goal, the curve (``figure``, an image path), the knee and the chosen point,
+    the chosen mounts, the unused candidates (the first :data:`UNUSED_MOUNT_ROWS`) and the removable cameras.
+
+    ``plan`` is :func:`placement_numbers`' (every name in it is escaped here).
+    """
+    from ptz3d.placement import Goal
+
+    kind, value = plan["goal"]["kind"], plan["goal"]["value"]
+    source = MOUNT_SOURCES.get(plan["mounts_source"], _e(plan["mounts_source"]))
+    parts = ["<h2>Placement</h2>",
+             f"<p>Goal: <b>{_e(Goal(**{kind: value}).describe())}</b>, chosen by <code>ptz3d plan</code> from "
+             f"{plan['candidates']} candidates (a mount and a camera model each) on {plan['mounts']} mounts: "
+             f"{source}.</p>"]
+    if figure:
+        parts.append(f'<figure><img src="{_e(figure)}" alt="placement curve"><figcaption>The best requirement score '
+                     f"found for each {'total cost' if kind == 'budget' else 'number of cameras'}; the knee (square), "
+                     "the chosen point (star) and, dotted, the ceiling: what all the candidates together could "
+                     "reach.</figcaption></figure>")
+    n = plan["cameras"]
+    chose = (f"The plan chose <b>{n} camera{'s' if n != 1 else ''}</b>, total cost {plan['cost']:g}, requirement "
+             f"score <b>{plan['score']:.4f}</b> (the candidates' ceiling: {plan['ceiling']:.4f}).")
+    knee = next((p for p in plan["curve"] if p["cameras"] == plan["knee"]), None)
+    if knee is None:
+        bend = " The curve has no knee (under three points, or no bend)."
+    else:
+        here = ": the chosen point" if knee["cameras"] == n else ""
+        bend = (f" The knee of the curve, past which each camera adds less, is at {knee['cameras']} cameras "
+                f"(cost {knee['cost']:g}, score {knee['score']:.4f}){here}.")
+    parts.append(f"<p>{chose}{bend}</p>")
+    rows = [(_e(c["name"]), _e(c["mount"]), _e(c["kind"]), _e(c["model"]), f"{c['cost']:g}", f"{c['pan']:.1f}",
+             f"{c['tilt']:.1f}", f"{c['zoom']:.2f}") for c in plan["chosen"]]
+    parts += ["<h3>Chosen mounts</h3>",
+              _table(("camera", "mount", "kind", "model", "cost", "pan (&deg;)", "tilt (&deg;)", "zoom"), rows, names=4),
+              '<p class="muted">Kind: scene, a <code>[[mounts]]</code> entry; camera, where a scene camera stands; '
+              "pole, wall, roof: an automatic mount. Cost: the mount's plus the model's.</p>"]
+    unused = plan["unused"]
+    if unused:
+        rows = [(_e(m["name"]), _e(m["kind"]), ", ".join(f"{v:.2f}" for v in m["position"]))
+                for m in unused[:UNUSED_MOUNT_ROWS]]
+        parts += [f"<h3>Unused candidates ({len(unused)})</h3>",
+                  _table(("mount", "kind", "position x, y, z (m)"), rows, names=2)]
+        if len(unused) > UNUSED_MOUNT_ROWS:
+            parts.append(f'<p class="muted">and {len(unused) - UNUSED_MOUNT_ROWS} more.</p>')
+    if plan["removable"]:
+        parts.append("<p>Removable: the scene's cameras the plan does not keep, "
+                     f"<b>{', '.join(_e(name) for name in plan['removable'])}</b>.</p>")
     return parts
 
 

@@ -34,7 +34,7 @@ from ptz3d.site import Site
 
 TALL = 10.0 / math.tan(math.radians(30.0))
 LOW = 5.0 / math.tan(math.radians(30.0))
-NADIR = P.PlanOptions(pan_step_deg=360.0, tilt_values_deg=(90.0,), refine=False)
+NADIR = P.PlanOptions(pan_step_deg=360.0, tilt_values_deg=(90.0,), zooms=(1.0,), refine=False)
 
 
 @pytest.fixture(scope="module")
@@ -160,3 +160,26 @@ def test_knee_of_a_curve():
     # Scores rise fast to 3 cameras, then flatten: the knee is 3.
     assert P.knee_of([1, 2, 3, 4, 5, 6], [0.3, 0.6, 0.9, 0.92, 0.93, 0.94]) == 3
     assert P.knee_of([1, 2], [0.1, 0.2]) is None
+
+
+def test_row_gains_kept_by_re_scoring_the_rows_near_each_move_are_exact():
+    # Ten seeded poles on an open 80 m yard: the kept gains after moves equal a full re-scoring.
+    site = Site.from_scene(Scene("yard", (80.0, 60.0), 2.0))
+    rng = np.random.default_rng(3)
+    mounts = [Mount(f"M{i}", ground=(float(x), float(y)), height=6.0)
+              for i, (x, y) in enumerate(rng.uniform((0, 0), (80, 60), size=(10, 2)))]
+    _, cands = P.make_candidates(mounts, mount_positions(mounts, site.grid), ())
+    options = P.PlanOptions(pan_step_deg=45.0, tilt_values_deg=(10.0, 30.0, 60.0), zooms=(1.0, 2.0))
+    problem, lc = P.prepare(site, cands, options)
+    choice = P.Choice(problem, lc, np.arange(len(cands)), np.ones(len(cands)), 0.0)
+    kept = P.RowGains(choice)
+    kept.now()                                        # every row scored once; the moves below re-score near ones
+    for r in rng.choice(lc.set.incidence.shape[0], 12, replace=False):
+        if not choice.mount_used[choice.row_mount[r]]:
+            choice.add(int(r))
+            kept.moved([int(r)])
+    assert kept._linear()
+    full = choice.state.row_gains(lc, 0, lc.set.incidence.shape[0])
+    np.testing.assert_allclose(kept.now(), full, rtol=0, atol=1e-12)
+    out = choice.remove(choice.order[0])
+    np.testing.assert_allclose(kept.now([out]), choice.state.row_gains(lc, 0, lc.set.incidence.shape[0]), rtol=0, atol=1e-12)

@@ -12,13 +12,31 @@ from ptz3d.errors import RenderError, UsageError
 
 def result_method(path: str) -> str | None:
     """The ``method`` a result file names (it was read and checked by :func:`result_cameras` first), or None."""
+    method = _result_key(path, "method")
+    return method if isinstance(method, str) else None
+
+
+def result_plan(path: str) -> dict | None:
+    """The ``plan`` section of a ``ptz3d plan`` result, checked (:func:`ptz3d.report.placement_numbers`), or None
+    without one; a section that is not a plan's is a usage error."""
+    from ptz3d.report import placement_numbers
+
+    plan = _result_key(path, "plan")
+    if plan is None:
+        return None
+    try:
+        return placement_numbers(plan)
+    except ValueError as err:
+        raise UsageError(f"--result: {path}: {err}") from None
+
+
+def _result_key(path: str, key: str):
     import json
 
     try:
-        method = json.loads(Path(path).read_text(encoding="utf-8")).get("method")
+        return json.loads(Path(path).read_text(encoding="utf-8")).get(key)
     except (OSError, ValueError, AttributeError):
         return None
-    return method if isinstance(method, str) else None
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -33,6 +51,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     scene = load(args.file)
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     method = result_method(args.result) if args.result else None
+    plan = result_plan(args.result) if args.result else None
     # Before the site and the GL context: the views are renders, and the cuts hold a panorama each.
     check_render(scene, cams)
     for i, cam in enumerate(cams):
@@ -42,7 +61,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     from ptz3d.files.results import versions
 
-    data = gather_report(site, cams, method=method, versions=versions())
+    data = gather_report(site, cams, method=method, versions=versions(), plan=plan)
     out = Path(args.output)
     con = Console(stderr=True)  # the spinners; stdout keeps the one summary line (or --json)
     pdf_note = None
@@ -79,7 +98,8 @@ def add_parser(sub) -> None:
     """Add ``report`` to the ``ptz3d`` subcommands."""
     rp = sub.add_parser("report", help="the design report: report.html with its images (and report.pdf)")
     rp.add_argument("file")
-    rp.add_argument("--result", help="a result.json of ptz3d solve: report its pan, tilt and zoom (and method)")
+    rp.add_argument("--result", help="a result.json of ptz3d solve (or plan): report its pan, tilt and zoom (and method; "
+                    "a plan's result adds the Placement section)")
     rp.add_argument("-o", "--output", required=True, type=output_folder,
                     help="folder for report.html and images/ (send it as a folder or a zip)")
     rp.add_argument("--pdf", action="store_true", help="also print report.pdf with headless Chromium (when one is "

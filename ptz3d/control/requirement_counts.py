@@ -297,6 +297,37 @@ class RequirementCounts:
             add[:, r] = hit.sum(axis=1) / self.n_pedestrians
         return self._value(add, twice)
 
+    def gains_of_rows(self, cands: "LevelCandidates", rows: np.ndarray) -> np.ndarray:
+        """(len(rows),) the gain of any candidates ``rows`` (int, any order), as :meth:`row_gains` gives a range's.
+
+        Placement re-scores only the candidates near a camera that moved
+        (:func:`ptz3d.placement.relocate`); their entries are gathered from
+        each part's CSR pattern.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        m = len(rows)
+        add = np.zeros((m, len(self.met)))
+        twice = np.zeros(m)
+        full = self.met >= self.min_share
+        for indptr, indices, owner, members in cands.parts(self):
+            members = [g for g in members if g < 0 or not full[self.ground[g]]]
+            if not members or not m:
+                continue
+            starts, lengths = indptr[rows], indptr[rows + 1] - indptr[rows]
+            which = np.repeat(np.arange(m), lengths)
+            at = np.repeat(starts - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + np.arange(int(lengths.sum()))
+            cols = indices[at]
+            for g in members:
+                row = np.bincount(which, weights=(self.once if g < 0 else self.open[g])[cols], minlength=m)
+                if g < 0:
+                    twice = row
+                else:
+                    add[:, self.ground[g]] = row
+        for p, r in enumerate(self.peds):
+            hit = meets(cands.pedestrians[rows], self.ped_rho[p]) & (self.ped_counts[p] == 0)
+            add[:, r] = hit.sum(axis=1) / self.n_pedestrians
+        return self._value(add, twice)
+
     def coverage(self) -> Coverage:
         """The coverage model's X_ci at ``rho_min`` (what is reported as coverage and overlap)."""
         k = self.k_overlap

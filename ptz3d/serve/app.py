@@ -10,6 +10,9 @@ to all connected browsers, so two clients see one state. The page shows:
   filled see-through a little above the ground, draped on the terrain, and
   outlined, blue while its share reaches its ``min_share`` and magenta while
   it does not, and labelled with its name, its level and met (✓) or not (✗);
+* the candidate mounts no camera stands on (``[[mounts]]`` with no camera
+  within MOUNT_TAKEN of the centre; with a plan's result, its ``unused``
+  list) as grey dots, one point cloud however many (``/mounts/unused``);
 * each camera as a frustum with its ground footprint (before occlusion),
   outlined and filled see-through, and its name: yellow, the selected one
   red (the 2026 paper's Figure 10). On a site of more than LABELS_MAX
@@ -44,6 +47,7 @@ import io
 import math
 import threading
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import shapely
@@ -74,6 +78,9 @@ ZONE_OPACITY = 0.3               # a zone is filled see-through, so the sample c
 ZONE_LINE = 5.0                  # screen pixels, the width of a zone's outline
 ZONE_PIECES = 4096               # at most about this many squares of the grid drape a zone's fill on the terrain
 ZONE_LABEL_HEIGHT = 1.0          # metres above a zone's fill of its label
+MOUNT_GREY = (150, 150, 150)     # an unused candidate mount (plan.png's grey)
+MOUNT_TAKEN = 0.5                # metres: a mount with a camera centre this close to its own is in use, not drawn
+MOUNT_SIZE = 0.4                 # an unused mount's dot, this fraction of the frustums' drawn depth (at least 0.75 m)
 
 
 class _Cancelled(Exception):
@@ -181,6 +188,39 @@ def zone_outline(shape: shapely.Geometry, grid: GroundGrid) -> np.ndarray:
     return np.concatenate(segments) if segments else np.zeros((0, 2, 3))
 
 
+class Mounts(NamedTuple):
+    """Candidate mounts as the page draws them: ``names`` (n,) str, ``positions`` (n, 3) float, metres, world frame."""
+
+    names: tuple[str, ...]
+    positions: np.ndarray
+
+
+def unused_mounts(mounts, grid: GroundGrid, cameras) -> Mounts:
+    """The scene's ``[[mounts]]`` that no camera stands on: no camera centre within MOUNT_TAKEN of the mount's.
+
+    mounts : sequence of Mount (``Scene.mounts``), their centres from :func:`ptz3d.mounts.mount_positions`.
+    cameras : sequence of PTZCamera. One k-d tree query, so a city's 1,500 mounts cost nothing to sort.
+    """
+    from scipy.spatial import cKDTree
+
+    from ptz3d.mounts import mount_positions
+
+    positions = mount_positions(mounts, grid).reshape(-1, 3)
+    free = np.ones(len(positions), dtype=bool)
+    if len(positions) and len(cameras):
+        distance, _ = cKDTree(np.array([c.position for c in cameras], dtype=float)).query(positions, k=1)
+        free = distance > MOUNT_TAKEN
+    return Mounts(tuple(m.name for m, f in zip(mounts, free) if f), positions[free])
+
+
+def plan_mounts(plan: dict[str, Any]) -> Mounts:
+    """A plan's unused candidates (result.json's ``plan.unused``, checked by :func:`ptz3d.report.placement_numbers`)."""
+    from ptz3d.report import placement_numbers
+
+    unused = placement_numbers(plan)["unused"]
+    return Mounts(tuple(m["name"] for m in unused), np.array([m["position"] for m in unused], dtype=float).reshape(-1, 3))
+
+
 def level_text(px_per_m: float, level: str | None) -> str:
     """A requirement's density as the page writes it: its DORI level's name, or the number in px/m."""
     return level or f"{px_per_m:g} px/m"
@@ -269,12 +309,20 @@ def free_port(host: str = "127.0.0.1") -> int:
 class ServeApp:
     """The viser server and page of one state; :meth:`close` stops it."""
 
-    def __init__(self, state: ServeState, out: Path, host: str = "127.0.0.1", port: int = 8080, views: bool = True):
-        """``views=False`` leaves the camera view out (``ptz3d bench --serve`` times it on its own)."""
+    def __init__(self, state: ServeState, out: Path, host: str = "127.0.0.1", port: int = 8080, views: bool = True,
+                 plan: dict[str, Any] | None = None):
+        """``views=False`` leaves the camera view out (``ptz3d bench --serve`` times it on its own).
+
+        ``plan``, a ``ptz3d plan`` result's ``plan`` section (the ``--result``'s): the grey mounts are its
+        ``unused`` list; without one, the scene's mounts that no camera stands on (:func:`unused_mounts`).
+        A section that is not a plan's raises ValueError naming the field.
+        """
         import viser
 
         self.state = state
         self.views = views
+        grid = state.site.grid
+        self.unused = plan_mounts(plan) if plan is not None else unused_mounts(state.site.scene.mounts, grid, state.cameras)
         self.out = Path(out)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: ptz3d serve prints its own line with the URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -283,7 +331,6 @@ class ServeApp:
         self._frustums: dict[str, object] = {}
         self._panoramas: dict[str, np.ndarray] = {}  # read once each (the render thread alone uses them)
         self._footprints: dict[str, object] = {}
-        grid = state.site.grid
         self._ground_z = {c.name: float(grid.ground_height(np.array([c.position[:2]]))[0]) for c in state.cameras}
         self._draw_scene()
         self._build_panel()
@@ -336,6 +383,11 @@ class ServeApp:
                                                       color=(40, 90, 200), position=self._body_centre(p))
         self._labels: dict[str, object] = {}
         self._frustum_size = frustum_size([c.position for c in self.state.cameras], site.scene.size)
+        self._mounts = None
+        if len(self.unused.names):  # one cloud: a city's 1,500 candidates are one node, not 1,500
+            self._mounts = scene.add_point_cloud(
+                "/mounts/unused", self.unused.positions, MOUNT_GREY, point_size=max(0.75, MOUNT_SIZE * self._frustum_size),
+                point_shape="circle", precision="float32")
 
     def _draw_zones(self) -> None:
         """Draw each polygon requirement's zone: a see-through fill over the ground, its outline and its label.
