@@ -127,6 +127,7 @@ PLAN_TILTS_DEG = (2.0, 4.0, 7.0, 12.0, 20.0, 35.0, 60.0, 90.0)
 PLAN_MAX_NONZEROS = 25_000_000
 PLAN_MAX_COARSENING = 3
 PLAN_SAMPLE_CANDIDATES = 40         # candidates measured to estimate the triples of all
+PLAN_BYTES_PER_TRIPLE = 48          # bytes per triple at the peak: footprints, the incidence and its parts (docs/budget.md)
 
 # --- untrusted input (scene files, poses files, results: DESIGN.md section 6) ---
 # Names that become file names (cameras, pedestrians, poses) are at most this

@@ -55,8 +55,7 @@ from ptz3d import defaults
 from ptz3d.budget import human, memory_budget
 from ptz3d.camera import PTZCamera
 from ptz3d.control.base import Problem
-from ptz3d.control.candidate_store import STORE_BYTES_PER_NONZERO, store_estimate
-from ptz3d.control.candidates import CANDIDATE_BYTES_PER_NONZERO, CandidateOptions, merge_samples
+from ptz3d.control.candidates import CandidateOptions, merge_samples
 from ptz3d.control.local_search import LocalSearch, LocalSearchOptions
 from ptz3d.control.requirement_counts import LevelCandidates, RequirementCounts, level_candidates
 from ptz3d.errors import BudgetError, SceneError, UsageError
@@ -287,28 +286,31 @@ def prune_by_effectiveness(site: Site, cameras: Sequence[PTZCamera], score: floa
     return tuple(kept)
 
 
-def estimate_plan_bytes(site: Site, candidates: Sequence[Candidate], options: CandidateOptions) -> int:
-    """Bytes of the (candidate, pose) incidence, from each candidate's footprints on flat ground."""
-    problem = Problem(site, tuple(c.camera for c in candidates))
-    total, _ = store_estimate(problem, options)
-    return int(total / STORE_BYTES_PER_NONZERO * CANDIDATE_BYTES_PER_NONZERO * 1.5)  # the incidence, then its parts
+def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: PlanOptions,
+                      budget_bytes: int | None = None) -> PlanOptions:
+    """Refuse a plan whose candidate poses cannot fit the memory budget; the options with the planning interval set.
 
-
-def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: CandidateOptions,
-                      budget_bytes: int | None = None) -> int:
-    """Refuse a plan whose candidate poses cannot fit the memory budget, before anything is built; its estimate, bytes.
+    The (candidate, pose, sample) triples are measured on a few candidates
+    (:func:`planning_interval`, bounded work) before the others are built, and
+    cost :data:`~ptz3d.defaults.PLAN_BYTES_PER_TRIPLE` each beside the site.
 
     Raises
     ------
     BudgetError
     """
+    from ptz3d.site import estimate_bytes
+
     budget = memory_budget() if budget_bytes is None else budget_bytes
-    need = estimate_plan_bytes(site, candidates, options)
-    if need > budget:
-        raise BudgetError(f"plan: {len(candidates):,} candidates x their poses need about {human(need)}, over the "
-                          f"{human(budget)} budget; use fewer mounts (or models), a coarser candidate grid or interval, "
-                          "or raise --max-memory")
-    return need
+    interval, triples = planning_interval(site, candidates, options) if options.interval is None else \
+        (options.interval, None)
+    if triples is not None:
+        faces = len(site.mesh.faces) if site.mesh is not None else 0
+        need = triples * defaults.PLAN_BYTES_PER_TRIPLE + estimate_bytes(site.scene, faces, site.rho_min)
+        if need > budget:
+            raise BudgetError(f"plan: {len(candidates):,} candidates x their poses need about {human(need)} (about "
+                              f"{triples:,} pose-sample pairs at a {interval:g} m step), over the {human(budget)} budget; "
+                              "use fewer mounts (or models), a coarser candidate grid or interval, or raise --max-memory")
+    return dataclasses.replace(options, interval=float(interval))
 
 
 # --------------------------------------------------------------------------
@@ -561,7 +563,8 @@ def ceiling_score(problem: Problem, cands: LevelCandidates) -> float:
 def prepare(site: Site, candidates: Sequence[Candidate], options: PlanOptions,
             pedestrians=None) -> tuple[Problem, LevelCandidates]:
     """The problem of every candidate and the footprints of all their poses (module header, step 1)."""
-    problem = Problem(site, tuple(c.camera for c in candidates), pedestrians)
+    cameras = tuple(c.camera for c in candidates)
+    problem = Problem(site, None if cameras == site.scene.cameras else cameras, pedestrians)
     empty = RequirementCounts(problem, [None] * len(problem.cameras), options.overlap_weight)
     return problem, level_candidates(problem, empty, options)
 
@@ -591,17 +594,19 @@ def planning_interval(site: Site, candidates: Sequence[Candidate], options: Plan
     return interval, triples
 
 
-def planning_site(site: Site, interval: float) -> Site:
-    """The site on a coarser grid (same mesh, same requirements), or ``site`` itself at its own step."""
+def planning_site(site: Site, interval: float, candidates: Sequence[Candidate]) -> Site:
+    """The site on a coarser grid with the candidates installed (:meth:`Site.at_interval`), or ``site`` at its own step.
+
+    ``site`` itself, too, when a requirement's zone holds no sample of the coarser grid.
+    """
     if interval == site.scene.interval:
         return site
-    coarse = dataclasses.replace(site.scene, interval=float(interval), cameras=())
+    coarse = site.at_interval(interval, [c.camera for c in candidates])
     try:
-        out = Site.from_scene(coarse, site.rho_min, mesh=site.mesh)
-        Problem(out, ()).requirements            # a zone narrower than the coarse step holds no sample there
+        Problem(coarse).requirements            # a zone narrower than the coarse step holds no sample there
     except SceneError:
         return site
-    return out
+    return coarse
 
 
 def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanOptions | None = None,
@@ -630,7 +635,7 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
         interval = options.interval
         if interval is None:
             interval, stages["triples_estimate"] = planning_interval(site, candidates, options)
-        choose_on = planning_site(site, interval)
+        choose_on = planning_site(site, interval, candidates)
         prepared = prepare(choose_on, candidates, options)
     problem, cands = prepared
     choose_on = problem.site

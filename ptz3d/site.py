@@ -217,6 +217,24 @@ class Site:
     def _at_density(self) -> dict[float, "Site"]:
         return {}
 
+    def at_interval(self, interval: float, cameras: Sequence[PTZCamera] = ()) -> "Site":
+        """The same place sampled every ``interval`` metres, with ``cameras`` installed; mesh and raycaster shared.
+
+        A plan chooses on a coarser grid than the scene's (:mod:`ptz3d.placement`).
+        ``cameras`` stand where this site's own grid allows (checked there): a
+        coarser grid's cells are wider, and one beside a facade may count as the
+        building, so they are not checked again. Not for a heightmap or an ROI
+        mask (their rasters are at the scene's step).
+        """
+        if self.scene.heightmap is not None or self.scene.roi_mask is not None:
+            raise ValueError("a heightmap or ROI-mask scene is sampled at its rasters' step only")
+        scene = dataclasses.replace(self.scene, interval=float(interval), cameras=tuple(cameras))
+        faces = len(self.mesh.faces) if self.mesh is not None else 0
+        check_budget(scene, faces, rho_min=self.rho_min)
+        grid = make_grid(scene, self.mesh, self.raycaster)
+        return dataclasses.replace(self, scene=scene, grid=grid, roi=roi_mask(scene, grid),
+                                   visibility=Visibility(grid, self.raycaster, self.rho_min))
+
     @functools.cached_property
     def roi_samples(self) -> np.ndarray:
         """(N,) bool, the samples inside the region of interest."""

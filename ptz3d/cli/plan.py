@@ -80,8 +80,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     mounts, candidates = plan_candidates(site, args.mounts)
     check_goal(goal, np.array([c.mount for c in candidates]), np.array([c.cost for c in candidates]))
-    options = PlanOptions(seed=args.seed)
-    check_plan_budget(site, candidates, options)
+    options = check_plan_budget(site, candidates, PlanOptions(seed=args.seed))
     with progress_bar(f"planning: {goal.describe()} of {len(candidates)} candidates", None, unit="step") as update:
         result = plan(site, candidates, goal, options, progress=lambda stage, done, total: update(done, total))
     problem = Problem(site, result.cameras)

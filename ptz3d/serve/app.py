@@ -47,7 +47,7 @@ import io
 import math
 import threading
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import shapely
@@ -57,6 +57,7 @@ from ptz3d import defaults
 from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.grid import GroundGrid
 from ptz3d.requirements import RequirementReport
+from ptz3d.scene import Mount
 from ptz3d.serve.state import ServeState
 from ptz3d.serve.samples import SampleTiles
 
@@ -195,11 +196,11 @@ class Mounts(NamedTuple):
     positions: np.ndarray
 
 
-def unused_mounts(mounts, grid: GroundGrid, cameras) -> Mounts:
+def unused_mounts(mounts: Sequence[Mount], grid: GroundGrid, cameras: Sequence[PTZCamera]) -> Mounts:
     """The scene's ``[[mounts]]`` that no camera stands on: no camera centre within MOUNT_TAKEN of the mount's.
 
-    mounts : sequence of Mount (``Scene.mounts``), their centres from :func:`ptz3d.mounts.mount_positions`.
-    cameras : sequence of PTZCamera. One k-d tree query, so a city's 1,500 mounts cost nothing to sort.
+    mounts : ``Scene.mounts``, their centres from :func:`ptz3d.mounts.mount_positions` (metres, world frame).
+    cameras : the cameras shown. One k-d tree query of the mounts: a city's 1,500 take milliseconds.
     """
     from scipy.spatial import cKDTree
 
