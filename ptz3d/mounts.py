@@ -90,7 +90,7 @@ def open_ground_mounts(site: Site, count: int | None = None, area: float = defau
     :data:`~ptz3d.defaults.POLE_HEIGHT` above the ground of its cell;
     ``pan_deg`` faces the ROI's centre.
     """
-    return _spread_poles(site, site.grid.ground & site.roi & _under_the_mesh(site), count, area, limit, spacing)
+    return _spread_poles(site, open_ground_region(site), count, area, limit, spacing)
 
 
 def _spread_poles(site: Site, free: np.ndarray, count: int | None, area: float, limit: int,
@@ -141,6 +141,11 @@ def _spread_poles(site: Site, free: np.ndarray, count: int | None, area: float, 
         pan = math.degrees(math.atan2(centre[1] - y, centre[0] - x)) % 360.0 if np.hypot(*(centre - (x, y))) > h else 0.0
         spots.append(PoleSpot((x, y, float(grid.height[r, c]) + defaults.POLE_HEIGHT), float(clear[r, c]), round(pan, 1)))
     return spots
+
+
+def open_ground_region(site: Site) -> np.ndarray:
+    """(ny, nx) bool: the ground cells of the ROI where the mesh has ground (a pole's foot may stand there)."""
+    return site.grid.ground & site.roi & _under_the_mesh(site)
 
 
 def _under_the_mesh(site: Site) -> np.ndarray:
@@ -326,7 +331,7 @@ def auto_mounts(site: Site, kinds: Sequence[MountKind] = KINDS) -> list[Mount]:
     if unknown:
         raise ValueError(f"unknown mount kinds {unknown}; choose from {list(KINDS)}")
     grid = site.grid
-    free = grid.ground & site.roi & _under_the_mesh(site)
+    free = open_ground_region(site)
     found: list[tuple[MountKind, np.ndarray]] = []  # (kind, (m, 3) centres in spreading order)
     if "pole" in kinds:
         spots = _spread_poles(site, free, None, defaults.PLAN_POLE_AREA, defaults.PLAN_MAX_AUTO_MOUNTS,

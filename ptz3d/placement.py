@@ -516,26 +516,36 @@ def fewer_cameras(choice: Choice, goal: Goal, on_step: Callable[[Choice], None] 
     """Step 4: drop the camera whose removal costs least and relocate the rest, while the score reaches S; cameras dropped."""
     dropped = 0
     while choice.n > 1:
-        saved = list(zip(choice.order, choice.row_of[choice.order]))
-        loss = []
-        for i in list(choice.order):
-            row = choice.remove(i)
-            loss.append((choice.state.gain(choice.cands.footprint(row)), i))
-            choice.add(row)
-        _, worst = min(loss)
-        choice.remove(worst)
-        relocate(choice, goal)
+        saved = drop_one(choice, goal)
         if choice.score() >= goal.score - SCORE_TOL:
             dropped += 1
             if on_step is not None:
                 on_step(choice)
             continue
-        for i in list(choice.order):       # one fewer does not reach S: back to the set that did
-            choice.remove(i)
-        for i, row in saved:
-            choice.add(int(row))
+        restore(choice, saved)           # one fewer does not reach S: back to the set that did
         break
     return dropped
+
+
+def drop_one(choice: Choice, goal: Goal) -> list[tuple[int, int]]:
+    """Take out the camera whose removal costs least, relocate the rest; the (candidate, row) pairs before, for :func:`restore`."""
+    saved = [(int(i), int(choice.row_of[i])) for i in choice.order]
+    loss = []
+    for i in list(choice.order):
+        row = choice.remove(i)
+        loss.append((choice.state.gain(choice.cands.footprint(row)), i))
+        choice.add(row)
+    choice.remove(min(loss)[1])
+    relocate(choice, goal)
+    return saved
+
+
+def restore(choice: Choice, saved: list[tuple[int, int]]) -> None:
+    """Put back the chosen rows :func:`drop_one` saved."""
+    for i in list(choice.order):
+        choice.remove(i)
+    for _, row in saved:
+        choice.add(row)
 
 
 def ceiling_score(problem: Problem, cands: LevelCandidates) -> float:
@@ -691,8 +701,20 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     if options.refine and cameras:
         report("pointing", 0, None)
         cameras = refine_pointing(site, cameras, options, pedestrians=problem.pedestrians)
-    stages["pointing_s"] = time.perf_counter() - t
     score = Problem(site, cameras, problem.pedestrians).requirement_score(cameras).score if cameras else 0.0
+    if goal.kind == "score" and options.refine and options.relocate:
+        # The grid's poses are a floor: refined pointing may reach S with one camera fewer than they do.
+        stages["dropped_by_pointing"] = 0
+        while choice.n > 1:
+            saved = drop_one(choice, goal)
+            trial = refine_pointing(site, choice.cameras(), options, pedestrians=problem.pedestrians)
+            trial_score = Problem(site, trial, problem.pedestrians).requirement_score(trial).score
+            if trial_score < goal.score - SCORE_TOL:
+                restore(choice, saved)
+                break
+            cameras, score = trial, trial_score
+            stages["dropped_by_pointing"] += 1
+    stages["pointing_s"] = time.perf_counter() - t
     stages["total_s"] = time.perf_counter() - started
     points = [{"cameras": n, "cost": round(c, 9), "score": s} for n, (c, s) in sorted(curve.items())]
     # The best score with k cameras is at least the best with fewer (a camera can look at nothing new).
