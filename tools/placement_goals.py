@@ -1,7 +1,7 @@
 """Measure the goals of ``ptz3d plan`` (issue 23) and write docs/results/placement/ (placement.md, placement.json).
 
     .venv/bin/python tools/placement_goals.py --out docs/results/placement \
-        --city docs/results/placement/etoile/etoile.toml
+        --city /tmp/etoile/etoile.toml
 
 The city scene is the Etoile mesh of ../shared/realdata as ``ptz3d scene init`` drafts it
 (interval 2 m, its cameras removed); see docs/results/placement/README.md.
