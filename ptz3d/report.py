@@ -5,7 +5,7 @@ dict (the same metrics as ``ptz3d evaluate --json``: coverage, overlap,
 reachable, targets, pedestrians and ``pedestrian_details``, the operational
 requirements with their shares and the requirement score, plus a camera
 table with DORI distances, and a plan's ``plan`` section when the cameras come
-from ``ptz3d plan``, checked by :func:`placement_numbers`); :func:`write_report` draws the figures, renders
+from ``ptz3d plan``, checked by :func:`read_plan_section`); :func:`write_report` draws the figures, renders
 each camera's view (and cuts it from the camera's panorama where it has one)
 and writes ``report.html`` and ``images/*.png`` into a folder. The HTML has no
 network resources, an inline stylesheet, and a page break before each camera
@@ -28,6 +28,7 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from ptz3d.camera import PTZCamera
+from ptz3d.files.results import read_plan_section
 
 # Views in the report are scaled down to this width (pixels): enough to read, small enough to e-mail.
 VIEW_WIDTH = 640
@@ -81,7 +82,7 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         Package versions (``ptz3d.files.results.versions``).
     plan : dict or None
         A result's ``plan`` section (``ptz3d plan``, :func:`ptz3d.cli.plan.plan_section`): the report
-        gets a Placement section. Checked by :func:`placement_numbers` (a ValueError names the field).
+        gets a Placement section. Checked by :func:`read_plan_section` (a ValueError names the field).
 
     Returns
     -------
@@ -92,14 +93,14 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         ``requirements``, ``requirement_score``, ``requirements_implicit``: as
         ``evaluate --json`` (:meth:`ptz3d.control.Problem.site_scores`);
         ``cameras``: one row per camera (degrees, metres, ``covered`` samples);
-        ``pedestrian_details``: as ``evaluate --json``; ``plan``: :func:`placement_numbers` of ``plan``, or None.
+        ``pedestrian_details``: as ``evaluate --json``; ``plan``: :func:`read_plan_section` of ``plan``, or None.
     """
     from ptz3d.control import Problem
     from ptz3d.dori import dori_coverage, dori_distances, site_dori_levels
     from ptz3d.metrics import evaluate_coverage
     from ptz3d.reachable import reachable_share
 
-    placement = None if plan is None else placement_numbers(plan)
+    placement = None if plan is None else read_plan_section(plan)
     scene = site.scene.with_cameras(list(cameras))
     problem = Problem(site)
     cov = problem.coverage(scene.cameras)
@@ -370,112 +371,16 @@ def requirements_html(numbers: dict[str, Any], figure: str | None = None) -> lis
 # the placement (a plan's result)
 # --------------------------------------------------------------------------
 
-GOAL_KINDS = ("cameras", "score", "budget")
-# What each ``--mounts`` source offered, in the report's words.
 MOUNT_SOURCES = {"scene": "the scene's <code>[[mounts]]</code> and its cameras' places",
                  "auto": "automatic mounts (poles on open ground, wall brackets, roof edges)",
                  "both": "the scene's <code>[[mounts]]</code> and cameras, and automatic mounts"}
-
-
-def _field(where: str, problem: str) -> ValueError:
-    return ValueError(f"{where}: {problem}; give the result.json that `ptz3d plan -o` wrote")
-
-
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _field(where, f"{value!r} is not a finite number")
-    return float(value)
-
-
-def _whole(value: Any, where: str) -> int:
-    if _number(value, where) != int(value) or value < 0:
-        raise _field(where, f"{value!r} is not a whole number >= 0")
-    return int(value)
-
-
-def _text(value: Any, where: str) -> str:
-    if not isinstance(value, str):
-        raise _field(where, f"{value!r} is not a string")
-    return value
-
-
-def _record(row: Any, where: str, keys: dict[str, Any]) -> dict[str, Any]:
-    """An object with ``keys`` (name -> check(value, where)), as a plain dict of those keys."""
-    if not isinstance(row, dict):
-        raise _field(where, "not an object")
-    missing = [k for k in keys if k not in row]
-    if missing:
-        raise _field(f"{where}.{missing[0]}", "missing")
-    return {k: check(row[k], f"{where}.{k}") for k, check in keys.items()}
-
-
-def _records(value: Any, where: str, keys: dict[str, Any]) -> list[dict[str, Any]]:
-    if not isinstance(value, list):
-        raise _field(where, "not a list")
-    return [_record(row, f"{where}[{i}]", keys) for i, row in enumerate(value)]
-
-
-def _position(value: Any, where: str) -> list[float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise _field(where, f"{value!r} is not [x, y, z]")
-    return [_number(v, f"{where}[{j}]") for j, v in enumerate(value)]
-
-
-def placement_numbers(plan: Any) -> dict[str, Any]:
-    """A result's ``plan`` section (:func:`ptz3d.cli.plan.plan_section`), checked, with the keys the report shows.
-
-    ``goal`` (``kind``: cameras, score or budget; ``value``), ``mounts_source``,
-    ``mounts``, ``candidates``, ``cameras``, ``cost``, ``score``, ``ceiling``;
-    ``chosen`` (name, mount, kind, model, cost, position, pan, tilt, zoom:
-    degrees), ``unused`` (name, kind, position, metres), ``curve`` (cameras,
-    cost, score), ``knee`` (cameras, or None), ``chosen_point``, ``removable``
-    (camera names). Its timings (``stages``) are left out.
-
-    Raises
-    ------
-    ValueError
-        Naming the first field (``plan.chosen[2].pan``) that is missing or of the wrong type.
-    """
-    if not isinstance(plan, dict):
-        raise _field("plan", "not an object")
-    missing = [k for k in ("goal", "mounts_source", "mounts", "candidates", "chosen", "unused", "cameras", "cost",
-                           "score", "ceiling", "curve", "knee", "chosen_point", "removable") if k not in plan]
-    if missing:
-        raise _field(f"plan.{missing[0]}", "missing")
-    goal = plan["goal"]
-    if not isinstance(goal, dict) or goal.get("kind") not in GOAL_KINDS:
-        raise _field("plan.goal.kind", f"not one of {', '.join(GOAL_KINDS)}")
-    value = (_whole if goal["kind"] == "cameras" else _number)(goal.get("value"), "plan.goal.value")
-    source = _text(plan["mounts_source"], "plan.mounts_source")
-    point = {"cameras": _whole, "cost": _number, "score": _number}
-    removable = plan["removable"]
-    if not isinstance(removable, list):
-        raise _field("plan.removable", "not a list")
-    return {
-        "goal": {"kind": goal["kind"], "value": value},
-        "mounts_source": source,
-        "mounts": _whole(plan["mounts"], "plan.mounts"),
-        "candidates": _whole(plan["candidates"], "plan.candidates"),
-        "chosen": _records(plan["chosen"], "plan.chosen", {
-            "name": _text, "mount": _text, "kind": _text, "model": _text, "cost": _number, "position": _position,
-            "pan": _number, "tilt": _number, "zoom": _number}),
-        "unused": _records(plan["unused"], "plan.unused", {"name": _text, "kind": _text, "position": _position}),
-        "cameras": _whole(plan["cameras"], "plan.cameras"),
-        "cost": _number(plan["cost"], "plan.cost"),
-        "score": _number(plan["score"], "plan.score"),
-        "ceiling": _number(plan["ceiling"], "plan.ceiling"),
-        "curve": _records(plan["curve"], "plan.curve", point),
-        "knee": None if plan["knee"] is None else _whole(plan["knee"], "plan.knee"),
-        "chosen_point": _record(plan["chosen_point"], "plan.chosen_point", point),
-        "removable": [_text(v, f"plan.removable[{i}]") for i, v in enumerate(removable)],
-    }
 
 
 def placement_html(plan: dict[str, Any], figure: str | None = None) -> list[str]:
     """The "Placement" section: the goal, the curve (``figure``, an image path), the knee and the chosen point,
     the chosen mounts, the unused candidates (the first :data:`UNUSED_MOUNT_ROWS`) and the removable cameras.
 
-    ``plan`` is :func:`placement_numbers`' (every name in it is escaped here).
+    ``plan`` is :func:`read_plan_section`' (every name in it is escaped here).
     """
     from ptz3d.placement import Goal
 

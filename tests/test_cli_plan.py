@@ -159,10 +159,11 @@ def test_a_mount_inside_a_building_of_the_mesh_is_one_line(tmp_path, capsys):
 
 @pytest.mark.parametrize("goal, words", [
     (["--cameras", "9"], ["--cameras 9", "above the 5 candidate mounts"]),
-    (["--budget", "0.5"], ["--budget 0.5", "below the cheapest camera (1"]),
+    (["--budget", "1.5"], ["--budget 1.5", "below the cheapest camera (2"]),
 ])
 def test_a_goal_no_choice_can_meet_is_one_line(tmp_path, capsys, goal, words):
-    path = write(tmp_path, SCENE)
+    # Without the installed camera (which costs nothing): the cheapest is a pole (1) with a dome (1).
+    path = write(tmp_path, SCENE[:SCENE.index("[[cameras]]")] if goal[0] == "--budget" else SCENE)
     rc, out, err = run_main(capsys, "plan", path, *goal, "-o", tmp_path / "out")
     assert_bad_input(rc, err, *words)
     assert not (tmp_path / "out").exists()

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from conftest import assert_bad_input, run_main
-from ptz3d.report import UNUSED_MOUNT_ROWS, find_browser, placement_html, placement_numbers
+from ptz3d.files.results import read_plan_section
+from ptz3d.report import UNUSED_MOUNT_ROWS, find_browser, placement_html
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -98,7 +99,7 @@ def test_the_report_of_a_plan_has_its_placement_section(capsys, planned, plan, t
                                "-o", out, "--json", "--pdf")
     assert rc == 0, err
     doc = json.loads(stdout)
-    assert doc["plan"] == placement_numbers(plan)  # --json carries the checked section
+    assert doc["plan"] == read_plan_section(plan)  # --json carries the checked section
     if find_browser() is not None:
         assert doc["pdf_note"] is None and (out / "report.pdf").read_bytes().startswith(b"%PDF")
     page = (out / "report.html").read_text(encoding="utf-8")
@@ -156,14 +157,14 @@ def test_removable_cameras_and_a_long_list_of_unused_mounts(plan):
     many["removable"] = ["OLD<1>", "OLD2"]
     many["unused"] = [{"name": f"pole-{i}", "kind": "pole", "position": [float(i), 1.0, 6.0], "cost": 1.0}
                       for i in range(UNUSED_MOUNT_ROWS + 7)]
-    page = "\n".join(placement_html(placement_numbers(many), "images/plan-curve.png"))
+    page = "\n".join(placement_html(read_plan_section(many), "images/plan-curve.png"))
     assert f"<h3>Unused candidates ({UNUSED_MOUNT_ROWS + 7})</h3>" in page
     assert page.count('<td class="name">pole</td>') == UNUSED_MOUNT_ROWS
     assert f'<td class="name">pole-{UNUSED_MOUNT_ROWS - 1}</td>' in page and f"pole-{UNUSED_MOUNT_ROWS}<" not in page
     assert '<p class="muted">and 7 more.</p>' in page
     assert "<b>OLD&lt;1&gt;, OLD2</b>" in page and "OLD<1>" not in page
     none = copy.deepcopy(plan) | {"removable": []}
-    assert "Removable" not in "\n".join(placement_html(placement_numbers(none)))
+    assert "Removable" not in "\n".join(placement_html(read_plan_section(none)))
 
 
 @pytest.mark.parametrize("goal, words", [
@@ -172,7 +173,7 @@ def test_removable_cameras_and_a_long_list_of_unused_mounts(plan):
     ({"kind": "budget", "value": 12.5}, "Goal: <b>the best score within cost 12.5</b>"),
 ])
 def test_the_goal_in_words(plan, goal, words):
-    page = "\n".join(placement_html(placement_numbers(copy.deepcopy(plan) | {"goal": goal})))
+    page = "\n".join(placement_html(read_plan_section(copy.deepcopy(plan) | {"goal": goal})))
     assert words in page
 
 
@@ -188,7 +189,7 @@ def test_a_bad_plan_section_names_its_field(plan, change, field):
     bad = copy.deepcopy(plan)
     change(bad)
     with pytest.raises(ValueError, match=re.escape(field)):
-        placement_numbers(bad)
+        read_plan_section(bad)
 
 
 def test_a_bad_plan_section_is_one_line_before_any_work(capsys, planned, tmp_path):

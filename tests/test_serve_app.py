@@ -96,7 +96,7 @@ def test_a_non_loopback_host_prints_a_warning(monkeypatch, capsys, free_port):
     import ptz3d.serve.app
 
     class Stub:
-        def __init__(self, state, out, host, port):
+        def __init__(self, state, out, host, port, plan=None):
             self.url = f"http://{host}:{port}/"
 
         def close(self):

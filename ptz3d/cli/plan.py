@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 from ptz3d import defaults
 from ptz3d.cli.common import console, load, load_site, non_negative_int, output_folder, positive_float, positive_int
@@ -22,46 +23,6 @@ def _score(text: str) -> float:
     if not 0.0 < x <= 1.0:
         raise argparse.ArgumentTypeError(f"{text} is outside (0, 1]; give a requirement score such as 0.9 (or 90%)")
     return x
-
-
-def plan_section(plan, mounts, source: str, scene) -> dict:
-    """The ``plan`` section of result.json: goal, chosen and unused mounts, costs, the curve, its knee."""
-    from ptz3d.files.scene_writer import camera_to_dict
-
-    chosen = []
-    used = set()
-    for c, cam in zip(plan.chosen, plan.cameras):
-        cand = plan.candidates[c]
-        m = mounts[cand.mount]
-        used.add(cand.mount)
-        chosen.append({"name": cam.name, "mount": m.name, "kind": m.kind, "model": cand.model,
-                       "cost": cand.cost, "mount_cost": m.cost, "position": list(cam.position),
-                       **{k: v for k, v in camera_to_dict(cam).items() if k in ("pan", "tilt", "zoom")}})
-    positions = {}
-    for cand in plan.candidates:
-        positions.setdefault(cand.mount, list(cand.camera.position))
-    unused = [{"name": m.name, "kind": m.kind, "position": positions[i], "cost": m.cost}
-              for i, m in enumerate(mounts) if i not in used and i in positions]
-    scene_cameras = {c.name for c in scene.cameras}
-    kept = {c["name"] for c in chosen}
-    k = len(plan.cameras)
-    return {
-        "goal": {"kind": plan.goal.kind, "value": getattr(plan.goal, plan.goal.kind)},
-        "mounts_source": source,
-        "mounts": len(positions),
-        "candidates": len(plan.candidates),
-        "chosen": chosen,
-        "unused": unused,
-        "cameras": k,
-        "cost": plan.cost,
-        "score": plan.score,
-        "ceiling": plan.ceiling,
-        "curve": plan.curve,
-        "knee": plan.knee(),
-        "chosen_point": {"cameras": k, "cost": plan.cost, "score": plan.score},
-        "removable": sorted(scene_cameras - kept) if source in ("scene", "both") else [],
-        "stages": plan.stages,
-    }
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -88,8 +49,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     history = [history_entry(problem, 0, result.cameras, cov=cov)]
     run = finish("plan", problem, result.cameras, history, time.perf_counter() - result.stages["total_s"], options,
                  1, cov=cov)
-    doc = to_jsonable(result_document(run.to_dict(), problem.site_scores(result.cameras, cov), args.file, versions()))
-    doc["plan"] = to_jsonable(plan_section(result, mounts, args.mounts, scene))
+    # The result's cameras are the planned scene's: it names OUT/scene.toml, which ``report`` and ``serve`` read with it.
+    scene_file = Path(args.output) / "scene.toml" if args.output else args.file
+    doc = to_jsonable(result_document(run.to_dict(), problem.site_scores(result.cameras, cov), scene_file, versions()))
+    doc["plan"] = to_jsonable(result.section(mounts, args.mounts, scene.cameras if args.mounts != "auto" else ()))
     planned = scene.with_cameras(result.cameras)
     if args.output:
         with output_set(args.output, "plan") as out:
@@ -105,8 +68,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return 0
     section = doc["plan"]
     con = console()
+    installed = f", {section['installed_cameras']} of them installed cameras" if section["installed_cameras"] else ""
     con.print(f"[bold]{scene.name}[/bold]: {goal.describe()}, from {section['candidates']} candidates on "
-              f"{section['mounts']} mounts ({args.mounts}), in {result.stages['total_s']:.1f} s")
+              f"{section['mounts']} mounts ({args.mounts}{installed}), in {result.stages['total_s']:.1f} s")
     con.print(f"  {section['cameras']} cameras, cost {section['cost']:g}, requirement score {section['score']:.4f} "
               f"(the candidates' ceiling {section['ceiling']:.4f}); knee of the curve at {section['knee']} cameras")
     for c in section["chosen"]:

@@ -17,15 +17,15 @@ def result_method(path: str) -> str | None:
 
 
 def result_plan(path: str) -> dict | None:
-    """The ``plan`` section of a ``ptz3d plan`` result, checked (:func:`ptz3d.report.placement_numbers`), or None
+    """The ``plan`` section of a ``ptz3d plan`` result, checked (:func:`ptz3d.files.results.read_plan_section`), or None
     without one; a section that is not a plan's is a usage error."""
-    from ptz3d.report import placement_numbers
+    from ptz3d.files.results import read_plan_section
 
     plan = _result_key(path, "plan")
     if plan is None:
         return None
     try:
-        return placement_numbers(plan)
+        return read_plan_section(plan)
     except ValueError as err:
         raise UsageError(f"--result: {path}: {err}") from None
 

@@ -46,14 +46,16 @@ def port_number(text: str) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
+    from ptz3d.cli.report import result_plan
     from ptz3d.serve.app import ServeApp
     from ptz3d.serve.state import ServeState
 
     scene = load(args.file)
     cameras = result_cameras(scene, args.result) if args.result else None
+    plan = result_plan(args.result) if args.result else None   # a plan's unused candidates, drawn grey
     check_port(args.host, args.port)
     state = ServeState(load_site(scene, defaults.RHO_MIN), cameras)
-    app = ServeApp(state, Path(args.out), host=args.host, port=args.port)
+    app = ServeApp(state, Path(args.out), host=args.host, port=args.port, plan=plan)
     if not is_loopback(args.host):
         print(f"ptz3d: warning: listening on {args.host}: anyone on that network can change the cameras", file=sys.stderr)
     print(f"ptz3d serve: {scene.name} at {app.url} (Save writes {args.out}/scene.toml and result.json; Ctrl-C stops)",

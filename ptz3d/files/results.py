@@ -219,3 +219,103 @@ def _same_mounts(a: Scene, b: Scene, tol: float = 1e-6) -> bool:
     pos_b = {c.name: c.position for c in b.cameras}
     return set(pos_b) == {c.name for c in a.cameras} and all(
         math.dist(c.position, pos_b[c.name]) <= tol for c in a.cameras)
+
+
+# --------------------------------------------------------------------------
+# a plan's section (ptz3d plan), read back by the report and the web tool
+# --------------------------------------------------------------------------
+
+GOAL_KINDS = ("cameras", "score", "budget")
+# What each ``--mounts`` source offered, in the report's words.
+def _field(where: str, problem: str) -> ValueError:
+    return ValueError(f"{where}: {problem}; give the result.json that `ptz3d plan -o` wrote")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _field(where, f"{value!r} is not a finite number")
+    return float(value)
+
+
+def _whole(value: Any, where: str) -> int:
+    if _number(value, where) != int(value) or value < 0:
+        raise _field(where, f"{value!r} is not a whole number >= 0")
+    return int(value)
+
+
+def _text(value: Any, where: str) -> str:
+    if not isinstance(value, str):
+        raise _field(where, f"{value!r} is not a string")
+    return value
+
+
+def _record(row: Any, where: str, keys: dict[str, Any]) -> dict[str, Any]:
+    """An object with ``keys`` (name -> check(value, where)), as a plain dict of those keys."""
+    if not isinstance(row, dict):
+        raise _field(where, "not an object")
+    missing = [k for k in keys if k not in row]
+    if missing:
+        raise _field(f"{where}.{missing[0]}", "missing")
+    return {k: check(row[k], f"{where}.{k}") for k, check in keys.items()}
+
+
+def _records(value: Any, where: str, keys: dict[str, Any]) -> list[dict[str, Any]]:
+    if not isinstance(value, list):
+        raise _field(where, "not a list")
+    return [_record(row, f"{where}[{i}]", keys) for i, row in enumerate(value)]
+
+
+def _position(value: Any, where: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise _field(where, f"{value!r} is not [x, y, z]")
+    return [_number(v, f"{where}[{j}]") for j, v in enumerate(value)]
+
+
+def read_plan_section(plan: Any) -> dict[str, Any]:
+    """A result's ``plan`` section (:meth:`ptz3d.placement.Plan.section`), checked, with the keys the report shows.
+
+    ``goal`` (``kind``: cameras, score or budget; ``value``), ``mounts_source``,
+    ``mounts``, ``candidates``, ``cameras``, ``cost``, ``score``, ``ceiling``;
+    ``chosen`` (name, mount, kind, model, cost, position, pan, tilt, zoom:
+    degrees), ``unused`` (name, kind, position, metres), ``curve`` (cameras,
+    cost, score), ``knee`` (cameras, or None), ``chosen_point``, ``removable``
+    (camera names). Its timings (``stages``) are left out.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field (``plan.chosen[2].pan``) that is missing or of the wrong type.
+    """
+    if not isinstance(plan, dict):
+        raise _field("plan", "not an object")
+    missing = [k for k in ("goal", "mounts_source", "mounts", "candidates", "chosen", "unused", "cameras", "cost",
+                           "score", "ceiling", "curve", "knee", "chosen_point", "removable") if k not in plan]
+    if missing:
+        raise _field(f"plan.{missing[0]}", "missing")
+    goal = plan["goal"]
+    if not isinstance(goal, dict) or goal.get("kind") not in GOAL_KINDS:
+        raise _field("plan.goal.kind", f"not one of {', '.join(GOAL_KINDS)}")
+    value = (_whole if goal["kind"] == "cameras" else _number)(goal.get("value"), "plan.goal.value")
+    source = _text(plan["mounts_source"], "plan.mounts_source")
+    point = {"cameras": _whole, "cost": _number, "score": _number}
+    removable = plan["removable"]
+    if not isinstance(removable, list):
+        raise _field("plan.removable", "not a list")
+    return {
+        "goal": {"kind": goal["kind"], "value": value},
+        "mounts_source": source,
+        "mounts": _whole(plan["mounts"], "plan.mounts"),
+        "candidates": _whole(plan["candidates"], "plan.candidates"),
+        "chosen": _records(plan["chosen"], "plan.chosen", {
+            "name": _text, "mount": _text, "kind": _text, "model": _text, "cost": _number, "position": _position,
+            "pan": _number, "tilt": _number, "zoom": _number}),
+        "unused": _records(plan["unused"], "plan.unused", {"name": _text, "kind": _text, "position": _position}),
+        "cameras": _whole(plan["cameras"], "plan.cameras"),
+        "cost": _number(plan["cost"], "plan.cost"),
+        "score": _number(plan["score"], "plan.score"),
+        "ceiling": _number(plan["ceiling"], "plan.ceiling"),
+        "curve": _records(plan["curve"], "plan.curve", point),
+        "knee": None if plan["knee"] is None else _whole(plan["knee"], "plan.knee"),
+        "chosen_point": _record(plan["chosen_point"], "plan.chosen_point", point),
+        "removable": [_text(v, f"plan.removable[{i}]") for i, v in enumerate(removable)],
+    }

@@ -18,6 +18,7 @@ from ptz3d.site import Site
 DEFAULT_MODEL = CameraModel("default", math.radians(defaults.HFOV_DEG), tuple(defaults.RESOLUTION),
                             tuple(defaults.ZOOM_RANGE), tuple(math.radians(t) for t in defaults.TILT_RANGE_DEG), 1.0)
 MOUNT_SOURCES = ("scene", "auto", "both")
+OWN_LENS = "own"          # the model column of an installed camera that names no [[camera_models]] entry
 
 
 class Candidate(NamedTuple):
@@ -46,8 +47,9 @@ def make_candidates(mounts: Sequence[Mount], positions: np.ndarray, models: Sequ
 
     ``positions`` : (len(mounts), 3) each mount's centre (:func:`ptz3d.mounts.mount_positions`).
     A mount takes each of its ``models`` (all of ``models`` when it names none);
-    a scene camera is a mount of kind ``"camera"`` that costs nothing (it is
-    installed) with one candidate, itself, at its model's cost (1 without one).
+    a scene camera is a mount of kind ``"camera"`` with one candidate, itself
+    (its model, or :data:`OWN_LENS`), that costs nothing: it is installed
+    already, so a budget pays for new cameras only.
     Returns ``(mounts, candidates)``, the mounts in candidate order: the
     given ones, then one per camera.
     """
@@ -65,8 +67,7 @@ def make_candidates(mounts: Sequence[Mount], positions: np.ndarray, models: Sequ
             out.append(Candidate(m, model.name, cam, float(mount.cost + model.cost)))
     for cam in cameras:
         all_mounts.append(Mount(cam.name, position=tuple(cam.position), cost=0.0, kind="camera"))
-        cost = by_name[cam.model].cost if cam.model in by_name else 1.0
-        out.append(Candidate(len(all_mounts) - 1, cam.model or cam.name, cam, float(cost)))
+        out.append(Candidate(len(all_mounts) - 1, cam.model or OWN_LENS, cam, 0.0))
     return all_mounts, out
 
 

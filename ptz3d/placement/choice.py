@@ -22,6 +22,7 @@ from ptz3d.placement.goal import GAIN_TOL, SCORE_TOL, Goal
 from ptz3d.requirements import meets
 from ptz3d.site import Site
 
+FREE_PRICE = 1e-9         # the price a gain per unit cost divides by for a camera that costs nothing
 RELOCATION_SWEEPS = 5     # at most this many relocation sweeps per stage (each moves every camera at most once)
 
 
@@ -107,7 +108,9 @@ def greedy_choice(choice: Choice, goal: Goal, limit: int | None = None,
     """
     by_cost = goal.kind == "budget"
     gains = choice.gains()
-    key = gains / choice.row_cost if by_cost else gains
+    # Per unit cost with a budget: an installed camera costs nothing, and its key is then its gain over a tiny price.
+    price = np.maximum(choice.row_cost, FREE_PRICE)
+    key = gains / price if by_cost else gains
     heap = [(-float(k), int(r), 0) for r, k in enumerate(key) if np.isfinite(k) and k > GAIN_TOL]
     heapq.heapify(heap)
     step = choice.n
@@ -123,7 +126,7 @@ def greedy_choice(choice: Choice, goal: Goal, limit: int | None = None,
         if at < step:
             g = choice.state.gain(choice.cands.footprint(r))
             if g > GAIN_TOL:
-                heapq.heappush(heap, (-(g / choice.row_cost[r] if by_cost else g), r, step))
+                heapq.heappush(heap, (-(g / price[r] if by_cost else g), r, step))
             continue
         choice.add(r)
         step += 1

@@ -17,6 +17,7 @@ from ptz3d.control.candidates import CandidateOptions
 from ptz3d.control.local_search import LocalSearch, LocalSearchOptions
 from ptz3d.errors import BudgetError, SceneError, UsageError
 from ptz3d.placement.candidates import Candidate
+from ptz3d.scene import Mount
 from ptz3d.placement.choice import Choice, ceiling_score, drop_one, fewer_cameras, greedy_choice, prepare, relocate, restore
 from ptz3d.placement.goal import SCORE_TOL, Goal, check_goal, knee_of
 from ptz3d.site import Site
@@ -76,6 +77,47 @@ class Plan:
     @property
     def cost(self) -> float:
         return float(sum(self.candidates[c].cost for c in self.chosen))
+
+    def section(self, mounts: Sequence[Mount], source: str, installed: Sequence[PTZCamera] = ()) -> dict:
+        """The ``plan`` section of result.json (read back by :func:`ptz3d.files.results.read_plan_section`).
+
+        ``mounts`` : the plan's mounts in candidate order (:func:`~ptz3d.placement.plan_candidates`);
+        ``source`` : ``--mounts``; ``installed`` : the scene's cameras (those the plan does not keep are ``removable``).
+        Angles in degrees, positions in metres.
+        """
+        chosen, used = [], set()
+        for c, cam in zip(self.chosen, self.cameras):
+            cand = self.candidates[c]
+            m = mounts[cand.mount]
+            used.add(cand.mount)
+            chosen.append({"name": cam.name, "mount": m.name, "kind": m.kind, "model": cand.model, "cost": cand.cost,
+                           "mount_cost": m.cost, "position": list(cam.position), "pan": round(math.degrees(cam.pan), 9),
+                           "tilt": round(math.degrees(cam.tilt), 9), "zoom": cam.zoom})
+        positions: dict[int, list[float]] = {}
+        for cand in self.candidates:
+            positions.setdefault(cand.mount, list(cand.camera.position))
+        unused = [{"name": m.name, "kind": m.kind, "position": positions[i], "cost": m.cost}
+                  for i, m in enumerate(mounts) if i not in used and i in positions]
+        kept = {c["name"] for c in chosen}
+        k = len(self.cameras)
+        return {
+            "goal": {"kind": self.goal.kind, "value": getattr(self.goal, self.goal.kind)},
+            "mounts_source": source,
+            "mounts": len(positions),
+            "installed_cameras": sum(m.kind == "camera" for m in mounts),
+            "candidates": len(self.candidates),
+            "chosen": chosen,
+            "unused": unused,
+            "cameras": k,
+            "cost": self.cost,
+            "score": self.score,
+            "ceiling": self.ceiling,
+            "curve": self.curve,
+            "knee": self.knee(),
+            "chosen_point": {"cameras": k, "cost": self.cost, "score": self.score},
+            "removable": sorted({c.name for c in installed} - kept),
+            "stages": self.stages,
+        }
 
     def knee(self) -> int | None:
         """The curve's knee (Kneedle: the point farthest above the chord from its first to its last point), as a number of cameras."""

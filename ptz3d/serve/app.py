@@ -215,10 +215,10 @@ def unused_mounts(mounts: Sequence[Mount], grid: GroundGrid, cameras: Sequence[P
 
 
 def plan_mounts(plan: dict[str, Any]) -> Mounts:
-    """A plan's unused candidates (result.json's ``plan.unused``, checked by :func:`ptz3d.report.placement_numbers`)."""
-    from ptz3d.report import placement_numbers
+    """A plan's unused candidates (result.json's ``plan.unused``, checked by :func:`ptz3d.files.results.read_plan_section`)."""
+    from ptz3d.files.results import read_plan_section
 
-    unused = placement_numbers(plan)["unused"]
+    unused = read_plan_section(plan)["unused"]
     return Mounts(tuple(m["name"] for m in unused), np.array([m["position"] for m in unused], dtype=float).reshape(-1, 3))
 
 
