@@ -155,6 +155,8 @@ def test_a_mount_inside_a_building_of_the_mesh_is_one_line(tmp_path, capsys):
     rc, out, err = run_main(capsys, "plan", path, "--cameras", "1", "-o", tmp_path / "out")
     assert_bad_input(rc, err, "mounts[0].position", "inside a building")
     assert not (tmp_path / "out").exists()
+    rc, out, err = run_main(capsys, "scene", "check", path)       # scene check applies the same rule
+    assert_bad_input(rc, err, "mounts[0].position", "inside a building")
 
 
 @pytest.mark.parametrize("goal, words", [

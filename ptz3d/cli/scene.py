@@ -91,8 +91,12 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 def scene_summary(scene) -> dict:
     """What ``ptz3d scene check`` reports: the scene's contents (the mesh is loaded and its heightmap cast)."""
+    from ptz3d.mounts import check_mounts, mount_positions
+
     site = load_site(scene, defaults.RHO_MIN)
     grid, mesh = site.grid, site.mesh
+    # The mounts against the mesh too (the file's own check knows box buildings only), as plan checks them.
+    check_mounts(scene.mounts, mount_positions(scene.mounts, grid), grid, site.roi, scene.source)
     cells = grid.shape[0] * grid.shape[1]
     return {
         "file": str(scene.source) if scene.source else None,
@@ -107,6 +111,8 @@ def scene_summary(scene) -> dict:
         "targets": len(scene.targets),
         "pedestrians": len(scene.pedestrians),
         "cameras": len(scene.cameras),
+        "mounts": len(scene.mounts),
+        "camera_models": len(scene.camera_models),
         "mesh": str(scene.mesh) if scene.mesh else None,
         "heightmap": str(scene.heightmap) if scene.heightmap else None,
         "mesh_faces": int(len(mesh.faces)) if mesh is not None else 0,
@@ -152,6 +158,8 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
           f"{summary['grid'][0]} x {summary['grid'][1]} cells, {summary['samples']} ground samples")
     print(f"  {summary['buildings']} box buildings; buildings and mesh obstacles cover {100 * summary['building_fraction']:.1f} % of the ROI; "
           f"{summary['targets']} targets, {summary['pedestrians']} pedestrians, {summary['cameras']} cameras")
+    if summary["mounts"] or summary["camera_models"]:
+        print(f"  {summary['mounts']} candidate mounts, {summary['camera_models']} camera models (for ptz3d plan)")
     if summary["mesh"]:
         print(f"  mesh {summary['mesh']}")
     if summary["heightmap"]:
