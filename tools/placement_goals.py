@@ -1,7 +1,7 @@
 """Measure the goals of ``ptz3d plan`` (issue 23) and write docs/results/placement/ (placement.md, placement.json).
 
     .venv/bin/python tools/placement_goals.py --out docs/results/placement \
-        --city /tmp/etoile/etoile.toml
+        --city-mesh ../shared/realdata/sionna_etoile_merged.ply
 
 The city scene is the Etoile mesh of ../shared/realdata as ``ptz3d scene init`` drafts it
 (interval 2 m, its cameras removed); see docs/results/placement/README.md.
@@ -28,6 +28,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--city", type=Path, help="a real-mesh scene file for the real-size goal")
+    parser.add_argument("--city-mesh", type=Path, help="or a real mesh: its scene as `ptz3d scene init` drafts it, "
+                        "without the suggested cameras")
     parser.add_argument("--seeds", type=int, default=3)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -36,20 +38,33 @@ def main() -> None:
     doc["small_scenes"] = small
     prune = placement.pruning(seeds=range(args.seeds))
     doc["pruning"] = prune
+    if args.city_mesh is not None:
+        import tempfile
+
+        folder = Path(tempfile.mkdtemp(prefix="ptz3d-city-"))
+        args.city = placement.city_scene(args.city_mesh, folder)
     if args.city is not None:
         doc["real_city"] = placement.real_city(args.city)
     (args.out / "placement.json").write_text(json.dumps(doc, indent=2) + "\n")
     md = ["# Placement goals (issue 23)", "", "Made by `.venv/bin/python tools/placement_goals.py "
-          f"--out {args.out}" + (f" --city {args.city}" if args.city else "") + "`.", "",
+          f"--out {args.out}" + (f" --city-mesh {args.city_mesh}" if args.city_mesh else
+                                  f" --city {args.city}" if args.city else "") + "`.", "",
           "## Exact where it can be checked, and the plain baseline", "",
-          table(small, ["scene", "samples", "mounts", "rows", "score_goal", "plan", "exact", "exact_proven", "set_cover",
-                        "plan_score", "plan_s", "exact_s"]), ""]
+          table(small, ["scene", "samples", "mounts", "rows", "score_goal", "plan", "plan_at_grid_poses", "exact",
+                        "exact_proven", "set_cover", "plan_score", "plan_s", "exact_s"]), "",
+          "`plan` is the command's answer (its pointing refined off the grid); `plan_at_grid_poses` the same plan "
+          "without that refinement, on exactly the rows the MILP has; `exact` the MILP's fewest (`exact_proven`: "
+          "HiGHS proved it within 60 s per step); `set_cover` the greedy set cover over the same rows.", ""]
+    grid_equal = sum(r["plan_at_grid_poses"] == r["exact"] for r in small)
+    grid_within = sum(r["plan_at_grid_poses"] <= r["exact"] + 1 for r in small)
     within = sum(r["plan"] <= r["exact"] + 1 for r in small)
     equal = sum(r["plan"] <= r["exact"] for r in small)
     never_more = all(r["plan"] <= r["set_cover"] for r in small)
     mean_plan = sum(r["plan"] for r in small) / max(len(small), 1)
     mean_cover = sum(r["set_cover"] for r in small) / max(len(small), 1)
     md += [f"- plan within the exact optimum + 1: {within} of {len(small)}; at most the optimum: {equal} of {len(small)}",
+           f"- at the grid's poses: within the optimum + 1 on {grid_within} of {len(small)}, equal to it on "
+           f"{grid_equal} of {len(small)}",
            f"- plan never needs more than the set cover: {never_more}; mean cameras {mean_plan:.2f} (plan) against "
            f"{mean_cover:.2f} (set cover)", "",
            "## Pruning: a score one point below today's design", "",

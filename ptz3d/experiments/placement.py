@@ -17,6 +17,7 @@ runs them all and writes ``docs/results/placement/``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -32,6 +33,7 @@ import numpy as np
 from ptz3d import defaults, placement
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem, solve
+from ptz3d.errors import UsageError
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.mounts import mount_positions, open_ground_region
 from ptz3d.scene import Building, Mount, Scene
@@ -83,14 +85,19 @@ def small_scenes(seeds: Sequence[int] = range(3), scores: Sequence[float] = SMAL
                     continue
                 goal = placement.Goal(score=s)
                 t = time.perf_counter()
-                planned = placement.plan(site, cands, goal, options, prepared=prepared)
-                plan_s = time.perf_counter() - t
-                base = placement.set_cover_greedy(site, cands, goal, options, prepared=prepared)
+                try:
+                    planned = placement.plan(site, cands, goal, options, prepared=prepared)
+                    plan_s = time.perf_counter() - t
+                    on_grid = placement.plan(site, cands, goal, dataclasses.replace(options, refine=False),
+                                             prepared=prepared)
+                    base = placement.set_cover_greedy(site, cands, goal, options, prepared=prepared)
+                except UsageError:          # S is out of reach of these mounts (one camera each) at the grid's poses
+                    continue
                 exact = placement.exact_fewest(prepared[0], prepared[1], mount, cost, s, len(base.cameras), time_limit)
                 rows.append({"scene": scene.name, "buildings": buildings, "samples": site.grid.n_samples,
                              "mounts": len(mounts_), "rows": int(prepared[1].set.incidence.shape[0]), "score_goal": s,
                              "plan": len(planned.cameras), "plan_score": planned.score, "plan_s": plan_s,
-                             "exact": exact.cameras, "exact_proven": exact.optimal, "exact_s": exact.time_s,
+                             "plan_at_grid_poses": len(on_grid.cameras), "exact": exact.cameras, "exact_proven": exact.optimal, "exact_s": exact.time_s,
                              "set_cover": len(base.cameras), "set_cover_score": base.score})
     return rows
 
@@ -148,6 +155,27 @@ def plan_command(scene_file: Path, *argv: str) -> dict[str, Any]:
     return {"wall_s": elapsed, "peak_rss_bytes": usage.ru_maxrss * 1024, "score": doc["plan"]["score"],
             "cameras": doc["plan"]["cameras"], "kinds": sorted({c["kind"] for c in doc["plan"]["chosen"]}),
             "stages": doc["plan"]["stages"], "curve": doc["plan"]["curve"], "knee": doc["plan"]["knee"]}
+
+
+def city_scene(mesh: Path, folder: Path) -> Path:
+    """The scene of a real mesh as ``ptz3d scene init`` drafts it, without its suggested cameras, in ``folder``.
+
+    The mesh is copied beside it (a scene names files in its folder only).
+    """
+    import shutil
+
+    from ptz3d.draft import draft_scene
+    from ptz3d.files.scene_file import read_scene
+    from ptz3d.files.scene_writer import write_scene
+
+    folder.mkdir(parents=True, exist_ok=True)
+    copy = folder / Path(mesh).name
+    shutil.copyfile(mesh, copy)
+    draft = folder / "draft.toml"
+    draft.write_text(draft_scene(copy, draft).text)
+    out = folder / "city.toml"
+    write_scene(read_scene(draft).with_cameras(()), out)
+    return out
 
 
 def real_city(scene_file: Path, cameras: int = 100, seeds: Sequence[int] = range(3)) -> dict[str, Any]:

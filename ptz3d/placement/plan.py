@@ -198,9 +198,6 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
             report("fewer cameras", choice.n, None)
             stages["dropped"] = fewer_cameras(choice, goal, on_step=record)
     stages["relocation_s"] = time.perf_counter() - t
-    if goal.kind == "score" and choice.score() < goal.score - SCORE_TOL:
-        # Greedy stops when nothing adds: the ceiling counts poses no single camera holds at once.
-        stages["short_of_goal"] = True
     cameras = choice.cameras()
     t = time.perf_counter()
     if options.refine and cameras:
@@ -220,6 +217,13 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
             cameras, score = trial, trial_score
             stages["dropped_by_pointing"] += 1
     stages["pointing_s"] = time.perf_counter() - t
+    if goal.kind == "score" and score < goal.score - SCORE_TOL:
+        # Greedy stopped with nothing more to add: the ceiling counts every pose at once, and a mount holds one camera.
+        n_mounts = len(np.unique(mount))
+        raise UsageError(f"--score {goal.score:g} is not reached: the best plan found, {len(cameras)} cameras of the "
+                         f"{n_mounts} mounts, scores {score:.4f} (every pose of every candidate at once would reach "
+                         f"{ceiling:.4f}, but a mount holds one camera); ask for at most {math.floor(score * 1e4) / 1e4:g}, "
+                         "or add mounts")
     stages["total_s"] = time.perf_counter() - started
     points = [{"cameras": n, "cost": round(c, 9), "score": s} for n, (c, s) in sorted(curve.items())]
     # The best score with k cameras is at least the best with fewer (a camera can look at nothing new).
