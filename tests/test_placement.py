@@ -183,3 +183,16 @@ def test_row_gains_kept_by_re_scoring_the_rows_near_each_move_are_exact():
     np.testing.assert_allclose(kept.now(), full, rtol=0, atol=1e-12)
     out = choice.remove(choice.order[0])
     np.testing.assert_allclose(kept.now([out]), choice.state.row_gains(lc, 0, lc.set.incidence.shape[0]), rtol=0, atol=1e-12)
+
+
+def test_a_score_below_the_ceiling_that_one_camera_a_mount_cannot_reach_is_refused():
+    # One pole in the middle of a 40 m yard: its poses together see the whole yard round it (the
+    # ceiling), but its one camera sees a 60 degree sector at a time.
+    site = Site.from_scene(Scene("yard", (40.0, 40.0), 2.0))
+    mounts = [Mount("P", ground=(20.0, 20.0), height=6.0)]
+    _, cands = P.make_candidates(mounts, mount_positions(mounts, site.grid), ())
+    options = P.PlanOptions(pan_step_deg=30.0, tilt_values_deg=(20.0, 40.0, 60.0), zooms=(1.0,))
+    prepared = P.prepare(site, cands, options)
+    assert P.ceiling_score(*prepared) > 0.9
+    with pytest.raises(UsageError, match=r"--score 0.9 is not reached: the best plan found, 1 camera on 1 mount, scores 0\."):
+        P.plan(site, cands, P.Goal(score=0.9), options, prepared=prepared)

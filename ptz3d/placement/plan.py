@@ -220,8 +220,9 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     if goal.kind == "score" and score < goal.score - SCORE_TOL:
         # Greedy stopped with nothing more to add: the ceiling counts every pose at once, and a mount holds one camera.
         n_mounts = len(np.unique(mount))
-        raise UsageError(f"--score {goal.score:g} is not reached: the best plan found, {len(cameras)} cameras of the "
-                         f"{n_mounts} mounts, scores {score:.4f} (every pose of every candidate at once would reach "
+        n = len(cameras)
+        raise UsageError(f"--score {goal.score:g} is not reached: the best plan found, {n} camera{'s' if n != 1 else ''} "
+                         f"on {n_mounts} mount{'s' if n_mounts != 1 else ''}, scores {score:.4f} (every pose of every candidate at once would reach "
                          f"{ceiling:.4f}, but a mount holds one camera); ask for at most {math.floor(score * 1e4) / 1e4:g}, "
                          "or add mounts")
     stages["total_s"] = time.perf_counter() - started
