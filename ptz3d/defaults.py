@@ -120,14 +120,14 @@ PLAN_MAX_AUTO_MOUNTS = 2000        # most automatic candidates of a plan: its po
 # 0.023 with zoom 1 and tilts 10-90, 0.19 with these zooms and tilts (docs/results/placement).
 PLAN_ZOOMS = (1.0, 2.0, 4.0, 8.0)
 PLAN_TILTS_DEG = (2.0, 4.0, 7.0, 12.0, 20.0, 35.0, 60.0, 90.0)
-# A plan's (candidate, pose, sample) triples: about 40 bytes each at the peak of building them. Past this
+# A plan's (candidate, pose, sample) triples: about 110 bytes each at the peak of building them. Past this
 # many (measured on a sample of candidates), the plan chooses on a coarser grid of the same scene
 # (interval doubled, up to PLAN_MAX_COARSENING times), and the chosen cameras' pointing is refined and
 # scored on the scene's own grid.
 PLAN_MAX_NONZEROS = 25_000_000
 PLAN_MAX_COARSENING = 3
 PLAN_SAMPLE_CANDIDATES = 40         # candidates measured to estimate the triples of all
-PLAN_BYTES_PER_TRIPLE = 48          # bytes per triple at the peak: footprints, the incidence and its parts (docs/budget.md)
+PLAN_BYTES_PER_TRIPLE = 110         # bytes per triple at the peak: footprints, the incidence and its parts (docs/budget.md)
 
 # --- untrusted input (scene files, poses files, results: DESIGN.md section 6) ---
 # Names that become file names (cameras, pedestrians, poses) are at most this

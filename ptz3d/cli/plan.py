@@ -41,9 +41,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     mounts, candidates = plan_candidates(site, args.mounts)
     check_goal(goal, np.array([c.mount for c in candidates]), np.array([c.cost for c in candidates]))
-    options = check_plan_budget(site, candidates, PlanOptions(seed=args.seed))
+    options, triples = check_plan_budget(site, candidates, PlanOptions(seed=args.seed))
     with progress_bar(f"planning: {goal.describe()} of {len(candidates)} candidates", None, unit="step") as update:
         result = plan(site, candidates, goal, options, progress=lambda stage, done, total: update(done, total))
+    result.stages["triples_estimate"] = triples
     problem = Problem(site, result.cameras)
     cov = problem.coverage(result.cameras)
     history = [history_entry(problem, 0, result.cameras, cov=cov)]

@@ -117,7 +117,7 @@ def pruning(kinds: Sequence[str] = ("empty", "buildings", "targets"), seeds: Seq
             s = today.requirements.score - below
             _, cands = placement.make_candidates((), np.zeros((0, 3)), (), design.cameras)
             t = time.perf_counter()
-            options = placement.check_plan_budget(site, cands, placement.PlanOptions(seed=seed))
+            options, _ = placement.check_plan_budget(site, cands, placement.PlanOptions(seed=seed))
             planned = placement.plan(site, cands, placement.Goal(score=s), options)
             plan_s = time.perf_counter() - t
             kept_g = placement.prune_by_effectiveness(site, design.cameras, s)

@@ -275,8 +275,9 @@ def planning_site(site: Site, interval: float, candidates: Sequence[Candidate]) 
 
 
 def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: PlanOptions,
-                      budget_bytes: int | None = None) -> PlanOptions:
-    """Refuse a plan whose candidate poses cannot fit the memory budget; the options with the planning interval set.
+                      budget_bytes: int | None = None) -> tuple[PlanOptions, int | None]:
+    """Refuse a plan whose candidate poses cannot fit the memory budget; the options with the planning interval set,
+    and the triples measured (None when ``options.interval`` was given).
 
     The (candidate, pose, sample) triples are measured on a few candidates
     (:func:`planning_interval`, bounded work) before the others are built, and
@@ -298,7 +299,7 @@ def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: Plan
             raise BudgetError(f"plan: {len(candidates):,} candidates x their poses need about {human(need)} (about "
                               f"{triples:,} pose-sample pairs at a {interval:g} m step), over the {human(budget)} budget; "
                               "use fewer mounts (or models), a coarser candidate grid or interval, or raise --max-memory")
-    return dataclasses.replace(options, interval=float(interval))
+    return dataclasses.replace(options, interval=float(interval)), triples
 
 
 def refine_pointing(site: Site, cameras: Sequence[PTZCamera], options: PlanOptions, pedestrians=None) -> tuple[PTZCamera, ...]:
