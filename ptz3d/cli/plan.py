@@ -97,7 +97,8 @@ def add_parser(sub) -> None:
     goal.add_argument("--cameras", type=positive_int, help="the best N cameras")
     goal.add_argument("--score", type=_score, help="the fewest cameras whose requirement score reaches S (0-1, or 90%%)")
     goal.add_argument("--budget", type=positive_float, help="the best score within a total cost (mounts' plus models' costs)")
-    pl.add_argument("--seed", type=non_negative_int, default=0, help="seed of the pointing's restarts (default 0)")
+    pl.add_argument("--seed", type=non_negative_int, default=0,
+                    help="seed of the candidates sampled to size the plan, and of the pointing (default 0)")
     pl.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and plan.png")
     pl.add_argument("--json", action="store_true", help="print the result as one JSON object")
     pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,

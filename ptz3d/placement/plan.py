@@ -17,10 +17,10 @@ from ptz3d.control.candidates import CandidateOptions
 from ptz3d.control.local_search import LocalSearch, LocalSearchOptions
 from ptz3d.errors import BudgetError, SceneError, UsageError
 from ptz3d.placement.candidates import Candidate
-from ptz3d.scene import Mount
 from ptz3d.placement.choice import Choice, ceiling_score, drop_one, fewer_cameras, greedy_choice, prepare, relocate, restore
 from ptz3d.placement.goal import SCORE_TOL, Goal, check_goal, knee_of
-from ptz3d.site import Site
+from ptz3d.scene import Mount
+from ptz3d.site import Site, estimate_bytes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +135,8 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     ------
     UsageError
         A goal no choice can meet: more cameras than mounts, a score above
-        the candidates' ceiling, a budget below the cheapest camera.
+        the candidates' ceiling or one no plan of them reaches (one camera a
+        mount), a budget below the cheapest camera.
     """
     options = PlanOptions() if options is None else options
     report = progress or (lambda stage, done, total: None)
@@ -287,8 +288,6 @@ def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: Plan
     ------
     BudgetError
     """
-    from ptz3d.site import estimate_bytes
-
     budget = memory_budget() if budget_bytes is None else budget_bytes
     interval, triples = planning_interval(site, candidates, options) if options.interval is None else \
         (options.interval, None)
