@@ -25,7 +25,7 @@ SCENE = ASSETS / "sample_plaza.toml"
 # The argparse types of numbers, and whether they are whole numbers (then -1 is hostile too;
 # for angles such as --pan a negative value is valid, NaN and infinity never are).
 WHOLE = {int, common.non_negative_int, common.positive_int}
-REAL = {float, common.finite_float, common.positive_float}
+REAL = {float, common.finite_float, common.positive_float, common.non_negative_float}
 
 
 def leaves(parser: argparse.ArgumentParser, path=()) -> list[tuple[tuple[str, ...], argparse.ArgumentParser]]:

@@ -201,6 +201,14 @@ def positive_float(text: str) -> float:
     return v
 
 
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number, 0 or more (a weight)."""
+    v = finite_float(text)
+    if not v >= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; give 0 or more")
+    return v
+
+
 def whole_number(text: str) -> int:
     """An argparse type: a whole number (the base of the bounded ones below)."""
     try:

@@ -8,7 +8,9 @@ import time
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import console, load, load_site, non_negative_int, output_folder, positive_float, positive_int
+from ptz3d.cli.common import (
+    console, load, load_site, non_negative_float, non_negative_int, output_folder, positive_float, positive_int,
+)
 from ptz3d.errors import UsageError
 
 
@@ -41,7 +43,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     mounts, candidates = plan_candidates(site, args.mounts)
     check_goal(goal, np.array([c.mount for c in candidates]), np.array([c.cost for c in candidates]))
-    options, triples = check_plan_budget(site, candidates, PlanOptions(seed=args.seed))
+    options, triples = check_plan_budget(site, candidates, PlanOptions(seed=args.seed, overlap_weight=args.overlap_weight))
     with progress_bar(f"planning: {goal.describe()} of {len(candidates)} candidates", None, unit="step") as update:
         result = plan(site, candidates, goal, options, progress=lambda stage, done, total: update(done, total))
     result.stages["triples_estimate"] = triples
@@ -99,6 +101,8 @@ def add_parser(sub) -> None:
     goal.add_argument("--budget", type=positive_float, help="the best score within a total cost (mounts' plus models' costs)")
     pl.add_argument("--seed", type=non_negative_int, default=0,
                     help="seed of the candidates sampled to size the plan, and of the pointing (default 0)")
+    pl.add_argument("--overlap-weight", type=non_negative_float, default=0.0, metavar="LAMBDA",
+                    help="price of a sample seen twice, against the score (default 0: the score alone)")
     pl.add_argument("-o", "--output", type=output_folder, help="folder for result.json, scene.toml and plan.png")
     pl.add_argument("--json", action="store_true", help="print the result as one JSON object")
     pl.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,
