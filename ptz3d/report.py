@@ -411,7 +411,7 @@ def placement_html(plan: dict[str, Any], figure: str | None = None) -> list[str]
     parts += ["<h3>Chosen mounts</h3>",
               _table(("camera", "mount", "kind", "model", "cost", "pan (&deg;)", "tilt (&deg;)", "zoom"), rows, names=4),
               '<p class="muted">Kind: scene, a <code>[[mounts]]</code> entry; camera, where a scene camera stands; '
-              "pole, wall, roof: an automatic mount. Cost: the mount's plus the model's.</p>"]
+              "pole, wall, roof: an automatic mount. Cost: the mount's plus the model's; an installed camera costs nothing.</p>"]
     unused = plan["unused"]
     if unused:
         rows = [(_e(m["name"]), _e(m["kind"]), ", ".join(f"{v:.2f}" for v in m["position"]))
