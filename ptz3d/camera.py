@@ -430,6 +430,10 @@ class PTZCamera:
     model : str or None
         The name of the scene's camera model this camera is (``[[camera_models]]``),
         whose lens and ranges it has; None: its own.
+    pan_speed, tilt_speed : float
+        Radians per second of pan and tilt between presets (:func:`move_time`).
+    zoom_time : float
+        Seconds from one end of ``zoom_range`` to the other.
     """
 
     name: str
@@ -445,6 +449,9 @@ class PTZCamera:
     pano_yaw_offset: float = 0.0     # radians, pan of the panorama's centre column
     onvif: OnvifMapping | None = None  # how ONVIF generic PTZ values map to these angles (ptz3d.export)
     model: str | None = None           # the scene's camera model it is, by name
+    pan_speed: float = math.radians(defaults.PAN_SPEED_DEG_S)
+    tilt_speed: float = math.radians(defaults.TILT_SPEED_DEG_S)
+    zoom_time: float = defaults.ZOOM_TIME_S
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))
@@ -458,6 +465,11 @@ class PTZCamera:
             raise ValueError(f"camera {self.name}: position must have 3 values")
         if self.onvif is not None and not isinstance(self.onvif, OnvifMapping):
             raise TypeError(f"camera {self.name}: onvif must be an OnvifMapping, got {type(self.onvif).__name__}")
+        for name in ("pan_speed", "tilt_speed", "zoom_time"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"camera {self.name}: {name} must be a positive finite number, got {value}")
+            object.__setattr__(self, name, value)
         if not 0.0 < self.hfov < np.pi:
             raise ValueError(f"camera {self.name}: hfov must lie in (0, 180) degrees")
         if not self.zoom_range[0] <= self.zoom <= self.zoom_range[1]:
@@ -519,3 +531,19 @@ class PTZCamera:
         pan, tilt = look_at(self.center, target)
         tilt = float(np.clip(tilt, *self.tilt_range))
         return self.with_ptz(pan=pan, tilt=tilt, zoom=zoom)
+
+
+def move_time(cam: PTZCamera, start: tuple[float, float, float], end: tuple[float, float, float]) -> float:
+    """Seconds ``cam`` takes from pose ``start`` to pose ``end`` (each ``(pan, tilt, zoom)``, radians).
+
+    Each axis moves at once at its own speed and the move takes the slowest:
+    pan the shorter way round at ``pan_speed``, tilt at ``tilt_speed``, zoom
+    through its share of ``zoom_range`` in that share of ``zoom_time`` (0 for
+    a fixed lens).
+    """
+    dpan = abs((end[0] - start[0] + math.pi) % (2.0 * math.pi) - math.pi)
+    dtilt = abs(end[1] - start[1])
+    lo, hi = cam.zoom_range
+    dzoom = abs(end[2] - start[2]) / (hi - lo) if hi > lo else 0.0
+    return max(dpan / cam.pan_speed, dtilt / cam.tilt_speed, dzoom * cam.zoom_time)
+

@@ -11,6 +11,12 @@ HFOV_DEG = 60.0                    # horizontal field of view at zoom 1
 RESOLUTION = (1280, 960)           # (width, height) pixels, 4:3
 ZOOM_RANGE = (1.0, 20.0)           # optical zoom factor L in [L_min, L_max]
 TILT_RANGE_DEG = (0.0, 90.0)       # depression below the horizon, 90 = nadir
+# How fast a camera moves between presets (a tour's moves): a mid-range PTZ dome's preset speeds
+# (datasheets give 100-400 deg/s pan, 60-200 deg/s tilt, 3-6 s through the zoom range). A move
+# takes the time of its slowest axis (ptz3d.camera.move_time).
+PAN_SPEED_DEG_S = 120.0            # degrees per second of pan
+TILT_SPEED_DEG_S = 90.0            # degrees per second of tilt
+ZOOM_TIME_S = 4.0                  # seconds from one end of the zoom range to the other
 CAMERA_HEIGHT = 10.0               # metres, protocol mounting height
 PAN_DEG = 0.0                      # default pan (azimuth from +x, CCW)
 TILT_DEG = 90.0                    # default tilt (nadir)

@@ -12,10 +12,12 @@ heightmap (:mod:`ptz3d.terrain`), never both.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
 
+from ptz3d import defaults
 from ptz3d.camera import PTZCamera
 
 
@@ -104,6 +106,7 @@ class CameraModel:
     zoom_range : (min, max) optical zoom factors.
     tilt_range : (min, max) radians below the horizon.
     cost : > 0, what one camera of this model costs (in the scene's own unit; 1 by default).
+    pan_speed, tilt_speed : radians per second between presets; zoom_time : seconds through the zoom range.
     """
 
     name: str
@@ -112,6 +115,9 @@ class CameraModel:
     zoom_range: tuple[float, float]
     tilt_range: tuple[float, float]
     cost: float = 1.0
+    pan_speed: float = math.radians(defaults.PAN_SPEED_DEG_S)
+    tilt_speed: float = math.radians(defaults.TILT_SPEED_DEG_S)
+    zoom_time: float = defaults.ZOOM_TIME_S
 
 
 @dataclasses.dataclass(frozen=True)

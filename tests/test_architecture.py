@@ -38,7 +38,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                "ptz3d.occlusion", "ptz3d.dori", "ptz3d.requirements")),
     ("control", ("ptz3d.control",)),
     # built on the controllers: tiling (solve by tiles); mounts (candidate camera places); placement and tours later.
-    ("design", ("ptz3d.tiling", "ptz3d.mounts", "ptz3d.placement")),
+    ("design", ("ptz3d.tiling", "ptz3d.mounts", "ptz3d.placement", "ptz3d.patrol")),
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
     ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),

@@ -64,7 +64,7 @@ def inputs(tmp_path_factory) -> dict[str, str]:
     (d / "poses.json").write_text(json.dumps([{"name": "V1", "pan": 0, "tilt": 0, "size": [16, 12]}]))
     return {"file": str(SCENE), "mesh": str(ASSETS / "intersection.glb"), "pano": str(d / "pano.png"),
             "images": str(d / "V1.png"), "poses": str(d / "poses.json"), "method": "initial", "methods": "initial",
-            "camera": "C1", "duration": "1", "seed": "0", "pan": "0", "tilt": "0", "cameras": "1"}
+            "camera": "C1", "duration": "1", "seed": "0", "pan": "0", "tilt": "0", "cameras": "1", "cycle": "30"}
 
 
 # Optional values a command still needs to get as far as the hostile one (pano extract's one view).

@@ -11,6 +11,7 @@ module                          commands
 :mod:`ptz3d.cli.plot`           ``plot``
 :mod:`ptz3d.cli.solve`          ``solve``, ``compare``
 :mod:`ptz3d.cli.plan`           ``plan`` (mounts, models and pointing: :mod:`ptz3d.placement`)
+:mod:`ptz3d.cli.patrol`         ``patrol`` (preset tours over a cycle: :mod:`ptz3d.patrol`)
 :mod:`ptz3d.cli.render`         ``render``
 :mod:`ptz3d.cli.report`         ``report`` (the design report, HTML and PDF)
 :mod:`ptz3d.cli.export`         ``export`` (presets: ONVIF, CSV, JSON)
@@ -48,7 +49,7 @@ from typing import Sequence
 from ptz3d.cli import interrupt
 
 # In the order ``ptz3d --help`` lists them: modules of ptz3d.cli, each with add_parser(sub).
-COMMAND_GROUPS = ("scene", "evaluate", "plot", "solve", "plan", "render", "report", "export", "pano", "experiment", "alul", "track", "serve", "bench")
+COMMAND_GROUPS = ("scene", "evaluate", "plot", "solve", "plan", "patrol", "render", "report", "export", "pano", "experiment", "alul", "track", "serve", "bench")
 
 
 class Parser(argparse.ArgumentParser):

@@ -83,7 +83,8 @@ class RequirementCounts:
     footprint is counted in or out.
     """
 
-    def __init__(self, problem: Problem, footprints: Sequence[Footprint | None], overlap_weight: float):
+    def __init__(self, problem: Problem, footprints: Sequence[Footprint | None], overlap_weight: float,
+                 whole: bool = False):
         reqs = problem.requirements
         self.problem, self.overlap_weight = problem, float(overlap_weight)
         n = problem.grid.n_samples
@@ -108,7 +109,9 @@ class RequirementCounts:
                          for k in range(len(self.levels))]
         w = np.array([r.weight for r in reqs.requirements], dtype=float)
         self.coef = w / w.sum()
-        self.min_share = np.array([r.min_share for r in reqs.requirements], dtype=float)
+        # ``whole``: every requirement asks for all of its area (min_share 1), so that a gain counts
+        # everything newly met, past each requirement's own min_share (a tour's stops, ptz3d.patrol).
+        self.min_share = np.array([1.0 if whole else r.min_share for r in reqs.requirements], dtype=float)
         self._coef, self._min_share = self.coef.tolist(), self.min_share.tolist()   # for the scalar gain
         self.counts = np.zeros((len(self.levels), n), dtype=np.int32)
         self.open = self.weights.copy()

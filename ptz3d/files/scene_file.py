@@ -117,6 +117,10 @@ LENS_FIELDS = {
     "resolution": Field("size2", default=defaults.RESOLUTION),
     "zoom_range": Field("vec2", default=defaults.ZOOM_RANGE),
     "tilt_range": Field("vec2", default=defaults.TILT_RANGE_DEG),
+    # How fast it moves between presets (a tour's moves, ptz3d.camera.move_time): deg/s, and s through the zoom range.
+    "pan_speed": Field("float", default=defaults.PAN_SPEED_DEG_S),
+    "tilt_speed": Field("float", default=defaults.TILT_SPEED_DEG_S),
+    "zoom_time": Field("float", default=defaults.ZOOM_TIME_S),
 }
 CAMERA_FIELDS = {
     "name": Field("str", required=True),
@@ -757,7 +761,7 @@ def _check_lens(t: dict[str, Any], where: str, errors: ErrorList) -> None:
     """Check the lens keys of a camera or a camera model (degrees, :data:`LENS_FIELDS`); a refused one becomes INVALID.
 
     hfov in (0, 180); a resolution of at most RENDER_MAX_SIDE a side; a zoom
-    range within [1, MAX_ZOOM]; a tilt range within [-90, 90].
+    range within [1, MAX_ZOOM]; a tilt range within [-90, 90]; speeds and the zoom time > 0.
     """
     if _valid(t["hfov"]) and not 0.0 < t["hfov"] < 180.0:
         errors.add(f"{where}.hfov", f"{t['hfov']:g} is outside (0, 180) degrees; give the field of view at zoom 1")
@@ -779,6 +783,11 @@ def _check_lens(t: dict[str, Any], where: str, errors: ErrorList) -> None:
         if not -90.0 <= tlo <= thi <= 90.0:
             errors.add(f"{where}.tilt_range", f"{[tlo, thi]} is not an interval within [-90, 90]; give [min, max] degrees")
             t["tilt_range"] = INVALID
+    for key, what in (("pan_speed", "degrees per second of pan"), ("tilt_speed", "degrees per second of tilt"),
+                      ("zoom_time", "seconds from one end of the zoom range to the other")):
+        if _valid(t[key]) and not t[key] > 0.0:
+            errors.add(f"{where}.{key}", f"{t[key]:g} is not positive; give the {what}, > 0")
+            t[key] = INVALID
 
 
 def _shown(v: Any) -> str:
@@ -831,7 +840,8 @@ def _camera_models(rows: list[dict[str, Any] | None], errors: ErrorList
         if good:
             out.append(CameraModel(name=t["name"], hfov=math.radians(t["hfov"]), resolution=t["resolution"],
                                    zoom_range=t["zoom_range"], tilt_range=tuple(math.radians(v) for v in t["tilt_range"]),
-                                   cost=t["cost"]))
+                                   cost=t["cost"], pan_speed=math.radians(t["pan_speed"]),
+                                   tilt_speed=math.radians(t["tilt_speed"]), zoom_time=t["zoom_time"]))
     _unique_names(names, "camera_models", "camera model", errors)
     return out, lens_of
 
@@ -966,7 +976,8 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
         zoom=c["zoom"], hfov=math.radians(c["hfov"]), resolution=c["resolution"],
         zoom_range=c["zoom_range"], tilt_range=(math.radians(c["tilt_range"][0]), math.radians(c["tilt_range"][1])),
         panorama=None if pano is None else str(pano), pano_yaw_offset=math.radians(c["pano_yaw_offset"]),
-        onvif=onvif, model=c["model"],
+        onvif=onvif, model=c["model"], pan_speed=math.radians(c["pan_speed"]), tilt_speed=math.radians(c["tilt_speed"]),
+        zoom_time=c["zoom_time"],
     )
 
 

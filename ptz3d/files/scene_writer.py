@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ptz3d import defaults
 from ptz3d.camera import OnvifMapping, PTZCamera
 from ptz3d.files.atomic import atomic_write_text
 from ptz3d.files.scene_file import SCHEMA_VERSION
@@ -44,9 +45,15 @@ def _file_path(path: str | Path, relative_to: Path | None) -> str:
 
 
 def _lens_to_dict(lens: PTZCamera | CameraModel) -> dict[str, Any]:
-    """The lens keys of a camera or a camera model (degrees)."""
-    return {"hfov": _deg(lens.hfov), "resolution": list(lens.resolution), "zoom_range": list(lens.zoom_range),
-            "tilt_range": [_deg(t) for t in lens.tilt_range]}
+    """The lens keys of a camera or a camera model (degrees); its speeds only where they are not the defaults,
+    so that scenes without speeds are written as before."""
+    doc = {"hfov": _deg(lens.hfov), "resolution": list(lens.resolution), "zoom_range": list(lens.zoom_range),
+           "tilt_range": [_deg(t) for t in lens.tilt_range]}
+    speeds = {"pan_speed": (_deg(lens.pan_speed), defaults.PAN_SPEED_DEG_S),
+              "tilt_speed": (_deg(lens.tilt_speed), defaults.TILT_SPEED_DEG_S),
+              "zoom_time": (float(lens.zoom_time), defaults.ZOOM_TIME_S)}
+    doc.update({k: v for k, (v, default) in speeds.items() if not math.isclose(v, default, rel_tol=1e-9)})
+    return doc
 
 
 def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None, model: CameraModel | None = None) -> dict[str, Any]:

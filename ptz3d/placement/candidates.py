@@ -62,7 +62,8 @@ def make_candidates(mounts: Sequence[Mount], positions: np.ndarray, models: Sequ
             cam = PTZCamera(mount.name, tuple(pos), pan=0.0, tilt=float(np.clip(math.radians(defaults.DRAFT_TILT_DEG),
                                                                                    *model.tilt_range)),
                             zoom=float(model.zoom_range[0]), hfov=model.hfov, resolution=model.resolution,
-                            zoom_range=model.zoom_range, tilt_range=model.tilt_range,
+                            zoom_range=model.zoom_range, tilt_range=model.tilt_range, pan_speed=model.pan_speed,
+                            tilt_speed=model.tilt_speed, zoom_time=model.zoom_time,
                             model=model.name if model is not DEFAULT_MODEL else None)
             out.append(Candidate(m, model.name, cam, float(mount.cost + model.cost)))
     for cam in cameras:

@@ -1,0 +1,77 @@
+"""``ptz3d patrol``: preset tours for too few cameras, designed for a cycle and scored over it (:mod:`ptz3d.patrol`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ptz3d import defaults
+from ptz3d.cli.common import (
+    console, load, load_site, non_negative_float, non_negative_int, output_folder, positive_float, positive_int,
+    result_cameras,
+)
+
+
+def cmd_patrol(args: argparse.Namespace) -> int:
+    from ptz3d.cli.common import progress_bar
+    from ptz3d.control import Problem, solve
+    from ptz3d.files.output_set import output_set
+    from ptz3d.files.results import to_jsonable, write_result
+    from ptz3d.patrol import PatrolOptions, Stop, Tour, check_cycle, cycle_score, design_tours, tours_document
+
+    scene = load(args.file)
+    options = PatrolOptions(min_dwell_s=args.min_dwell, max_stops=args.max_stops, seed=args.seed)
+    cameras = result_cameras(scene, args.result) if args.result else scene.cameras
+    check_cycle(cameras, args.cycle, options)          # before the site: a bad cycle costs nothing
+    site = load_site(scene, args.rho_min)
+    if args.result:
+        home = tuple(cameras)
+    else:
+        with progress_bar("the static design (local-search)", None) as update:
+            home = tuple(solve(Problem(site), "local-search", seed=args.seed, progress=lambda k, c: update(k)).cameras)
+    problem = Problem(site, home)
+    with progress_bar(f"designing {len(home)} tours for a {args.cycle:g} s cycle", None, unit="stop") as update:
+        tours = design_tours(problem, args.cycle, options, progress=lambda k, n: update(k))
+    score = cycle_score(problem, tours, args.cycle)
+    static = cycle_score(problem, [Tour(c, (Stop(c.pan, c.tilt, c.zoom, args.cycle),)) for c in home], args.cycle)
+    doc = to_jsonable(tours_document(tours, args.cycle, [r.to_dict() for r in score.requirements], str(scene.source)))
+    doc["score"] = score.score
+    doc["static"] = {"score": static.score, "requirements": [r.to_dict() for r in static.requirements]}
+    if args.output:
+        with output_set(args.output, "patrol") as out:
+            write_result(out / "tours.json", doc)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    con = console()
+    con.print(f"[bold]{scene.name}[/bold]: {len(tours)} tours for a {args.cycle:g} s cycle, "
+              f"{sum(len(t.stops) for t in tours)} stops; time-averaged requirement score {score.score:.4f} "
+              f"(static {static.score:.4f})")
+    for r, s in zip(score.requirements, static.requirements):
+        gap = r.gap_s["max"] if r.gap_s is not None else None
+        gap_text = "no reachable sample" if gap is None else ("never, for some reachable sample" if gap == float("inf")
+                                                              else f"{gap:.1f} s")
+        con.print(f"  {r.name:<16} time share {100 * r.time_share:5.1f} %  seen per cycle {100 * r.seen_per_cycle:5.1f} % "
+                  f"(static {100 * s.seen_per_cycle:5.1f} %)  worst revisit gap {gap_text}")
+    if args.output:
+        con.print(f"  wrote {args.output}/tours.json")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``patrol`` to the ``ptz3d`` subcommands."""
+    from ptz3d.patrol import MIN_DWELL_S
+
+    pa = sub.add_parser("patrol", help="preset tours for too few cameras: stops, dwells and moves, scored over a cycle")
+    pa.add_argument("file")
+    pa.add_argument("--result", help="a result.json whose pointing is each camera's home stop (default: local-search's)")
+    pa.add_argument("--cycle", type=positive_float, required=True, metavar="SECONDS", help="the tours' common cycle, seconds")
+    pa.add_argument("--min-dwell", type=non_negative_float, default=MIN_DWELL_S, metavar="SECONDS",
+                    help=f"seconds every stop holds at least (default {MIN_DWELL_S:g})")
+    pa.add_argument("--max-stops", type=positive_int, default=8, metavar="K", help="the most stops of a tour (default 8)")
+    pa.add_argument("--seed", type=non_negative_int, default=0, help="seed of the static design's restarts (default 0)")
+    pa.add_argument("-o", "--output", type=output_folder, help="folder for tours.json")
+    pa.add_argument("--json", action="store_true", help="print tours.json")
+    pa.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,
+                    help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")
+    pa.set_defaults(func=cmd_patrol)

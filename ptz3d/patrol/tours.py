@@ -1,0 +1,118 @@
+"""Preset tours: each camera's cycle of stops, with dwell times and the timed moves between them.
+
+A tour is what a PTZ camera runs by itself (ONVIF ``PresetTour``): it holds
+stop 0 for its dwell, moves to stop 1 (:func:`ptz3d.camera.move_time`: the
+slowest of its axes), holds it, and so on, and from the last stop back to the
+first. Every camera's tour takes the same cycle, so the network's view repeats
+with that period; all tours start at stop 0 at t = 0, which is how they are
+coordinated. A camera with one stop holds still.
+
+Times are seconds; angles radians (the file, ``tours.json``, says degrees).
+While a camera moves it is counted as seeing nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+
+from ptz3d.camera import PTZCamera, move_time
+
+
+@dataclasses.dataclass(frozen=True)
+class Stop:
+    """One preset of a tour: where the camera looks, and for how long (``dwell_s``, seconds)."""
+
+    pan: float
+    tilt: float
+    zoom: float
+    dwell_s: float
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return (self.pan, self.tilt, self.zoom)
+
+
+@dataclasses.dataclass(frozen=True)
+class Tour:
+    """One camera's tour: its stops in order."""
+
+    camera: PTZCamera
+    stops: tuple[Stop, ...]
+
+    def moves_s(self) -> np.ndarray:
+        """(k,) seconds of the move from each stop to the next (the last to the first); 0 for one stop."""
+        k = len(self.stops)
+        if k < 2:
+            return np.zeros(k)
+        return np.array([move_time(self.camera, self.stops[j].pose, self.stops[(j + 1) % k].pose) for j in range(k)])
+
+    def length_s(self) -> float:
+        """Seconds of one round: every dwell and every move."""
+        return float(sum(s.dwell_s for s in self.stops) + self.moves_s().sum())
+
+    def windows(self) -> list[tuple[float, float]]:
+        """Each stop's dwell as ``(start, end)`` seconds from the start of the cycle."""
+        out, t = [], 0.0
+        for stop, move in zip(self.stops, self.moves_s()):
+            out.append((t, t + stop.dwell_s))
+            t += stop.dwell_s + move
+        return out
+
+    def camera_at(self, j: int) -> PTZCamera:
+        """The camera posed at stop ``j``."""
+        return self.camera.with_ptz(*self.stops[j].pose)
+
+
+def travel_s(camera: PTZCamera, poses: Sequence[tuple[float, float, float]]) -> float:
+    """Seconds of the moves of a tour through ``poses`` in order, back to the first (0 for one pose)."""
+    k = len(poses)
+    if k < 2:
+        return 0.0
+    return float(sum(move_time(camera, poses[j], poses[(j + 1) % k]) for j in range(k)))
+
+
+def pan_order(poses: Sequence[tuple[float, float, float]], first: int = 0) -> list[int]:
+    """The poses in the order of their pan round the circle, counter-clockwise from pose ``first``.
+
+    A tour that goes round once in pan order travels at most one turn of pan, which
+    on a camera whose pan is its slowest axis is the shortest round.
+    """
+    pans = np.array([p[0] for p in poses], dtype=float)
+    rel = (pans - pans[first]) % (2.0 * np.pi)
+    tilt = np.array([p[1] for p in poses], dtype=float)
+    rest = [int(j) for j in np.lexsort((tilt, rel)) if j != first]
+    return [first] + rest
+
+
+def events(tours: Sequence[Tour], cycle: float) -> list[tuple[float, int, int | None]]:
+    """The changes of what the network sees over one cycle: ``(time, camera, stop or None)``, in time order.
+
+    At ``time`` camera number ``camera`` starts to hold stop ``stop`` (or, with None,
+    starts to move). Dwells ending at the cycle's end wrap to its start.
+    """
+    out: list[tuple[float, int, int | None]] = []
+    for i, tour in enumerate(tours):
+        for j, (a, b) in enumerate(tour.windows()):
+            out.append((a % cycle, i, j))
+            if b < cycle - 1e-9:             # a dwell that fills the cycle to its end holds on into the next
+                out.append((b % cycle, i, None))
+    out.sort(key=lambda e: (e[0], e[2] is not None))   # a camera leaves a stop before another arrives
+    return out
+
+
+def tours_document(tours: Sequence[Tour], cycle: float, requirements: Sequence[dict], scene_file: str | None) -> dict:
+    """``tours.json`` (read back by :func:`ptz3d.files.tours.read_tours`): the cycle, each camera's stops (degrees,
+    seconds, with the move from each stop to the next) and each requirement's time share, share seen per cycle
+    and revisit gaps."""
+    cameras = []
+    for tour in tours:
+        stops = [{"pan": round(math.degrees(s.pan) % 360.0, 9), "tilt": round(math.degrees(s.tilt), 9),
+                  "zoom": float(s.zoom), "dwell_s": float(s.dwell_s), "move_s": float(m)}
+                 for s, m in zip(tour.stops, tour.moves_s())]
+        cameras.append({"name": tour.camera.name, "position": list(tour.camera.position), "stops": stops})
+    return {"cycle_s": float(cycle), "scene": scene_file, "cameras": cameras, "requirements": list(requirements)}
+
