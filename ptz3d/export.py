@@ -1,4 +1,4 @@
-"""Presets for a video management system: plain PTZ tables, and ONVIF ``AbsoluteMove`` requests.
+"""Presets for a video management system: plain PTZ tables, ONVIF ``AbsoluteMove`` requests, and preset tours.
 
 ptz3d's pan, tilt and zoom (``docs/conventions.md``) map to a camera's ONVIF
 *generic* spaces: pan x and tilt y in [-1, 1], zoom x in [0, 1]. The mapping
@@ -17,6 +17,26 @@ end round the circle) and reported in :attr:`GenericPosition.clamped`; the
 CLI prints a warning line. :func:`to_generic` and :func:`from_generic` are
 each other's inverse on the ranges. Radians inside; the files written here
 speak degrees.
+
+Preset tours (``export --format onvif --tours tours.json``, :func:`tour_requests`):
+for each camera, the ONVIF PTZ requests that install and start its tour of
+:mod:`ptz3d.files.tours`, in sending order: per stop ``AbsoluteMove`` (the
+mapping above) then ``SetPreset``; then ``CreatePresetTour``;
+``ModifyPresetTour`` with one ``TourSpot`` per stop (``PresetDetail/PresetToken``,
+``StayTime`` the dwell as an ``xs:duration``); ``OperatePresetTour`` ``Start``.
+A camera with one stop gets its ``AbsoluteMove`` and ``SetPreset`` only: it
+holds still.
+
+**The token rule.** A camera makes the tokens: ``SetPreset`` without a
+``PresetToken`` creates a preset and answers its token (ONVIF refuses a token
+the camera does not hold yet, ``ter:NoToken``), and ``CreatePresetTour`` answers
+the tour's. So a request that needs an earlier answer carries a placeholder
+(:func:`answer_placeholder`), ``{NN-Operation.Field}``: the text ``Field`` of the
+answer to request ``NN-Operation.xml`` of the same camera, for example
+``{02-SetPreset.PresetToken}`` and ``{07-CreatePresetTour.PresetTourToken}``.
+The sender sends the files in order and replaces each placeholder with that
+answer before sending a file. ``ProfileToken`` is the mapping's ``profile``; the
+presets are named :data:`PRESET_NAME` and the tour :data:`TOUR_NAME`.
 """
 
 from __future__ import annotations
@@ -32,6 +52,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from ptz3d.camera import OnvifMapping, PTZCamera
+from ptz3d.files.tours import CameraTour
 
 SOAP_NS = "http://www.w3.org/2003/05/soap-envelope"
 PTZ_NS = "http://www.onvif.org/ver20/ptz/wsdl"
@@ -203,18 +224,18 @@ def presets(cameras: Sequence[PTZCamera]) -> list[Preset]:
 
 def clamp_warnings(cameras: Sequence[PTZCamera], made: Sequence[Preset]) -> list[str]:
     """One line per camera whose preset (of ``made``, :func:`presets` of ``cameras``) was clamped: which values, and the ranges."""
-    lines = []
-    for cam, p in zip(cameras, made):
-        if not p.clamped:
-            continue
-        m = camera_mapping(cam)
-        ranges = {"pan": ("pan_range", [round(math.degrees(v), 3) for v in m.pan_range], f"pan {p.pan:g} deg"),
-                  "tilt": ("tilt_range", [round(math.degrees(v), 3) for v in m.tilt_range], f"tilt {p.tilt:g} deg"),
-                  "zoom": ("zoom_range", [round(v, 3) for v in m.zoom_range], f"zoom {p.zoom:g}")}
-        parts = [f"{ranges[a][2]} is outside onvif.{ranges[a][0]} {ranges[a][1]}" for a in p.clamped]
-        lines.append(f"camera {cam.name}: {'; '.join(parts)}; the request goes to the nearest end "
-                     "(widen the camera's onvif ranges if the camera reaches further)")
-    return lines
+    return [_clamp_line(f"camera {cam.name}", cam, p) for cam, p in zip(cameras, made) if p.clamped]
+
+
+def _clamp_line(who: str, cam: PTZCamera, p: Preset) -> str:
+    """The warning line of preset ``p`` of ``cam``, whose ``clamped`` is not empty."""
+    m = camera_mapping(cam)
+    ranges = {"pan": ("pan_range", [round(math.degrees(v), 3) for v in m.pan_range], f"pan {p.pan:g} deg"),
+              "tilt": ("tilt_range", [round(math.degrees(v), 3) for v in m.tilt_range], f"tilt {p.tilt:g} deg"),
+              "zoom": ("zoom_range", [round(v, 3) for v in m.zoom_range], f"zoom {p.zoom:g}")}
+    parts = [f"{ranges[a][2]} is outside onvif.{ranges[a][0]} {ranges[a][1]}" for a in p.clamped]
+    return (f"{who}: {'; '.join(parts)}; the request goes to the nearest end "
+            "(widen the camera's onvif ranges if the camera reaches further)")
 
 
 def absolute_move_xml(preset: Preset) -> str:
@@ -224,14 +245,24 @@ def absolute_move_xml(preset: Preset) -> str:
     ``Position/Zoom`` in the generic zoom space ([0, 1]). It carries no
     security header: the program that sends it adds the camera's credentials.
     """
-    envelope = ET.Element(f"{{{SOAP_NS}}}Envelope")
-    body = ET.SubElement(envelope, f"{{{SOAP_NS}}}Body")
-    move = ET.SubElement(body, f"{{{PTZ_NS}}}AbsoluteMove")
-    ET.SubElement(move, f"{{{PTZ_NS}}}ProfileToken").text = preset.profile
+    envelope, move = _request("AbsoluteMove", preset.profile)
     position = ET.SubElement(move, f"{{{PTZ_NS}}}Position")
     ET.SubElement(position, f"{{{SCHEMA_NS}}}PanTilt", x=_number(preset.onvif_pan), y=_number(preset.onvif_tilt),
                   space=PAN_TILT_SPACE)
     ET.SubElement(position, f"{{{SCHEMA_NS}}}Zoom", x=_number(preset.onvif_zoom), space=ZOOM_SPACE)
+    return _text(envelope)
+
+
+def _request(operation: str, profile: str) -> tuple[ET.Element, ET.Element]:
+    """A SOAP 1.2 envelope whose body holds ``tptz:<operation>`` with its ``ProfileToken``: (envelope, operation)."""
+    envelope = ET.Element(f"{{{SOAP_NS}}}Envelope")
+    body = ET.SubElement(envelope, f"{{{SOAP_NS}}}Body")
+    op = ET.SubElement(body, f"{{{PTZ_NS}}}{operation}")
+    ET.SubElement(op, f"{{{PTZ_NS}}}ProfileToken").text = profile
+    return envelope, op
+
+
+def _text(envelope: ET.Element) -> str:
     ET.indent(envelope)
     return f'<?xml version="1.0" encoding="UTF-8"?>\n{ET.tostring(envelope, encoding="unicode")}\n'
 
@@ -266,3 +297,162 @@ def presets_json(scene_name: str, rows: Sequence[dict[str, object]]) -> str:
                      "zoom": "optical zoom factor"},
            "presets": list(rows)}
     return json.dumps(doc, indent=2, ensure_ascii=False) + "\n"
+
+
+# --------------------------------------------------------------------------
+# preset tours
+# --------------------------------------------------------------------------
+
+# The name of the tour on the camera (tt:Name: at most 64 characters), and of each stop's preset (``n`` from 1).
+TOUR_NAME = "ptz3d patrol"
+PRESET_NAME = "ptz3d stop {n}"
+# StayTime is written to the millisecond.
+DURATION_DIGITS = 3
+
+
+def answer_placeholder(file_stem: str, field: str) -> str:
+    """The text standing, in a request, for ``field`` of the answer to the request ``file_stem`` (``"02-SetPreset"``).
+
+    ``{02-SetPreset.PresetToken}``: the sender replaces it with the
+    ``PresetToken`` that camera answered to ``02-SetPreset.xml`` (see the
+    module header's token rule). At most 64 characters, as a ``tt:ReferenceToken``.
+    """
+    return f"{{{file_stem}.{field}}}"
+
+
+def xs_duration(seconds: float) -> str:
+    """``seconds`` (>= 0, finite) as an ``xs:duration`` to the millisecond: ``PT12.5S``, ``PT0S``, ``PT75S``."""
+    if not (math.isfinite(seconds) and seconds >= 0.0):
+        raise ValueError(f"a duration must be a finite number of seconds >= 0, got {seconds}")
+    ms = round(seconds * 10**DURATION_DIGITS)
+    whole, frac = divmod(ms, 10**DURATION_DIGITS)
+    return f"PT{whole}S" if frac == 0 else f"PT{whole}.{frac:0{DURATION_DIGITS}d}".rstrip("0") + "S"
+
+
+@dataclasses.dataclass(frozen=True)
+class Request:
+    """One ONVIF PTZ request of a camera's tour: its place in the sending order and its SOAP text.
+
+    ``file_name`` is ``NN-<operation>.xml``, ``NN`` from ``01`` (wider when a
+    camera has 100 requests or more, so that the names sort in sending order).
+    """
+
+    file_stem: str
+    operation: str
+    xml: str
+
+    @property
+    def file_name(self) -> str:
+        return f"{self.file_stem}.xml"
+
+
+@dataclasses.dataclass(frozen=True)
+class TourRequests:
+    """The requests that install and start one camera's tour (:func:`tour_requests`).
+
+    presets : tuple of Preset
+        One per stop, in the tour's order: the values its ``AbsoluteMove`` sends.
+    preset_tokens : tuple of str
+        One per stop: the placeholder of its ``SetPreset`` answer, as the ``TourSpot`` names it.
+    tour_token : str or None
+        The placeholder of ``CreatePresetTour``'s answer; None for a camera that holds still.
+    requests : tuple of Request
+        In sending order.
+    """
+
+    camera: str
+    profile: str
+    presets: tuple[Preset, ...]
+    preset_tokens: tuple[str, ...]
+    tour_token: str | None
+    requests: tuple[Request, ...]
+
+
+def set_preset_xml(profile: str, name: str) -> str:
+    """``SetPreset`` of the camera's current position, named ``name``, with no ``PresetToken``: the camera makes one."""
+    envelope, op = _request("SetPreset", profile)
+    ET.SubElement(op, f"{{{PTZ_NS}}}PresetName").text = name
+    return _text(envelope)
+
+
+def create_preset_tour_xml(profile: str) -> str:
+    """``CreatePresetTour``: an empty tour, whose token the camera answers."""
+    return _text(_request("CreatePresetTour", profile)[0])
+
+
+def modify_preset_tour_xml(profile: str, tour_token: str, spots: Sequence[tuple[str, float]]) -> str:
+    """``ModifyPresetTour``: the tour ``tour_token`` runs ``spots``, each ``(preset token, stay seconds)``, in order.
+
+    The tour is named :data:`TOUR_NAME`, status ``Idle``, ``AutoStart`` false
+    (``OperatePresetTour`` starts it), and runs forward, round after round (no
+    ``RecurringTime`` or ``RecurringDuration``). Each ``TourSpot`` names its
+    preset (``PresetDetail/PresetToken``) and holds it ``StayTime``; it gives no
+    ``Speed``, so the camera moves at its own default speed.
+    """
+    envelope, op = _request("ModifyPresetTour", profile)
+    tour = ET.SubElement(op, f"{{{PTZ_NS}}}PresetTour", token=tour_token)
+    ET.SubElement(tour, f"{{{SCHEMA_NS}}}Name").text = TOUR_NAME
+    status = ET.SubElement(tour, f"{{{SCHEMA_NS}}}Status")
+    ET.SubElement(status, f"{{{SCHEMA_NS}}}State").text = "Idle"
+    ET.SubElement(tour, f"{{{SCHEMA_NS}}}AutoStart").text = "false"
+    start = ET.SubElement(tour, f"{{{SCHEMA_NS}}}StartingCondition")
+    ET.SubElement(start, f"{{{SCHEMA_NS}}}Direction").text = "Forward"
+    for token, stay in spots:
+        spot = ET.SubElement(tour, f"{{{SCHEMA_NS}}}TourSpot")
+        detail = ET.SubElement(spot, f"{{{SCHEMA_NS}}}PresetDetail")
+        ET.SubElement(detail, f"{{{SCHEMA_NS}}}PresetToken").text = token
+        ET.SubElement(spot, f"{{{SCHEMA_NS}}}StayTime").text = xs_duration(stay)
+    return _text(envelope)
+
+
+def operate_preset_tour_xml(profile: str, tour_token: str, operation: str = "Start") -> str:
+    """``OperatePresetTour``: ``Start`` (or ``Stop``, ``Pause``) the tour ``tour_token``."""
+    if operation not in ("Start", "Stop", "Pause"):
+        raise ValueError(f"operation must be Start, Stop or Pause, got {operation!r}")
+    envelope, op = _request("OperatePresetTour", profile)
+    ET.SubElement(op, f"{{{PTZ_NS}}}PresetTourToken").text = tour_token
+    ET.SubElement(op, f"{{{PTZ_NS}}}Operation").text = operation
+    return _text(envelope)
+
+
+def tour_requests(camera: PTZCamera, tour: CameraTour) -> TourRequests:
+    """The ONVIF requests, in sending order, that install ``tour`` on ``camera`` and start it.
+
+    Per stop ``AbsoluteMove`` (through :func:`camera_mapping`, as :func:`presets`)
+    then ``SetPreset``; then ``CreatePresetTour``, ``ModifyPresetTour`` (one
+    ``TourSpot`` per stop, its ``StayTime`` the stop's ``dwell_s``) and
+    ``OperatePresetTour`` ``Start``. A tour of one stop gets its
+    ``AbsoluteMove`` and ``SetPreset`` only. Tokens follow the module header's
+    token rule: placeholders of the earlier answers, :func:`answer_placeholder`.
+    ``tour.move_s`` is not sent: the camera moves at its own speed.
+    """
+    if tour.name != camera.name:
+        raise ValueError(f"the tour of {tour.name!r} is not camera {camera.name!r}'s")
+    made = tuple(presets([camera.with_ptz(pan=s.pan, tilt=s.tilt, zoom=s.zoom)])[0] for s in tour.stops)
+    profile = camera_mapping(camera).profile
+    total = 2 * len(made) + (0 if tour.holds_still else 3)
+    width = max(2, len(str(total)))
+    requests: list[Request] = []
+
+    def add(operation: str, xml: str) -> str:
+        stem = f"{len(requests) + 1:0{width}d}-{operation}"
+        requests.append(Request(stem, operation, xml))
+        return stem
+
+    tokens = []
+    for n, p in enumerate(made, start=1):
+        add("AbsoluteMove", absolute_move_xml(p))
+        tokens.append(answer_placeholder(add("SetPreset", set_preset_xml(profile, PRESET_NAME.format(n=n))), "PresetToken"))
+    tour_token = None
+    if not tour.holds_still:
+        tour_token = answer_placeholder(add("CreatePresetTour", create_preset_tour_xml(profile)), "PresetTourToken")
+        add("ModifyPresetTour", modify_preset_tour_xml(profile, tour_token, [(t, s.dwell_s) for t, s in zip(tokens, tour.stops)]))
+        add("OperatePresetTour", operate_preset_tour_xml(profile, tour_token, "Start"))
+    return TourRequests(camera=camera.name, profile=profile, presets=made, preset_tokens=tuple(tokens),
+                        tour_token=tour_token, requests=tuple(requests))
+
+
+def tour_clamp_warnings(camera: PTZCamera, made: TourRequests) -> list[str]:
+    """One line per stop of ``made`` (:func:`tour_requests` of ``camera``) whose values were clamped, as :func:`clamp_warnings`."""
+    return [_clamp_line(f"camera {camera.name}, stop {n}", camera, p)
+            for n, p in enumerate(made.presets, start=1) if p.clamped]

@@ -1,4 +1,4 @@
-"""``ptz3d export``: the cameras' presets for a video management system (ONVIF requests, CSV or JSON)."""
+"""``ptz3d export``: the cameras' presets for a video management system (ONVIF requests, CSV or JSON), or their tours."""
 
 from __future__ import annotations
 
@@ -16,10 +16,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     from ptz3d.files.atomic import atomic_write_text
     from ptz3d.files.output_set import output_set
 
+    if args.tours is not None and args.format != "onvif":
+        raise UsageError("--tours: a tour is written as ONVIF requests only; use --format onvif, or drop --tours")
     scene = load(args.file)
     if not scene.cameras:
         raise UsageError(f"{args.file}: cameras: the scene has no camera to export; add one")
     cameras = result_cameras(scene, args.result) if args.result else list(scene.cameras)
+    if args.tours is not None:
+        return _export_tours(args, scene, cameras)
     made = export.presets(cameras)
     if args.format == "onvif":
         for line in export.clamp_warnings(cameras, made):
@@ -46,14 +50,56 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_tours(args: argparse.Namespace, scene, cameras) -> int:
+    """``--tours``: per camera of the tours, ``OUT/<camera>/NN-<Operation>.xml`` in sending order."""
+    from ptz3d import export
+    from ptz3d.errors import SceneError
+    from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.files.output_set import output_set
+    from ptz3d.files.tours import read_tours
+
+    try:
+        tours = read_tours(args.tours, scene)  # --result moves no camera: the scene's positions hold
+    except SceneError as err:
+        raise UsageError(f"--tours: {err}") from None
+    by_name = {c.name: c for c in cameras}
+    made = [export.tour_requests(by_name[t.name], t) for t in tours.cameras]
+    for m in made:
+        for line in export.tour_clamp_warnings(by_name[m.camera], m):
+            print(f"ptz3d: warning: export: {line}", file=sys.stderr)
+    files = [f"{m.camera}/{r.file_name}" for m in made for r in m.requests]
+    with output_set(args.output, "export") as out:  # every camera's requests, or none
+        for m in made:
+            (out / m.camera).mkdir()
+            for r in m.requests:
+                atomic_write_text(out / m.camera / r.file_name, r.xml)
+    if args.json:
+        print_json({"format": "onvif", "output": str(args.output), "tours": str(args.tours), "files": files,
+                    "cameras": [{"camera": m.camera, "profile": m.profile, "tour_token": m.tour_token,
+                                 "requests": [r.file_name for r in m.requests],
+                                 "stops": [p.row() | {"preset_token": t, "dwell_s": s.dwell_s, "clamped": list(p.clamped)}
+                                           for p, t, s in zip(m.presets, m.preset_tokens, tours.camera(m.camera).stops)]}
+                                for m in made]})
+        return 0
+    stops = sum(len(m.presets) for m in made)
+    tours_shown = f"{len(made)} tour{'s' if len(made) != 1 else ''}"
+    console().print(f"[bold]{scene.name}[/bold]: {tours_shown}, {stops} stops; wrote {len(files)} ONVIF requests "
+                    f"(<camera>/NN-<Operation>.xml) in {args.output}; send each camera's in order, replacing each "
+                    "{NN-Operation.Field} with that request's answer")
+    return 0
+
+
 def add_parser(sub) -> None:
     """Add ``export`` to the ``ptz3d`` subcommands."""
     ex = sub.add_parser("export", help="write the cameras' presets: ONVIF AbsoluteMove requests, CSV or JSON")
     ex.add_argument("file")
     ex.add_argument("--result", metavar="R", help="the result.json of `ptz3d solve -o` (default: the scene file's own pan, tilt and zoom)")
     ex.add_argument("--format", choices=FORMATS, required=True,
-                    help="onvif: <camera>.xml (SOAP 1.2 AbsoluteMove, generic spaces) and presets.csv; "
+                    help="onvif: <camera>.xml (SOAP 1.2 AbsoluteMove, generic spaces) and presets.csv "
+                         "(with --tours: <camera>/NN-<Operation>.xml instead); "
                          "csv: presets.csv; json: presets.json")
+    ex.add_argument("--tours", metavar="TOURS", help="the tours.json of `ptz3d patrol -o` (with --format onvif): "
+                    "<camera>/NN-<Operation>.xml, the requests that install and start each camera's preset tour")
     ex.add_argument("-o", "--output", required=True, type=output_folder, help="folder for the presets")
     ex.add_argument("--json", action="store_true", help="print the presets as one JSON object")
     ex.set_defaults(func=cmd_export)

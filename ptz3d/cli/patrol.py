@@ -17,7 +17,8 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     from ptz3d.control import Problem, solve
     from ptz3d.files.output_set import output_set
     from ptz3d.files.results import to_jsonable, write_result
-    from ptz3d.patrol import PatrolOptions, Stop, Tour, check_cycle, cycle_score, design_tours, tours_document
+    from ptz3d.files.tours import tours_document
+    from ptz3d.patrol import PatrolOptions, Stop, Tour, check_cycle, cycle_score, design_tours, file_tours
 
     scene = load(args.file)
     options = PatrolOptions(min_dwell_s=args.min_dwell, max_stops=args.max_stops, seed=args.seed)
@@ -34,9 +35,11 @@ def cmd_patrol(args: argparse.Namespace) -> int:
         tours = design_tours(problem, args.cycle, options, progress=lambda k, n: update(k))
     score = cycle_score(problem, tours, args.cycle)
     static = cycle_score(problem, [Tour(c, (Stop(c.pan, c.tilt, c.zoom, args.cycle),)) for c in home], args.cycle)
-    doc = to_jsonable(tours_document(tours, args.cycle, [r.to_dict() for r in score.requirements], str(scene.source)))
+    # tours.json as ptz3d.files.tours reads it, with the time-averaged score of the tours and of the static design.
+    doc = tours_document(file_tours(tours, args.cycle, score.requirements, str(scene.source)))
     doc["score"] = score.score
     doc["static"] = {"score": static.score, "requirements": [r.to_dict() for r in static.requirements]}
+    doc = to_jsonable(doc)
     if args.output:
         with output_set(args.output, "patrol") as out:
             write_result(out / "tours.json", doc)

@@ -109,8 +109,9 @@ def cycle_score(problem: Problem, tours: Sequence[Tour], cycle: float,
             state.place(i, fps[i][j])
     seen = seen_once(problem, fps)
     gaps = revisit_gaps(problem, tours, fps, cycle)
-    rows = tuple(RequirementTimes(r.name, float(shares_time[k] / cycle), float(seen[k]), gaps[k])
-                 for k, r in enumerate(reqs.requirements))
+    # Shares are sums of float weights: clamped to [0, 1], which they reach only by rounding.
+    rows = tuple(RequirementTimes(r.name, float(np.clip(shares_time[k] / cycle, 0.0, 1.0)), float(np.clip(seen[k], 0.0, 1.0)),
+                                  gaps[k]) for k, r in enumerate(reqs.requirements))
     return CycleScore(float(cycle), float(score / cycle), rows)
 
 

@@ -14,7 +14,6 @@ While a camera moves it is counted as seeing nothing.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Sequence
 
 import numpy as np
@@ -104,15 +103,17 @@ def events(tours: Sequence[Tour], cycle: float) -> list[tuple[float, int, int | 
     return out
 
 
-def tours_document(tours: Sequence[Tour], cycle: float, requirements: Sequence[dict], scene_file: str | None) -> dict:
-    """``tours.json`` (read back by :func:`ptz3d.files.tours.read_tours`): the cycle, each camera's stops (degrees,
-    seconds, with the move from each stop to the next) and each requirement's time share, share seen per cycle
-    and revisit gaps."""
-    cameras = []
-    for tour in tours:
-        stops = [{"pan": round(math.degrees(s.pan) % 360.0, 9), "tilt": round(math.degrees(s.tilt), 9),
-                  "zoom": float(s.zoom), "dwell_s": float(s.dwell_s), "move_s": float(m)}
-                 for s, m in zip(tour.stops, tour.moves_s())]
-        cameras.append({"name": tour.camera.name, "position": list(tour.camera.position), "stops": stops})
-    return {"cycle_s": float(cycle), "scene": scene_file, "cameras": cameras, "requirements": list(requirements)}
+def file_tours(tours: Sequence[Tour], cycle: float, requirements: Sequence = (), scene_file: str | None = None):
+    """The tours as the records of ``tours.json`` (:class:`ptz3d.files.tours.Tours`, which writes and reads it).
+
+    ``requirements`` : :class:`~ptz3d.patrol.score.RequirementTimes` of the tours over the cycle.
+    """
+    from ptz3d.files.tours import CameraTour, RequirementShare, RevisitGaps, TourStop, Tours
+
+    cameras = [CameraTour(t.camera.name, t.camera.position,
+                          tuple(TourStop(s.pan, s.tilt, s.zoom, s.dwell_s, float(m)) for s, m in zip(t.stops, t.moves_s())))
+               for t in tours]
+    shares = [RequirementShare(r.name, r.time_share, r.seen_per_cycle,
+                               None if r.gap_s is None else RevisitGaps(**r.gap_s)) for r in requirements]
+    return Tours(float(cycle), scene_file, tuple(cameras), tuple(shares))
 
