@@ -66,6 +66,17 @@ class Tour:
         return self.camera.with_ptz(*self.stops[j].pose)
 
 
+def cameras_at(tours: Sequence[Tour], t: float, cycle: float) -> list[PTZCamera | None]:
+    """What each tour's camera does at ``t`` seconds into the cycle: the camera posed at its stop, or None while it moves."""
+    t = t % cycle
+    out: list[PTZCamera | None] = []
+    for tour in tours:
+        at = next((j for j, (a, b) in enumerate(tour.windows()) if a - 1e-9 <= t < b - 1e-9 or
+                   (len(tour.stops) == 1 and b >= cycle - 1e-9)), None)
+        out.append(None if at is None else tour.camera_at(at))
+    return out
+
+
 def travel_s(camera: PTZCamera, poses: Sequence[tuple[float, float, float]]) -> float:
     """Seconds of the moves of a tour through ``poses`` in order, back to the first (0 for one pose)."""
     k = len(poses)
