@@ -91,9 +91,9 @@ from ptz3d.errors import BudgetError
 if TYPE_CHECKING:
     from ptz3d.control.base import Problem
 
-Algorithm = Literal["hill-climb", "s-alul", "static"]
+Algorithm = Literal["hill-climb", "s-alul", "static", "patrol"]
 Objective = Literal["tva", "max-alul"]
-ALGORITHMS: tuple[str, ...] = ("hill-climb", "s-alul", "static")
+ALGORITHMS: tuple[str, ...] = ("hill-climb", "s-alul", "static", "patrol")
 OBJECTIVES: tuple[str, ...] = ("tva", "max-alul")
 
 # Defaults and tolerances of this module (beside their only user).
@@ -382,7 +382,8 @@ def _better_left(ul: float, ur: float) -> bool:
 
 
 def simulate(pm: PanMasks, start_pans: np.ndarray, steps: int, algorithm: Algorithm = "hill-climb",
-             threshold: float | None = None, targets: np.ndarray | None = None) -> SimResult:
+             threshold: float | None = None, targets: np.ndarray | None = None,
+             tour: np.ndarray | None = None) -> SimResult:
     """Run Algorithm 1 (or hold the pans) for ``steps`` steps and measure the run.
 
     Parameters
@@ -400,6 +401,9 @@ def simulate(pm: PanMasks, start_pans: np.ndarray, steps: int, algorithm: Algori
     targets : (n_t, >= steps) int, optional
         Sample number of each target's cell at each step (:func:`ptz3d.sim.targets.random_trajectories`);
         the first ``steps`` columns are used.
+    tour : (cycle, n_cam) int, optional
+        ``patrol``'s tour (:func:`ptz3d.sim.pan_tours.plan_pan_tour`): the pans at step t are
+        ``tour[t % cycle]``, each at most one pan step from the last; its first row is ``start_pans``.
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; use one of {', '.join(ALGORITHMS)}")
@@ -408,6 +412,12 @@ def simulate(pm: PanMasks, start_pans: np.ndarray, steps: int, algorithm: Algori
     if steps < 1:
         raise ValueError(f"steps must be >= 1 (got {steps})")
     n_cam, n_pans, n_roi = pm.masks.shape
+    if algorithm == "patrol":
+        tour = np.asarray(tour if tour is not None else np.zeros((0, n_cam)), dtype=np.int64)
+        jump = np.abs((np.roll(tour, -1, axis=0) - tour + n_pans // 2) % n_pans - n_pans // 2) if len(tour) else None
+        if tour.ndim != 2 or tour.shape[1] != n_cam or not len(tour) or (jump > 1).any():
+            raise ValueError(f"patrol needs a tour of (cycle, {n_cam}) pan indices, one pan step apart at most, cycle closed")
+        start_pans = tour[0]
     pans = np.asarray(start_pans, dtype=np.int64).copy()
     if pans.shape != (n_cam,) or (pans < 0).any() or (pans >= n_pans).any():
         raise ValueError(f"start_pans must be {n_cam} pan indices in [0, {n_pans}), got {start_pans!r}")
@@ -420,7 +430,13 @@ def simulate(pm: PanMasks, start_pans: np.ndarray, steps: int, algorithm: Algori
     seen_log[0], pan_log[0] = counts > 0, pans
     unseen.step(seen_log[0])
     for t in range(1, steps):
-        if algorithm != "static":
+        if algorithm == "patrol":
+            new = tour[t % len(tour)]
+            for i in np.flatnonzero(new != pans):
+                counts -= masks[i, pans[i]]
+                counts += masks[i, new[i]]
+            pans = new.copy()
+        elif algorithm != "static":
             for i in range(n_cam):
                 cur = masks[i, pans[i]]
                 others = counts > cur                 # seen by a camera other than i

@@ -1,0 +1,70 @@
+"""Patrol tours of panning cameras (the ALUL setting): the mass model, the tour's rules, and its run in the simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ptz3d.control import Problem
+from ptz3d.scene import Building, Scene
+from ptz3d.camera import PTZCamera
+from ptz3d.sim.acquisition import best_static, pan_masks, simulate
+from ptz3d.sim.pan_tours import mass_transition, plan_pan_tour, run_tour
+from ptz3d.sim.targets import TargetWalk, random_trajectories
+from ptz3d.site import Site
+
+
+@pytest.fixture(scope="module")
+def yard():
+    scene = Scene("yard", (40.0, 30.0), 2.0, buildings=(Building((16.0, 10.0), (8.0, 8.0, 10.0)),))
+    site = Site.from_scene(scene)
+    cams = (PTZCamera("A", (2.0, 2.0, 6.0), tilt=np.radians(30.0)), PTZCamera("B", (38.0, 28.0, 6.0), tilt=np.radians(30.0)))
+    problem = Problem(site, cams)
+    return problem, pan_masks(problem, cams, site.roi, pan_step_deg=30.0)
+
+
+def test_the_mass_moves_without_loss(yard):
+    problem, _ = yard
+    move = mass_transition(problem.grid)
+    m = np.random.default_rng(0).random(problem.grid.n_samples)
+    assert (move @ m).sum() == pytest.approx(m.sum(), rel=1e-12)
+    assert (move.data >= 0).all()
+
+
+def test_a_walk_that_stands_still_keeps_the_mass(yard):
+    problem, _ = yard
+    move = mass_transition(problem.grid, TargetWalk(p_stand=1.0, p_turn=0.0))
+    m = np.random.default_rng(1).random(problem.grid.n_samples)
+    np.testing.assert_allclose(move @ m, m, rtol=1e-12)
+
+
+@pytest.mark.parametrize("cycle", [12, 25])
+def test_a_tour_moves_one_pan_step_at_most_and_closes(yard, cycle):
+    problem, pm = yard
+    start = np.array(best_static(pm, "tva").pans)
+    tour = plan_pan_tour(pm, problem.grid, start, cycle)
+    assert tour.shape == (cycle, 2)
+    np.testing.assert_array_equal(tour[0], start)
+    n = pm.n_pans
+    steps = np.abs((np.roll(tour, -1, axis=0) - tour + n // 2) % n - n // 2)   # the last row to the first included
+    assert steps.max() <= 1
+    np.testing.assert_array_equal(run_tour(tour, 2 * cycle + 3)[cycle:2 * cycle], tour)
+
+
+def test_the_simulation_runs_the_tour(yard):
+    problem, pm = yard
+    start = np.array(best_static(pm, "tva").pans)
+    tour = plan_pan_tour(pm, problem.grid, start, 20)
+    targets = random_trajectories(problem.grid, 10, 50, pm.roi, seed=3)
+    run = simulate(pm, start, 50, "patrol", targets=targets, tour=tour)
+    np.testing.assert_array_equal(run.pans, run_tour(tour, 50))
+    # A tour that holds the start is the static run.
+    held = simulate(pm, start, 50, "patrol", targets=targets, tour=start[None, :])
+    static = simulate(pm, start, 50, "static", targets=targets)
+    np.testing.assert_array_equal(held.tva, static.tva)
+
+
+def test_a_tour_that_jumps_is_refused(yard):
+    problem, pm = yard
+    with pytest.raises(ValueError, match="one pan step apart at most"):
+        simulate(pm, np.zeros(2, int), 5, "patrol", tour=np.array([[0, 0], [3, 0]]))
