@@ -4,8 +4,10 @@
 dict (the same metrics as ``ptz3d evaluate --json``: coverage, overlap,
 reachable, targets, pedestrians and ``pedestrian_details``, the operational
 requirements with their shares and the requirement score, plus a camera
-table with DORI distances, and a plan's ``plan`` section when the cameras come
-from ``ptz3d plan``, checked by :func:`read_plan_section`); :func:`write_report` draws the figures, renders
+table with DORI distances, a plan's ``plan`` section when the cameras come
+from ``ptz3d plan``, checked by :func:`read_plan_section`, and the preset tours of a
+``tours.json`` (``ptz3d patrol``, read by :func:`ptz3d.files.tours.read_tours`) when
+given); :func:`write_report` draws the figures, renders
 each camera's view (and cuts it from the camera's panorama where it has one)
 and writes ``report.html`` and ``images/*.png`` into a folder. The HTML has no
 network resources, an inline stylesheet, and a page break before each camera
@@ -29,6 +31,7 @@ import numpy as np
 
 from ptz3d.camera import PTZCamera
 from ptz3d.files.results import read_plan_section
+from ptz3d.files.tours import Tours, tours_document
 
 # Views in the report are scaled down to this width (pixels): enough to read, small enough to e-mail.
 VIEW_WIDTH = 640
@@ -68,7 +71,8 @@ class ReportData(NamedTuple):
 
 
 def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
-                  versions: dict[str, str] | None = None, plan: dict | None = None) -> ReportData:
+                  versions: dict[str, str] | None = None, plan: dict | None = None,
+                  tours: Tours | None = None) -> ReportData:
     """Every number of the report, computed with the same functions as ``ptz3d evaluate``.
 
     Parameters
@@ -83,6 +87,9 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
     plan : dict or None
         A result's ``plan`` section (``ptz3d plan``, :func:`ptz3d.cli.plan.plan_section`): the report
         gets a Placement section. Checked by :func:`read_plan_section` (a ValueError names the field).
+    tours : Tours or None
+        Preset tours of these cameras (:func:`ptz3d.files.tours.read_tours` of a ``tours.json``, checked
+        against the scene there): the report gets a Tours section.
 
     Returns
     -------
@@ -93,7 +100,9 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         ``requirements``, ``requirement_score``, ``requirements_implicit``: as
         ``evaluate --json`` (:meth:`ptz3d.control.Problem.site_scores`);
         ``cameras``: one row per camera (degrees, metres, ``covered`` samples);
-        ``pedestrian_details``: as ``evaluate --json``; ``plan``: :func:`read_plan_section` of ``plan``, or None.
+        ``pedestrian_details``: as ``evaluate --json``; ``plan``: :func:`read_plan_section` of ``plan``, or None;
+        ``tours``: ``tours`` as the JSON document of a tours.json (:func:`ptz3d.files.tours.tours_document`:
+        degrees, an infinite gap null), or None.
     """
     from ptz3d.control import Problem
     from ptz3d.dori import dori_coverage, dori_distances, site_dori_levels
@@ -127,7 +136,8 @@ def gather_report(site, cameras: Sequence[PTZCamera], method: str | None = None,
         })
     numbers = {"scene": scene.name, "samples": ev.samples, "rho_min": float(site.rho_min), "method": method, "versions": dict(versions or {}),
                "metrics": metrics, "dori": dori_coverage(levels)} | required.to_dict() | {
-               "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras), "plan": placement}
+               "cameras": rows, "pedestrian_details": problem.pedestrian_details(scene.cameras), "plan": placement,
+               "tours": None if tours is None else tours_document(tours)}
     return ReportData(numbers, cov, ev, levels, required, problem.requirements.samples, met)
 
 
@@ -299,6 +309,8 @@ def report_html(numbers: dict[str, Any], maps: dict[str, str], views: dict[str, 
               "under the camera.</p>"]
     if numbers.get("plan") is not None:
         parts += placement_html(numbers["plan"], maps.get("plan"))
+    if numbers.get("tours") is not None:
+        parts += tours_html(numbers["tours"])
     peds = numbers["pedestrian_details"]
     if peds:
         ped_rows = [(_e(p["name"]), "yes" if p["covered"] else "no", _e(p["camera"] or "-"),
@@ -423,6 +435,59 @@ def placement_html(plan: dict[str, Any], figure: str | None = None) -> list[str]
     if plan["removable"]:
         parts.append("<p>Removable: the scene's cameras the plan does not keep, "
                      f"<b>{', '.join(_e(name) for name in plan['removable'])}</b>.</p>")
+    return parts
+
+
+# --------------------------------------------------------------------------
+# the preset tours (a patrol's tours.json)
+# --------------------------------------------------------------------------
+
+def _seconds(value: float | None) -> str:
+    """A revisit gap as the Tours section writes it: seconds, or "never" for an infinite one (null in tours.json)."""
+    return "never" if value is None else f"{value:.1f}"
+
+
+def tours_html(tours: dict[str, Any]) -> list[str]:
+    """The "Tours" section: the cycle, one table per camera of its stops (pan, tilt, zoom, dwell, move) and the
+    requirements over the cycle (time share, seen per cycle, revisit gaps: median, p95, max).
+
+    ``tours`` is the document of a tours.json (:func:`ptz3d.files.tours.tours_document`: degrees, seconds, a gap of
+    null never ends); every name in it is escaped here.
+    """
+    cycle = tours["cycle_s"]
+    cams = tours["cameras"]
+    stops = sum(len(c["stops"]) for c in cams)
+    still = [c["name"] for c in cams if len(c["stops"]) == 1]
+    parts = ["<h2>Tours</h2>",
+             f"<p>Preset tours of {len(cams)} camera{'s' if len(cams) != 1 else ''} over a <b>{cycle:g} s</b> cycle, "
+             f"{stops} stops in all"
+             + (f"; {', '.join(_e(n) for n in still)} hold{'s' if len(still) == 1 else ''} still (one stop)" if still else "")
+             + ". Every tour starts at its stop 1 at t = 0, holds each stop its dwell, then moves to the next (the "
+             "last back to the first), so the network's view repeats every cycle. While a camera moves it is counted "
+             "as seeing nothing.</p>"]
+    for c in cams:
+        rows = [(str(j + 1), f"{s['pan']:.1f}", f"{s['tilt']:.1f}", f"{s['zoom']:.2f}", f"{s['dwell_s']:.1f}",
+                 f"{s['move_s']:.2f}") for j, s in enumerate(c["stops"])]
+        total = sum(s["dwell_s"] + s["move_s"] for s in c["stops"])
+        parts += [f"<h3>Camera {_e(c['name'])}</h3>",
+                  _table(("stop", "pan (&deg;)", "tilt (&deg;)", "zoom", "dwell (s)", "move (s)"), rows),
+                  f'<p class="muted">{len(c["stops"])} stop{"s" if len(c["stops"]) != 1 else ""}, '
+                  f"{total:.1f} s of dwells and moves in the {cycle:g} s cycle.</p>"]
+    reqs = tours["requirements"]
+    if not reqs:
+        parts.append("<p>The tours file gives no requirement's shares (run <code>ptz3d patrol</code> to score them).</p>")
+        return parts
+    rows = []
+    for r in reqs:
+        gap = r["gap_s"]
+        gaps = ("no reachable sample", "-", "-") if gap is None else tuple(_seconds(gap[k]) for k in ("median", "p95", "max"))
+        rows.append((_e(r["name"]), _pct(r["time_share"]), _pct(r["seen_per_cycle"]), *gaps))
+    parts += ["<h3>Requirements over the cycle</h3>",
+              _table(("requirement", "time share", "seen per cycle", "gap median (s)", "gap p95 (s)", "gap max (s)"), rows),
+              '<p class="muted">Time share: the part of the requirement met, averaged over the cycle; seen per cycle: '
+              "the part met at some time in it; gaps: over the samples some camera could meet at some pose, the "
+              "longest time each goes unmet, going round the cycle (median, 95th percentile and largest); never: some "
+              "such sample is met at no time of the cycle.</p>"]
     return parts
 
 

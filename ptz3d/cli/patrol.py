@@ -41,8 +41,13 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     doc["static"] = {"score": static.score, "requirements": [r.to_dict() for r in static.requirements]}
     doc = to_jsonable(doc)
     if args.output:
-        with output_set(args.output, "patrol") as out:
+        from ptz3d.animation import tour_frame_times, write_tour_animation
+
+        with output_set(args.output, "patrol") as out:       # tours.json and tour.gif, or neither
             write_result(out / "tours.json", doc)
+            if tours:
+                with progress_bar("drawing tour.gif", len(tour_frame_times(args.cycle)), unit="frame") as update:
+                    write_tour_animation(problem, tours, args.cycle, out / "tour.gif", progress=update)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
@@ -57,7 +62,7 @@ def cmd_patrol(args: argparse.Namespace) -> int:
         con.print(f"  {r.name:<16} time share {100 * r.time_share:5.1f} %  seen per cycle {100 * r.seen_per_cycle:5.1f} % "
                   f"(static {100 * s.seen_per_cycle:5.1f} %)  worst revisit gap {gap_text}")
     if args.output:
-        con.print(f"  wrote {args.output}/tours.json")
+        con.print(f"  wrote {args.output}/tours.json" + (", tour.gif (the coverage over one cycle)" if tours else ""))
     return 0
 
 
@@ -73,7 +78,7 @@ def add_parser(sub) -> None:
                     help=f"seconds every stop holds at least (default {MIN_DWELL_S:g})")
     pa.add_argument("--max-stops", type=positive_int, default=8, metavar="K", help="the most stops of a tour (default 8)")
     pa.add_argument("--seed", type=non_negative_int, default=0, help="seed of the static design's restarts (default 0)")
-    pa.add_argument("-o", "--output", type=output_folder, help="folder for tours.json")
+    pa.add_argument("-o", "--output", type=output_folder, help="folder for tours.json and tour.gif")
     pa.add_argument("--json", action="store_true", help="print tours.json")
     pa.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,
                     help=f"minimum pixel density, px/m (default {defaults.RHO_MIN:g})")

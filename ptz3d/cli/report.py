@@ -30,6 +30,32 @@ def result_plan(path: str) -> dict | None:
         raise UsageError(f"--result: {path}: {err}") from None
 
 
+def report_tours(path: str, scene):
+    """``--tours``: the tours.json at ``path`` read and checked against ``scene`` (:func:`ptz3d.files.tours.read_tours`);
+    a file that is not one, or is another scene's, is a usage error (one line, exit 2)."""
+    from ptz3d.errors import SceneError
+    from ptz3d.files.tours import OTHER_SCENE_FIX, read_tours
+    from ptz3d.requirements import IMPLICIT_NAME
+
+    try:
+        tours = read_tours(path, scene)
+    except SceneError as err:
+        raise UsageError(f"--tours: {err}") from None
+    # read_tours ties the tours to the scene by its cameras; the shares the report prints must be this scene's
+    # requirements too (a scene with the same cameras and other requirements is another scene).
+    names = [r.name for r in tours.requirements]
+    ours = [r.name for r in scene.requirements] or [IMPLICIT_NAME]
+    if names and names != ours:
+        raise UsageError(f"--tours: {path}: requirements: the tours were scored for {_names(names)}, the scene has "
+                         f"{_names(ours)}; {OTHER_SCENE_FIX}")
+    return tours
+
+
+def _names(names: list[str]) -> str:
+    shown = ", ".join(ascii(n) for n in names[:5])
+    return shown + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+
+
 def _result_key(path: str, key: str):
     import json
 
@@ -52,6 +78,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     cams = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     method = result_method(args.result) if args.result else None
     plan = result_plan(args.result) if args.result else None
+    tours = report_tours(args.tours, scene) if args.tours else None   # before the site: a bad file costs nothing
     # Before the site and the GL context: the views are renders, and the cuts hold a panorama each.
     check_render(scene, cams)
     for i, cam in enumerate(cams):
@@ -61,7 +88,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     site = load_site(scene, args.rho_min)
     from ptz3d.files.results import versions
 
-    data = gather_report(site, cams, method=method, versions=versions(), plan=plan)
+    data = gather_report(site, cams, method=method, versions=versions(), plan=plan, tours=tours)
     out = Path(args.output)
     con = Console(stderr=True)  # the spinners; stdout keeps the one summary line (or --json)
     pdf_note = None
@@ -87,8 +114,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     m = data.numbers["metrics"]
     print(f"wrote {out}/report.html and {len(written.images)} images ({len(cams)} cameras; coverage "
           f"{100 * m['coverage']:.2f} %, overlap {100 * m['overlap']:.2f} %, requirement score "
-          f"{data.numbers['requirement_score']:.4f})"
-          + (" and report.pdf" if pdf else ""))
+          f"{data.numbers['requirement_score']:.4f}"
+          + (f"; tours of {len(tours.cameras)} cameras over a {tours.cycle_s:g} s cycle" if tours is not None else "")
+          + ")" + (" and report.pdf" if pdf else ""))
     if pdf_note:
         print(pdf_note)
     return 0
@@ -100,6 +128,8 @@ def add_parser(sub) -> None:
     rp.add_argument("file")
     rp.add_argument("--result", help="a result.json of ptz3d solve (or plan): report its pan, tilt and zoom (and method; "
                     "a plan's result adds the Placement section)")
+    rp.add_argument("--tours", metavar="TOURS_JSON", help="a tours.json of ptz3d patrol on this scene: add the Tours "
+                    "section (each camera's stops, and the requirements' time shares and revisit gaps over the cycle)")
     rp.add_argument("-o", "--output", required=True, type=output_folder,
                     help="folder for report.html and images/ (send it as a folder or a zip)")
     rp.add_argument("--pdf", action="store_true", help="also print report.pdf with headless Chromium (when one is "

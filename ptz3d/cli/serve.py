@@ -45,6 +45,18 @@ def port_number(text: str) -> int:
     return v
 
 
+def serve_tours(path: str, scene):
+    """``--tours``: the tours.json at ``path``, read and checked against ``scene`` (:func:`ptz3d.files.tours.read_tours`);
+    one that is not a tours file, or is another scene's, is a usage error (one line, exit 2)."""
+    from ptz3d.errors import SceneError
+    from ptz3d.files.tours import read_tours
+
+    try:
+        return read_tours(path, scene)
+    except SceneError as err:
+        raise UsageError(f"--tours: {err}") from None
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from ptz3d.cli.report import result_plan
     from ptz3d.serve.app import ServeApp
@@ -53,13 +65,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
     scene = load(args.file)
     cameras = result_cameras(scene, args.result) if args.result else None
     plan = result_plan(args.result) if args.result else None   # a plan's unused candidates, drawn grey
+    tours = serve_tours(args.tours, scene) if args.tours else None
     check_port(args.host, args.port)
-    state = ServeState(load_site(scene, defaults.RHO_MIN), cameras)
+    state = ServeState(load_site(scene, defaults.RHO_MIN), cameras, tours=tours)
     app = ServeApp(state, Path(args.out), host=args.host, port=args.port, plan=plan)
     if not is_loopback(args.host):
         print(f"ptz3d: warning: listening on {args.host}: anyone on that network can change the cameras", file=sys.stderr)
-    print(f"ptz3d serve: {scene.name} at {app.url} (Save writes {args.out}/scene.toml and result.json; Ctrl-C stops)",
-          flush=True)
+    touring = f"; Play runs {len(state.tours)} tours over a {state.cycle:g} s cycle" if state.tours else ""
+    print(f"ptz3d serve: {scene.name} at {app.url} (Save writes {args.out}/scene.toml and result.json{touring}; "
+          "Ctrl-C stops)", flush=True)
     try:
         threading.Event().wait()  # until Ctrl-C or SIGTERM (ptz3d.cli.interrupt ends the process)
     finally:
@@ -72,6 +86,8 @@ def add_parser(sub) -> None:
     se = sub.add_parser("serve", help="the coverage-control tool as a web page: the 3D scene, cameras to turn, live coverage")
     se.add_argument("file")
     se.add_argument("--result", help="a result.json of ptz3d solve: start from its pan, tilt and zoom")
+    se.add_argument("--tours", metavar="TOURS_JSON", help="a tours.json of ptz3d patrol on this scene: Play runs the "
+                    "tours, each camera taking its tour's pose as the clock goes round the cycle")
     se.add_argument("--out", default=DEFAULT_OUT, type=output_folder, help=f"folder Save writes into (default {DEFAULT_OUT})")
     se.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
     se.add_argument("--port", type=port_number, default=8080, help="port to listen on (default 8080)")

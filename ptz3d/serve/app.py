@@ -6,6 +6,13 @@ to all connected browsers, so two clients see one state. The page shows:
 * the scene mesh, and the ground samples coloured as ``map.png`` colours them
   (grey never covered, green once, orange twice or more); targets, and the
   pedestrians, which walk their paths while Play is on;
+* with preset tours (``ptz3d serve --tours tours.json``), Play runs them on the
+  same clock: each toured camera takes its tour's pose as time goes round the
+  cycle (:meth:`ServeState.set_time`), and the panel's coverage and
+  requirements follow, as after a slider move. A camera moving between two
+  stops keeps the pose of the stop it left, sees nothing (as the tours' cycle
+  score counts it), and is drawn grey without a footprint; every stop's
+  footprint was computed once, when the tours were loaded;
 * the operational requirements' zones (``[[requirements]]`` polygons), each
   filled see-through a little above the ground, draped on the terrain, and
   outlined, blue while its share reaches its ``min_share`` and magenta while
@@ -63,8 +70,9 @@ from ptz3d.serve.samples import SampleTiles
 
 YELLOW = (255, 210, 0)           # a camera's frustum and footprint (Figure 10)
 RED = (220, 30, 30)              # the selected camera's
+MOVING = (150, 150, 150)         # a camera moving between two stops of its tour (it sees nothing: no footprint)
 PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the panel
-WALK_STEP = 0.5                  # seconds of walking per step of Play (two steps a second: real time)
+WALK_STEP = 0.5                  # seconds of walking (and touring) per step of Play (two steps a second: real time)
 FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum: this fraction of the ROI's larger side, at least 2 m,
 FRUSTUM_SPACING = 1 / 4          # and at most this fraction of the median distance from a camera to its nearest neighbour
 PEDESTRIAN_ROWS = 40             # rows of the pedestrians' table; a crowd's others are counted
@@ -287,7 +295,8 @@ def metrics_markdown(state: ServeState, report: RequirementReport | None = None)
     lines.append("| camera | pan | tilt | zoom | covered |")
     lines.append("|---|---|---|---|---|")
     for c in ev.cameras:
-        lines.append(f"| {c['name']} | {c['pan']:.1f} | {c['tilt']:.1f} | {c['zoom']:.2f} | {c['covered']} |")
+        name = f"{c['name']} (moving)" if c["name"] in state.moving else c["name"]   # on its tour, between two stops
+        lines.append(f"| {name} | {c['pan']:.1f} | {c['tilt']:.1f} | {c['zoom']:.2f} | {c['covered']} |")
     if ev.pedestrians:
         details = state.pedestrian_details()
         lines += ["", "| pedestrian | camera | Q_pr | Q_pv | Q_p |", "|---|---|---|---|---|"]
@@ -438,12 +447,27 @@ class ServeApp:
         return (float(p.position[0]), float(p.position[1]), z + p.height / 2)
 
     def walk(self, dt: float) -> None:
-        """Walk the pedestrians ``dt`` seconds on: their bodies move, and the camera view shows them there."""
-        self.state.set_time(self.state.time + dt)
+        """Run the clock ``dt`` seconds on: the pedestrians' bodies move, the toured cameras take their tours' poses
+        (those that changed are redrawn, with the samples, metrics and zones), and the camera view shows it."""
+        changed = self.state.set_time(self.state.time + dt)
         for p in self.state.pedestrians_now():
             self._pedestrians[p.name].position = self._body_centre(p)
-        self._clock.content = f"t = {self.state.time:.1f} s"
-        self._render_view()
+        self._clock.content = self.clock_text()
+        if changed:
+            self.redraw(list(changed))
+        else:
+            self._render_view()
+
+    def clock_text(self) -> str:
+        """The clock under Play: the time, and with tours where each toured camera is in its cycle."""
+        state = self.state
+        if not state.tours:
+            return f"t = {state.time:.1f} s"
+        places = state.tour_places()
+        where = ", ".join(f"{p.name} " + ("moving" if p.stop is None else f"stop {p.stop + 1}/{p.stops}")
+                          for p in places[:LABELS_MAX])
+        more = f" and {len(places) - LABELS_MAX} more" if len(places) > LABELS_MAX else ""
+        return f"t = {state.time:.1f} s, {state.time % state.cycle:.1f} s into the {state.cycle:g} s cycle  \n{where}{more}"
 
     def _play(self, playing: threading.Event) -> None:
         """The play thread: two steps of WALK_STEP seconds a second while Play is on."""
@@ -452,8 +476,10 @@ class ServeApp:
                 self.walk(WALK_STEP)
 
     def _draw_camera(self, cam: PTZCamera) -> None:
-        """(Re)draw one camera's frustum and footprint, in red when it is selected."""
-        colour = RED if cam.name == self.state.selected else YELLOW
+        """(Re)draw one camera's frustum and footprint, in red when it is selected; grey, without a footprint, while it
+        moves on its tour."""
+        moving = cam.name in self.state.moving
+        colour = MOVING if moving else RED if cam.name == self.state.selected else YELLOW
         scene = self.server.scene
         hfov, vfov = cam.fov
         frustum = scene.add_camera_frustum(
@@ -467,7 +493,7 @@ class ServeApp:
         elif cam.name in self._labels:
             self._labels.pop(cam.name).remove()
         self._frustums[cam.name] = frustum
-        segs = footprint_segments(cam, self._ground_z[cam.name], self.state.site.rho_min)
+        segs = np.zeros((0, 2, 3)) if moving else footprint_segments(cam, self._ground_z[cam.name], self.state.site.rho_min)
         if len(segs):
             vertices, faces = footprint_fill(segs)
             self._footprints[cam.name] = (
@@ -528,9 +554,14 @@ class ServeApp:
         self._in_view = gui.add_markdown("")
         self._from_panorama.on_update(lambda _: self._render_view())
         walking = any(p.path and p.speed > 0 for p in self.state.site.scene.pedestrians)
+        touring = bool(self.state.tours)
         self._playing = threading.Event()
-        play = gui.add_checkbox("Play (walk the pedestrians)", initial_value=False, disabled=not walking)
-        self._clock = gui.add_markdown("t = 0.0 s" if walking else "")
+        what = " and ".join([w for w, on in (("run the tours", touring), ("walk the pedestrians", walking)) if on])
+        play = gui.add_checkbox(f"Play ({what or 'walk the pedestrians'})", initial_value=False,
+                                disabled=not (walking or touring),
+                                hint="the clock runs in real time: the pedestrians walk their paths, each toured camera "
+                                     "takes its tour's pose (grey while it moves between two stops)")
+        self._clock = gui.add_markdown(self.clock_text() if walking or touring else "")
         play.on_update(lambda _: self._playing.set() if play.value else self._playing.clear())
         self._closing = threading.Event()
         threading.Thread(target=self._play, args=(self._playing,), name="ptz3d-play", daemon=True).start()

@@ -19,6 +19,15 @@ that footprint's samples are the camera's X_ci, so one pass gives both.
 :meth:`Problem.requirement_score <ptz3d.control.base.Problem.requirement_score>`
 of the current pointing.
 
+**Preset tours** (a ``tours.json`` of ``ptz3d patrol``, :func:`tours_for`):
+the clock of :meth:`ServeState.set_time` runs them too. At ``t`` seconds each
+toured camera takes its tour's pose at ``t`` modulo the cycle
+(:func:`ptz3d.patrol.cameras_at`); between two stops it is **moving**: it keeps
+the pose of the stop it left (no interpolation) and sees nothing, as
+:func:`ptz3d.patrol.cycle_score` counts it, so the shares averaged over a cycle
+are the tours' time shares. Every stop's footprint is computed once, when the
+tours are loaded; stepping the clock recomputes no camera.
+
 Angles here are degrees, as the page and the files show them; the cameras
 hold radians. All methods are thread-safe (one lock): the page's handlers
 run in the web server's threads, a solve in a worker.
@@ -29,7 +38,7 @@ from __future__ import annotations
 import math
 import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -38,12 +47,64 @@ from ptz3d.control import Problem
 from ptz3d.control.requirement_counts import Footprint, RequirementCounts
 from ptz3d.coverage import Coverage, covered_in_frames
 from ptz3d.errors import UsageError
+from ptz3d.files.tours import TIME_TOL_S, Tours
 from ptz3d.metrics import Evaluation
+from ptz3d.patrol import Stop, Tour, cameras_at
 from ptz3d.requirements import RequirementReport
 from ptz3d.site import Site
 
 # Most steps ``undo`` can take back.
 UNDO_DEPTH = 100
+# The covered samples of a camera that sees nothing (one on the move between two stops).
+NOTHING = np.zeros(0, dtype=np.int64)
+
+
+def tours_for(tours: Tours, cameras: Sequence[PTZCamera]) -> tuple[Tour, ...]:
+    """The tours of a tours.json (:func:`ptz3d.files.tours.read_tours`, checked against the scene) as
+    :class:`ptz3d.patrol.Tour` of ``cameras`` (the scene's, by name), in the file's order.
+
+    A tour's timing is the camera's (:meth:`Tour.windows`: its dwells, and its moves
+    at the camera's speeds), as the patrol that wrote the file timed it. A tour
+    that would then take longer than the cycle (its file made for other speeds)
+    is a usage error naming the camera.
+    """
+    by_name = {c.name: c for c in cameras}
+    out = []
+    for t in tours.cameras:
+        if t.name not in by_name:
+            raise UsageError(f"--tours: {tours.path}: camera {t.name!r} is not one of the cameras shown")
+        tour = Tour(by_name[t.name], tuple(Stop(s.pan, s.tilt, s.zoom, s.dwell_s) for s in t.stops))
+        if tour.length_s() > tours.cycle_s + TIME_TOL_S:
+            raise UsageError(f"--tours: {tours.path}: the tour of camera {t.name!r} takes {tour.length_s():.3f} s at the "
+                             f"scene's camera speeds, longer than the {tours.cycle_s:g} s cycle; run ptz3d patrol on this "
+                             "scene again")
+        out.append(tour)
+    return tuple(out)
+
+
+class TourPlace(NamedTuple):
+    """Where a toured camera is at a time of the cycle: ``stop`` it holds (0 the first), or None while it moves
+    from ``last`` (the stop it left); ``stops``, how many its tour has."""
+
+    name: str
+    stop: int | None
+    last: int
+    stops: int
+
+
+def tour_places(tours: Sequence[Tour], t: float, cycle: float) -> list[TourPlace]:
+    """Each tour's place at ``t`` seconds (modulo ``cycle``): its stop by :func:`ptz3d.patrol.cameras_at`, and when
+    it moves, the stop it left (the last whose dwell began at or before ``t``)."""
+    at = cameras_at(tours, t, cycle)
+    t = t % cycle
+    out = []
+    for tour, cam in zip(tours, at):
+        starts = np.array([a for a, _ in tour.windows()])
+        last = int(np.searchsorted(starts, t + 1e-9, side="right")) - 1
+        last = len(tour.stops) - 1 if last < 0 else last
+        stop = None if cam is None else next(j for j in range(len(tour.stops)) if tour.camera_at(j) == cam)
+        out.append(TourPlace(tour.camera.name, stop, last if stop is None else stop, len(tour.stops)))
+    return out
 
 
 class ServeState:
@@ -55,22 +116,36 @@ class ServeState:
         Built once (:meth:`Site.from_scene`).
     cameras : sequence of PTZCamera, optional
         The starting pointing (a ``--result``); default the scene's installed one.
+    tours : Tours, optional
+        Preset tours of some of the cameras (:func:`ptz3d.files.tours.read_tours` of a ``--tours``): the clock
+        (:meth:`set_time`) runs them (module header).
     """
 
-    def __init__(self, site: Site, cameras: tuple[PTZCamera, ...] | list[PTZCamera] | None = None):
+    def __init__(self, site: Site, cameras: tuple[PTZCamera, ...] | list[PTZCamera] | None = None,
+                 tours: Tours | None = None):
         self.site = site
         self.installed = tuple(site.scene.cameras)
         self._lock = threading.RLock()
         self._undo: list[tuple[PTZCamera, ...]] = []
         self._problem = Problem(site)
         self.recomputed = 0  # cameras whose coverage was computed, for tests and the benchmark
-        self.time = 0.0  # seconds: where the walking pedestrians are (set_time)
+        self.time = 0.0  # seconds: where the walking pedestrians are, and the tours (set_time)
         self.cameras: tuple[PTZCamera, ...] = ()
+        self.moving: frozenset[str] = frozenset()  # toured cameras between two stops now: they see nothing
         self._indices: list[np.ndarray] = []
+        # Each tour stop's footprint and X_ci, computed once (the only poses cached: a tour's are revisited).
+        self._stops: dict[PTZCamera, tuple[Footprint, np.ndarray]] = {}
+        self.tours: tuple[Tour, ...] = ()
+        self.cycle: float | None = None
         n_cameras = len(self.installed if cameras is None else cameras)
         # Per-level counts and shares of the requirements; the overlap term of the search objective is not used here.
         self._requirements = RequirementCounts(self._problem, [None] * n_cameras, overlap_weight=0.0)
-        self._set_all(tuple(self.installed if cameras is None else cameras))
+        start = tuple(self.installed if cameras is None else cameras)
+        if tours is not None:
+            self.tours, self.cycle = tours_for(tours, start), tours.cycle_s
+            posed = [tour.camera_at(j) for tour in self.tours for j in range(len(tour.stops))]
+            self._stops = dict(zip(posed, zip(*self._footprints(posed))))
+        self._set_all(start)
         self.selected = self.cameras[0].name if self.cameras else None
 
     # ------------------------------------------------------------------
@@ -130,13 +205,33 @@ class ServeState:
 
         return pedestrians_at(self.site.scene.pedestrians, self.time)
 
-    def set_time(self, t: float) -> None:
-        """Walk the pedestrians to ``t`` seconds. The metrics stay those of the scene file (time 0, as Save writes it);
-        the camera view shows and counts them where they are now."""
+    def set_time(self, t: float) -> tuple[str, ...]:
+        """Walk the pedestrians to ``t`` seconds, and with tours, pose each toured camera at ``t`` (module header).
+
+        The pedestrians' metrics stay those of the scene file (time 0, as Save
+        writes it); the camera view shows and counts them where they are now.
+        Returns the names of the cameras whose pose, or whether they move,
+        changed (the page redraws those). The tours' steps take no undo step.
+        """
         if not (isinstance(t, (int, float)) and math.isfinite(t) and t >= 0):
             raise UsageError(f"time: {t!r} is not a finite number of seconds >= 0")
         with self._lock:
             self.time = float(t)
+            if not self.tours:
+                return ()
+            places = {p.name: p for p in self.tour_places()}
+            by_name = {tour.camera.name: tour for tour in self.tours}
+            cameras = tuple(by_name[c.name].camera_at(places[c.name].last) if c.name in places else c for c in self.cameras)
+            moving = frozenset(n for n, p in places.items() if p.stop is None)
+            changed = tuple(c.name for c, old in zip(cameras, self.cameras)
+                            if c != old or (c.name in moving) != (c.name in self.moving))
+            if changed:
+                self._set_all(cameras, moving)
+            return changed
+
+    def tour_places(self) -> list[TourPlace]:
+        """Each toured camera's place at :attr:`time` (:func:`tour_places`); empty without tours."""
+        return tour_places(self.tours, self.time, self.cycle) if self.tours else []
 
     def pedestrians_in_view(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Each pedestrian's box in the camera's image (n_ped, 4: x, y, w, h pixels) and its Q_p there (0: not seen), now.
@@ -218,38 +313,52 @@ class ServeState:
         self._undo.append(self.cameras)
         del self._undo[:-UNDO_DEPTH]
 
-    def _set_all(self, cameras: tuple[PTZCamera, ...]) -> None:
-        """Every camera's coverage, in one batch of rays; only those that changed are recomputed."""
+    def _set_all(self, cameras: tuple[PTZCamera, ...], moving: frozenset[str] = frozenset()) -> None:
+        """Every camera's coverage, in one batch of rays; only those that changed are recomputed (a tour's stop is
+        taken from the stops' cache). The cameras named in ``moving`` see nothing (module header)."""
         old = dict(zip(self.names, self._indices))
         old_cams = dict(zip(self.names, self.cameras))
-        changed = [i for i, c in enumerate(cameras) if old_cams.get(c.name) != c]
-        footprints, fresh = self._footprints([cameras[i] for i in changed])
-        self.recomputed += len(changed)
-        for i, fp in zip(changed, footprints):
+        changed = [i for i, c in enumerate(cameras)
+                   if old_cams.get(c.name) != c or (c.name in moving) != (c.name in self.moving)]
+        seeing = [i for i in changed if cameras[i].name not in moving]
+        footprints, fresh = self._footprints([cameras[i] for i in seeing])
+        for i in changed:
             if self._requirements.footprints[i] is not None:
                 self._requirements.lift(i)
+                self._requirements.footprints[i] = None
+        for i, fp in zip(seeing, footprints):
             self._requirements.place(i, fp)
-        by_index = dict(zip(changed, fresh))
+        by_index = {i: NOTHING for i in changed} | dict(zip(seeing, fresh))
         self._indices = [by_index[i] if i in by_index else old[c.name] for i, c in enumerate(cameras)]
         self.cameras = cameras
+        self.moving = frozenset(moving)
         self._counts = Coverage.from_indices(self._indices, self.site.grid.n_samples).counts
 
     def _replace(self, i: int, cam: PTZCamera) -> None:
         """Camera ``i`` becomes ``cam``: its samples leave the counts and its new ones join (no other camera is touched)."""
         (footprint,), (new,) = self._footprints([cam])
-        self.recomputed += 1
         # X_ci holds each sample once, so plain fancy indexing counts it once.
         self._counts[self._indices[i]] -= 1
         self._counts[new] += 1
         self._indices[i] = new
-        self._requirements.lift(i)
+        if self._requirements.footprints[i] is not None:   # None: it was moving on its tour
+            self._requirements.lift(i)
         self._requirements.place(i, footprint)
         self.cameras = self.cameras[:i] + (cam,) + self.cameras[i + 1:]
+        self.moving = self.moving - {cam.name}              # pointed by hand: it holds still and sees
 
     def _footprints(self, cameras: list[PTZCamera]) -> tuple[list[Footprint], list[np.ndarray]]:
-        """Each camera's footprint at the requirements' densities, and its X_ci at ``rho_min`` (module header)."""
-        if not cameras:
-            return [], []
+        """Each camera's footprint at the requirements' densities, and its X_ci at ``rho_min`` (module header).
+
+        A tour stop's come from the stops' cache; the others are computed in one batch (counted in :attr:`recomputed`).
+        """
+        todo = [c for c in cameras if c not in self._stops]
+        self.recomputed += len(todo)
+        made = dict(zip(todo, zip(*self._compute(todo)))) if todo else {}
+        pairs = [self._stops[c] if c in self._stops else made[c] for c in cameras]
+        return [fp for fp, _ in pairs], [ix for _, ix in pairs]
+
+    def _compute(self, cameras: list[PTZCamera]) -> tuple[list[Footprint], list[np.ndarray]]:
         footprints = self._requirements.cover_many(cameras)
         if float(self._problem.requirements.levels[0]) == float(self.site.rho_min):
             # The footprint's samples are those covered at levels[0] = rho_min, on the same line of sight: X_ci.
@@ -266,9 +375,12 @@ class ServeState:
         from ptz3d.files.results import result_document, versions
 
         with self._lock:
-            run = self.evaluation().to_dict() | {
+            # The pointing as saved holds still: a camera moving on its tour is saved at the stop it left, seeing.
+            cov = Coverage.from_indices([self._stops[c][1] if c.name in self.moving else ix
+                                         for c, ix in zip(self.cameras, self._indices)], self.site.grid.n_samples)
+            run = self._problem.evaluate(self.cameras, cov).to_dict() | {
                 "method": method, "iterations": 0, "time_s": 0.0, "options": {}, "extra": {}, "history": []}
-            scores = self._problem.site_scores(self.cameras, self.coverage())
+            scores = self._problem.site_scores(self.cameras, cov)
             return result_document(run, scores, self.site.scene.source, versions())
 
     def save(self, out: str | Path) -> tuple[Path, Path]:
