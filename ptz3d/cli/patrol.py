@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from ptz3d import defaults
 from ptz3d.cli.common import (
@@ -36,7 +37,7 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     score = cycle_score(problem, tours, args.cycle)
     static = cycle_score(problem, [Tour(c, (Stop(c.pan, c.tilt, c.zoom, args.cycle),)) for c in home], args.cycle)
     # tours.json as ptz3d.files.tours reads it, with the time-averaged score of the tours and of the static design.
-    doc = tours_document(file_tours(tours, args.cycle, score.requirements, str(scene.source)))
+    doc = tours_document(file_tours(tours, args.cycle, score.requirements, str(Path(scene.source).resolve())))
     doc["score"] = score.score
     doc["static"] = {"score": static.score, "requirements": [r.to_dict() for r in static.requirements]}
     doc = to_jsonable(doc)

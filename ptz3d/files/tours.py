@@ -149,9 +149,9 @@ class RequirementShare:
     """How one requirement fares over a cycle of the tours.
 
     time_share : float
-        The time-averaged requirement score over the cycle, in [0, 1].
+        Its share met, averaged over the cycle, in [0, 1].
     seen_per_cycle : float
-        The share of its reachable samples seen at least once per cycle, in [0, 1].
+        The share of its area (or pedestrians) met at some time of the cycle, in [0, 1].
     gap_s : RevisitGaps or None
         None: the requirement has no reachable sample.
     """
