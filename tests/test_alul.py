@@ -141,7 +141,8 @@ def test_acquisition_experiment_reduced_writes_its_tables(tmp_path, capsys):
     for title in ("Table I", "Table II", "Table III", "Table IV", "Correlation"):
         assert title in text
     rows = (tmp_path / "runs.csv").read_text().splitlines()
-    assert len(rows) == 1 + 2 * 2 + 4  # header, two static runs per set, four panning runs for A,D
+    assert len(rows) == 1 + 2 * 2 + 5  # header, two static runs per set, four panning runs and the patrol for A,D
+    assert any(",patrol," in r for r in rows)
     assert (tmp_path / "alul_per_step.png").read_bytes()[:4] == b"\x89PNG"
 
 

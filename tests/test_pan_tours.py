@@ -25,8 +25,8 @@ def yard():
 
 def test_the_mass_moves_without_loss(yard):
     problem, _ = yard
-    move = mass_transition(problem.grid)
-    m = np.random.default_rng(0).random(problem.grid.n_samples)
+    move = mass_transition(problem.grid)                       # (cell, heading) states, 8 headings
+    m = np.random.default_rng(0).random(problem.grid.n_samples * 8)
     assert (move @ m).sum() == pytest.approx(m.sum(), rel=1e-12)
     assert (move.data >= 0).all()
 
@@ -34,8 +34,22 @@ def test_the_mass_moves_without_loss(yard):
 def test_a_walk_that_stands_still_keeps_the_mass(yard):
     problem, _ = yard
     move = mass_transition(problem.grid, TargetWalk(p_stand=1.0, p_turn=0.0))
-    m = np.random.default_rng(1).random(problem.grid.n_samples)
+    m = np.random.default_rng(1).random(problem.grid.n_samples * 8)
     np.testing.assert_allclose(move @ m, m, rtol=1e-12)
+
+
+def test_a_walk_that_goes_straight_carries_the_mass_along_its_heading(yard):
+    # Never standing, never turning: one step moves a cell's east-heading mass one cell east
+    # (heading 0 is MOVES_8[0] = (0, +1), a column to the right), where that move is allowed.
+    problem, _ = yard
+    grid = problem.grid
+    move = mass_transition(grid, TargetWalk(p_stand=0.0, p_turn=0.0))
+    r, c = 5, 3                                                   # open ground, away from the building and edges
+    here, east = grid.index[r, c], grid.index[r, c + 1]
+    m = np.zeros(grid.n_samples * 8)
+    m[here * 8 + 0] = 1.0
+    out = move @ m
+    assert out[east * 8 + 0] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("cycle", [12, 25])

@@ -63,6 +63,7 @@ def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_s
                    dynamic: bool, static_limit: int) -> dict[str, Any]:
     """Every run of one camera set: the two static configurations and (``dynamic``) the panning algorithms."""
     from ptz3d.sim.acquisition import best_static, simulate
+    from ptz3d.sim.pan_tours import CYCLE_STEPS, plan_pan_tour
     from ptz3d.sim.targets import random_trajectories
 
     t0 = time.perf_counter()
@@ -92,6 +93,12 @@ def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_s
             out["dynamic"][key] = {"s_alul_cells": r.s_alul / cell, "mean_max_alul_cells": float(r.max_alul.mean() / cell),
                                    "mean_tva": float(r.tva.mean()), **_acq(r)}
             out["series"][key] = (r.max_alul / cell).round(4).tolist()
+        # The patrol tours: planned from the same start on the targets' expected mass, not on these targets.
+        tour = plan_pan_tour(pm, problem.grid, start, CYCLE_STEPS)
+        r = simulate(pm, start, steps, "patrol", targets=targets, tour=tour)
+        out["dynamic"]["patrol"] = {"s_alul_cells": r.s_alul / cell, "mean_max_alul_cells": float(r.max_alul.mean() / cell),
+                                    "mean_tva": float(r.tva.mean()), **_acq(r)}
+        out["series"]["patrol"] = (r.max_alul / cell).round(4).tolist()
     out["time_s"] = time.perf_counter() - t0
     return out
 
@@ -169,7 +176,7 @@ def table_ii(rows) -> str:
 
 
 def table_dynamic(rows, key: str, title: str) -> str:
-    runs = ["hill-climb"] + [f"s-alul {t:g}" for t in THRESHOLDS]
+    runs = ["hill-climb"] + [f"s-alul {t:g}" for t in THRESHOLDS] + ["patrol"]
     lines = [f"| cameras | {' | '.join(runs)} |", "|" + "---|" * (len(runs) + 1)]
     for r in rows:
         if r["dynamic"]:

@@ -9,12 +9,14 @@ simulation knows of its targets: they start on random ROI cells and walk
 (:class:`~ptz3d.sim.targets.TargetWalk`), and a target is acquired the first
 time it stands on a seen cell.
 
-**Design.** The expected share of targets not yet acquired is a mass over the
-grid's cells. It starts uniform over the ROI; each step it moves as one step
-of the targets' walk does (a Markov chain on the allowed moves: stand still
-with ``p_stand``, else any allowed move alike, the walk's preference for going
-straight left out), and the mass on the cells seen at that step is acquired
-(removed). Each step, every camera in turn (the others as they stand)
+**Design.** The expected share of targets not yet acquired is a mass over
+(cell, heading) states. It starts uniform over the ROI's cells and the
+headings; each step it moves as one step of the targets' walk does
+(:func:`mass_transition`: the walk itself, as a Markov chain), and the mass on
+the cells seen at that step is acquired (removed). The headings matter: the
+targets mostly go straight on, so they spread out faster than a diffusion
+would (on seeds 100-104, a diffusion model's tours took 0.74-1.36 times the
+best panning's steps to acquire; this one's, 0.58-0.93). Each step, every camera in turn (the others as they stand)
 takes the move (left, right, or stay) whose next ``horizon`` steps in that
 direction acquire the most mass. Mass acquired sooner is worth more time to
 acquire saved, so greedy on it is what the time to acquire asks for; the
@@ -36,28 +38,53 @@ from ptz3d.grid import GroundGrid
 from ptz3d.sim.acquisition import PanMasks
 from ptz3d.sim.targets import MOVES_8, TargetWalk, allowed_moves
 
-HORIZON = 4          # steps each move looks ahead (chosen on seeds 100-104, disjoint from the reported 0-4)
+HORIZON = 2          # steps each move looks ahead (chosen on seeds 100-104, disjoint from the reported 0-4)
+CYCLE_STEPS = 300    # a tour's cycle, time steps: the first sweeps, where the time to acquire is decided, then again
 MOVES = (1, -1, 0)   # left, right, stay: tried in this order, the first of equals wins
 
 
 def mass_transition(grid: GroundGrid, walk: TargetWalk = TargetWalk()) -> sp.csr_matrix:
-    """(N, N) the one-step transition of the targets' mass, as ``m_next = T @ m`` over the grid's samples.
+    """The targets' walk as a Markov chain on (cell, heading) states: ``m_next = T @ m``, state ``cell * K + heading``.
 
-    From each ground cell: stay with ``walk.p_stand`` (always, with no allowed
-    move), else each allowed move (:func:`~ptz3d.sim.targets.allowed_moves`) alike.
+    ``K = walk.neighbours`` headings (the rows of ``MOVES_8[:K]``); cells are the
+    grid's sample numbers. From (cell, h), as :func:`~ptz3d.sim.targets.random_trajectories`
+    walks: stand still (keeping h) with ``p_stand``; else turn with ``p_turn`` to
+    one of the other allowed headings alike and take it; else go straight on
+    along h; straight on not allowed, it turns; with no other heading allowed,
+    it goes straight on; with no move allowed at all, it stands.
     """
     allowed = allowed_moves(grid, walk)
+    k = walk.neighbours
     idx = grid.index
     r, c = np.nonzero(grid.ground)
-    n_allowed = allowed[r, c].sum(axis=1)
     src = idx[r, c]
-    rows, cols, vals = [src], [src], [np.where(n_allowed > 0, walk.p_stand, 1.0)]
-    for k, (dr, dc) in enumerate(MOVES_8[: walk.neighbours]):
-        ok = allowed[r, c, k]
-        rows.append(src[ok])
-        cols.append(idx[r[ok] + dr, c[ok] + dc])
-        vals.append((1.0 - walk.p_stand) / n_allowed[ok])
-    n = grid.n_samples
+    ok = allowed[r, c]                                   # (m, K)
+    stuck = ~ok.any(axis=1)
+    dest = np.full(ok.shape, -1, dtype=np.int64)
+    for h, (dr, dc) in enumerate(MOVES_8[:k]):
+        dest[ok[:, h], h] = idx[r[ok[:, h]] + dr, c[ok[:, h]] + dc]
+    go = 1.0 - walk.p_stand - walk.p_turn
+    rows, cols, vals = [], [], []
+    for h in range(k):
+        rows.append(src * k + h)
+        cols.append(src * k + h)
+        vals.append(np.where(stuck, 1.0, walk.p_stand))
+        straight = ok[:, h]
+        turns = ok.copy()
+        turns[:, h] = False
+        n_turns = turns.sum(axis=1)
+        # Turning takes p_turn, and going straight's share too where straight on is not allowed.
+        p_turns = np.where(straight, walk.p_turn, walk.p_turn + go)
+        for g in range(k):
+            sel = turns[:, g]
+            rows.append(src[sel] * k + h)
+            cols.append(dest[sel, g] * k + g)
+            vals.append(p_turns[sel] / n_turns[sel])
+        sel = straight
+        rows.append(src[sel] * k + h)
+        cols.append(dest[sel, h] * k + h)
+        vals.append(go + np.where(n_turns[sel] == 0, walk.p_turn, 0.0))    # nowhere else to turn: on it goes
+    n = grid.n_samples * k
     step = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
     return step.T.tocsr()
 
@@ -68,13 +95,15 @@ def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int,
     n_cam, n_pans, n_roi = pm.masks.shape
     masks, roi = pm.masks, pm.roi_cells
     move = mass_transition(grid, walk)
+    k = walk.neighbours
     start = np.asarray(start, dtype=np.int64)
     pans = start.copy()
     tour = np.zeros((cycle, n_cam), dtype=np.int64)
     tour[0] = pans
-    mass = np.zeros(grid.n_samples)
-    mass[roi] = 1.0 / len(roi)
-    mass[roi[masks[np.arange(n_cam), pans].any(axis=0)]] = 0.0
+    mass = np.zeros((grid.n_samples, k))
+    mass[roi] = 1.0 / (len(roi) * k)                     # a random ROI cell, and a random first heading
+    mass = mass.ravel()
+    _acquire(mass, roi[masks[np.arange(n_cam), pans].any(axis=0)], k)
     for t in range(1, cycle):
         left = cycle - t                         # steps after this one to get back to the first pan
         for i in range(n_cam):
@@ -91,19 +120,24 @@ def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int,
                 for _ in range(horizon):
                     p = (p + d) % n_pans
                     m = move @ m
-                    seen = roi[others | masks[i, p]]
-                    got += float(m[seen].sum())
-                    m = m.copy()
-                    m[seen] = 0.0
+                    got += _acquire(m, roi[others | masks[i, p]], k)
                 if got > best + 1e-15:
                     best, best_d = got, d
             pans[i] = (pans[i] + best_d) % n_pans
         tour[t] = pans
         mass = move @ mass
-        mass[roi[masks[np.arange(n_cam), pans].any(axis=0)]] = 0.0
+        _acquire(mass, roi[masks[np.arange(n_cam), pans].any(axis=0)], k)
         if progress is not None:
             progress(t, cycle)
     return tour
+
+
+def _acquire(mass: np.ndarray, cells: np.ndarray, k: int) -> float:
+    """Take the mass on ``cells`` (every heading) out of ``mass`` (in place); how much it was."""
+    by_cell = mass.reshape(-1, k)
+    got = float(by_cell[cells].sum())
+    by_cell[cells] = 0.0
+    return got
 
 
 def run_tour(tour: np.ndarray, steps: int) -> np.ndarray:
