@@ -78,3 +78,19 @@ def test_a_speed_that_is_not_positive_and_finite_is_one_line(tmp_path, capsys, v
     rc, out, err = run_main(capsys, "patrol", path, "--cycle", "30", "-o", tmp_path / "out")
     assert rc == 2 and "cameras[0].tilt_speed" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_simulate_prints_every_method_on_the_same_targets(tmp_path, capsys):
+    path = write(tmp_path)
+    rc, out, err = run_main(capsys, "patrol", path, "--simulate", "--targets", "6", "--steps", "40", "--seed", "2", "--json")
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert set(doc["methods"]) == {"patrol", "hill-climb", "s-alul-5", "s-alul-10", "s-alul-15"}
+    for m in doc["methods"].values():
+        assert set(m) == {"acquire", "tracked", "coverage"}
+        assert 0.0 <= m["coverage"] <= 1.0
+
+
+def test_patrol_without_a_cycle_is_one_line(tmp_path, capsys):
+    rc, out, err = run_main(capsys, "patrol", write(tmp_path), "-o", tmp_path / "out")
+    assert_bad_input(rc, err, "--cycle")

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ptz3d import defaults
+from ptz3d.errors import UsageError
 from ptz3d.cli.common import (
     console, load, load_site, non_negative_float, non_negative_int, output_folder, positive_float, positive_int,
     result_cameras,
@@ -22,6 +23,10 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     from ptz3d.patrol import PatrolOptions, Stop, Tour, check_cycle, cycle_score, design_tours, file_tours
 
     scene = load(args.file)
+    if args.simulate:
+        return _simulate(scene, args)
+    if args.cycle is None:
+        raise UsageError("--cycle: give the tours' cycle in seconds, for example --cycle 60 (or --simulate)")
     options = PatrolOptions(min_dwell_s=args.min_dwell, max_stops=args.max_stops, seed=args.seed)
     cameras = result_cameras(scene, args.result) if args.result else scene.cameras
     check_cycle(cameras, args.cycle, options)          # before the site: a bad cycle costs nothing
@@ -67,6 +72,28 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(scene, args: argparse.Namespace) -> int:
+    """``--simulate``: the ALUL simulation on the scene's cameras, the patrol against the panning algorithms."""
+    from ptz3d.errors import BudgetError
+    from ptz3d.experiments.acquisition import compare_on_scene
+
+    if args.steps > defaults.MAX_TRACK_STEPS:   # each step's seen cells are kept for the metrics
+        raise BudgetError(f"--steps: {args.steps:,} is over the limit of {defaults.MAX_TRACK_STEPS:,} steps; give fewer")
+    if not scene.cameras:
+        raise UsageError(f"{args.file}: the scene has no cameras to simulate; add [[cameras]]")
+    out = compare_on_scene(scene, args.targets, args.steps, args.seed)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    con = console()
+    con.print(f"[bold]{scene.name}[/bold]: {args.targets} targets, {args.steps} steps, seed {args.seed}")
+    for name, m in out["methods"].items():
+        acquire = "-" if m["acquire"] is None else f"{m['acquire']:.2f}"
+        tracked = "-" if m["tracked"] is None else f"{m['tracked']:.2f}"
+        con.print(f"  {name:<12} acquire {acquire:>8} steps  tracked {tracked:>8} steps  coverage {100 * m['coverage']:5.1f} %")
+    return 0
+
+
 def add_parser(sub) -> None:
     """Add ``patrol`` to the ``ptz3d`` subcommands."""
     from ptz3d.patrol import MIN_DWELL_S
@@ -74,11 +101,15 @@ def add_parser(sub) -> None:
     pa = sub.add_parser("patrol", help="preset tours for too few cameras: stops, dwells and moves, scored over a cycle")
     pa.add_argument("file")
     pa.add_argument("--result", help="a result.json whose pointing is each camera's home stop (default: local-search's)")
-    pa.add_argument("--cycle", type=positive_float, required=True, metavar="SECONDS", help="the tours' common cycle, seconds")
+    pa.add_argument("--cycle", type=positive_float, metavar="SECONDS", help="the tours' common cycle, seconds")
     pa.add_argument("--min-dwell", type=non_negative_float, default=MIN_DWELL_S, metavar="SECONDS",
                     help=f"seconds every stop holds at least (default {MIN_DWELL_S:g})")
     pa.add_argument("--max-stops", type=positive_int, default=8, metavar="K", help="the most stops of a tour (default 8)")
     pa.add_argument("--seed", type=non_negative_int, default=0, help="seed of the static design's restarts (default 0)")
+    pa.add_argument("--simulate", action="store_true",
+                    help="instead: the ALUL simulation of the scene's cameras panning (patrol against hill-climb and S-ALUL)")
+    pa.add_argument("--targets", type=positive_int, default=100, help="--simulate: seeded targets (default 100)")
+    pa.add_argument("--steps", type=positive_int, default=1000, help="--simulate: time steps (default 1000)")
     pa.add_argument("-o", "--output", type=output_folder, help="folder for tours.json and tour.gif")
     pa.add_argument("--json", action="store_true", help="print tours.json")
     pa.add_argument("--rho-min", type=positive_float, default=defaults.RHO_MIN,

@@ -103,6 +103,38 @@ def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_s
     return out
 
 
+def compare_on_scene(scene, n_targets: int, steps: int, seed: int, pan_step: float = 10.0) -> dict[str, Any]:
+    """``ptz3d patrol --simulate``: the scene's cameras, panning, on the same seeded targets.
+
+    Every camera pans from the max-TVA static pans (tilt and zoom as the scene sets
+    them): hill-climb, S-ALUL with the thresholds 5, 10 and 15 cells, and the patrol
+    tours (:mod:`ptz3d.sim.pan_tours`). Per method: the mean steps to acquire
+    (``acquire``), the mean steps tracked (``tracked``) and the mean share of the ROI
+    seen (``coverage``).
+    """
+    from ptz3d.control import Problem
+    from ptz3d.sim.acquisition import best_static, pan_masks, simulate
+    from ptz3d.sim.pan_tours import CYCLE_STEPS, plan_pan_tour
+    from ptz3d.sim.targets import random_trajectories
+    from ptz3d.site import Site
+
+    site = Site.from_scene(scene)
+    problem = Problem(site)
+    pm = pan_masks(problem, site.cameras, site.roi, pan_step_deg=pan_step)
+    targets = random_trajectories(problem.grid, n_targets, steps, pm.roi, seed=seed)
+    start = np.array(best_static(pm, "tva").pans)
+    runs = {"hill-climb": dict(algorithm="hill-climb")}
+    runs |= {f"s-alul-{t:g}": dict(algorithm="s-alul", threshold=t * pm.interval) for t in THRESHOLDS}
+    runs["patrol"] = dict(algorithm="patrol", tour=plan_pan_tour(pm, problem.grid, start, min(CYCLE_STEPS, steps)))
+    methods = {}
+    for name, kw in runs.items():
+        r = simulate(pm, start, steps, targets=targets, **kw)
+        a = _acq(r)
+        methods[name] = {"acquire": a["mean_steps_to_acquire"], "tracked": a["mean_steps_tracked"],
+                         "coverage": float(r.tva.mean() / pm.masks.shape[2])}
+    return {"methods": methods, "targets": n_targets, "steps": steps, "seed": seed, "pan_step": pan_step}
+
+
 def _finite(v: float) -> float | None:
     """None for NaN (no target acquired): JSON has no NaN."""
     return float(v) if np.isfinite(v) else None
