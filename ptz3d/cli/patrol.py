@@ -7,11 +7,11 @@ import json
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.errors import UsageError
 from ptz3d.cli.common import (
     console, load, load_site, non_negative_float, non_negative_int, output_folder, positive_float, positive_int,
     result_cameras,
 )
+from ptz3d.errors import UsageError
 
 
 def cmd_patrol(args: argparse.Namespace) -> int:
