@@ -17,8 +17,8 @@ the cells seen at that step is acquired (removed). The headings matter: the
 targets mostly go straight on, so they spread out faster than a diffusion
 would (on seeds 100-104, a diffusion model's tours took 0.74-1.36 times the
 best panning's steps to acquire; this one's, 0.58-0.93). Each step, every camera in turn (the others as they stand)
-takes the move (left, right, or stay) whose next ``horizon`` steps in that
-direction acquire the most mass. Mass acquired sooner is worth more time to
+takes the move (left or right: it always moves, as Algorithm 1's cameras do)
+whose next ``horizon`` steps in that direction acquire the most mass. Mass acquired sooner is worth more time to
 acquire saved, so greedy on it is what the time to acquire asks for; the
 unmonitored-time utility of hill-climb weighs cells by how long they went
 unseen, whatever the chance that a target is still there.
@@ -40,7 +40,10 @@ from ptz3d.sim.targets import MOVES_8, TargetWalk, allowed_moves
 
 HORIZON = 2          # steps each move looks ahead (chosen on seeds 100-104, disjoint from the reported 0-4)
 CYCLE_STEPS = 300    # a tour's cycle, time steps: the first sweeps, where the time to acquire is decided, then again
-MOVES = (1, -1, 0)   # left, right, stay: tried in this order, the first of equals wins
+# left, right: tried in this order, the first of equals wins. A camera always moves, as Algorithm 1's
+# do: on seeds 100-109 allowing it to stay gave 0.801 (mean) and 1.044 (largest) times the best
+# panning's steps to acquire, always moving 0.796 and 0.982.
+MOVES = (1, -1)
 
 
 def mass_transition(grid: GroundGrid, walk: TargetWalk = TargetWalk()) -> sp.csr_matrix:
