@@ -24,7 +24,7 @@ from ptz3d.control import Problem, solve
 from ptz3d.experiments.acquisition import CAMPUS, run_camera_set
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.files.scene_file import read_scene
-from ptz3d.patrol import Stop, Tour, cycle_score, design_tours
+from ptz3d.patrol import Tour, cycle_score, design_tours
 from ptz3d.scene import Requirement
 from ptz3d.site import Site
 
@@ -58,7 +58,7 @@ def intersection(cycle: float = 60.0) -> dict:
     tours = design_tours(problem, cycle)
     design_s = time.perf_counter() - t
     score = cycle_score(problem, tours, cycle)
-    home = cycle_score(problem, [Tour(c, (Stop(c.pan, c.tilt, c.zoom, cycle),)) for c in static.cameras], cycle)
+    home = cycle_score(problem, [Tour.still(c, cycle) for c in static.cameras], cycle)
     (r,), (h,) = score.requirements, home.requirements
     return {"cycle_s": cycle, "stops": [len(x.stops) for x in tours], "design_s": design_s,
             "seen_per_cycle": r.seen_per_cycle, "static_seen": h.seen_per_cycle,

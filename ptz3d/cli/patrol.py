@@ -20,7 +20,7 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     from ptz3d.files.output_set import output_set
     from ptz3d.files.results import to_jsonable, write_result
     from ptz3d.files.tours import tours_document
-    from ptz3d.patrol import PatrolOptions, Stop, Tour, check_cycle, cycle_score, design_tours, file_tours
+    from ptz3d.patrol import PatrolOptions, Tour, check_cycle, cycle_score, design_tours, file_tours
 
     scene = load(args.file)
     if args.simulate:
@@ -40,7 +40,7 @@ def cmd_patrol(args: argparse.Namespace) -> int:
     with progress_bar(f"designing {len(home)} tours for a {args.cycle:g} s cycle", None, unit="stop") as update:
         tours = design_tours(problem, args.cycle, options, progress=lambda k, n: update(k))
     score = cycle_score(problem, tours, args.cycle)
-    static = cycle_score(problem, [Tour(c, (Stop(c.pan, c.tilt, c.zoom, args.cycle),)) for c in home], args.cycle)
+    static = cycle_score(problem, [Tour.still(c, args.cycle) for c in home], args.cycle)
     # tours.json as ptz3d.files.tours reads it, with the time-averaged score of the tours and of the static design.
     doc = tours_document(file_tours(tours, args.cycle, score.requirements, str(Path(scene.source).resolve())))
     doc["score"] = score.score

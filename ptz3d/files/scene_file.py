@@ -551,6 +551,19 @@ def _size(head: dict[str, Any], heights: np.ndarray | None, interval: Any, error
     return size
 
 
+def _safe_name(name: Any, i: int, where: str, names: list[tuple[int, str]], errors: ErrorList) -> bool:
+    """Check the name of entry ``i`` (a file name to be): an unsafe one is refused (False), a safe one
+    joins ``names`` for :func:`_unique_names`; a name refused already is skipped (True)."""
+    if not _valid(name):
+        return True
+    problem = name_problem(name)
+    if problem is not None:
+        errors.add(f"{where}.name", problem)
+        return False
+    names.append((i, name))
+    return True
+
+
 def _unique_names(names: list[tuple[int, str]], section: str, what: str, errors: ErrorList) -> None:
     """Refuse two names of a section that are equal after case folding (their files would collide)."""
     seen: dict[str, tuple[int, str]] = {}
@@ -630,13 +643,8 @@ def _pedestrians(rows: list[dict[str, Any] | None], buildings: list[tuple[int, B
         where = f"pedestrians[{i}]"
         good = True
         name = p["name"] if p["name"] is not None else f"P{i + 1}"
-        if _valid(name):
-            problem = name_problem(name)
-            if problem is not None:
-                errors.add(f"{where}.name", problem)
-                good = False
-            else:
-                names.append((i, name))
+        if not _safe_name(name, i, where, names, errors):
+            good = False
         for key in ("height", "width"):
             if _valid(p[key]) and p[key] <= 0:
                 errors.add(f"{where}.{key}", f"{p[key]} is not positive; give metres")
@@ -674,12 +682,7 @@ def _requirements(rows: list[dict[str, Any] | None], size: Any, n_pedestrians: i
             continue
         where = f"requirements[{i}]"
         before = len(errors.found)
-        if _valid(r["name"]):
-            problem = name_problem(r["name"])
-            if problem is not None:
-                errors.add(f"{where}.name", problem)
-            else:
-                names.append((i, r["name"]))
+        _safe_name(r["name"], i, where, names, errors)
         level, density = r["level"], r["level"]
         if isinstance(level, str):
             key = LEVEL_ALIASES.get(level.strip().lower(), level.strip().lower())
@@ -825,12 +828,7 @@ def _camera_models(rows: list[dict[str, Any] | None], errors: ErrorList
             continue
         where = f"camera_models[{k}]"
         before = len(errors.found)
-        if _valid(t["name"]):
-            problem = name_problem(t["name"])
-            if problem is not None:
-                errors.add(f"{where}.name", problem)
-            else:
-                names.append((k, t["name"]))
+        _safe_name(t["name"], k, where, names, errors)
         _check_lens(t, where, errors)
         if _valid(t["cost"]) and t["cost"] <= 0:
             errors.add(f"{where}.cost", f"{t['cost']:g} is not positive; give what one camera of this model costs, > 0 (1 by default)")
@@ -861,12 +859,7 @@ def _mounts(rows: list[dict[str, Any] | None], lens_of: dict[str, tuple[int, dic
             continue
         where = f"mounts[{i}]"
         before = len(errors.found)
-        if _valid(m["name"]):
-            problem = name_problem(m["name"])
-            if problem is not None:
-                errors.add(f"{where}.name", problem)
-            else:
-                names.append((i, m["name"]))
+        _safe_name(m["name"], i, where, names, errors)
         position, ground, height = m["position"], m["ground"], m["height"]
         if position is not None and ground is not None:
             errors.add(f"{where}.ground", "a mount has a position or a pole's ground (with height), not both; "

@@ -61,6 +61,11 @@ class Tour:
             t += stop.dwell_s + move
         return out
 
+    @classmethod
+    def still(cls, camera: PTZCamera, cycle: float) -> "Tour":
+        """The tour of a camera that holds its pose for the whole cycle (the static design as a tour)."""
+        return cls(camera, (Stop(camera.pan, camera.tilt, camera.zoom, float(cycle)),))
+
     def camera_at(self, j: int) -> PTZCamera:
         """The camera posed at stop ``j``."""
         return self.camera.with_ptz(*self.stops[j].pose)
