@@ -7,6 +7,27 @@ from ptz3d.control import Problem
 from ptz3d.experiments.protocol import protocol_scene
 
 
+# A 60 m x 40 m yard at 2 m, one building and two cameras at opposite corners: the patrol tests' scene.
+PATROL_YARD = """version = 1
+[scene]
+name = "yard"
+size = [60.0, 40.0]
+interval = 2.0
+[[buildings]]
+corner = [25.0, 15.0]
+size = [10.0, 10.0, 12.0]
+[[cameras]]
+name = "C1"
+position = [5.0, 5.0, 6.0]
+tilt = 30.0
+[[cameras]]
+name = "C2"
+position = [55.0, 35.0, 6.0]
+pan = 200.0
+tilt = 30.0
+"""
+
+
 def run_main(capsys, *argv) -> tuple[int, str, str]:
     """Run ``ptz3d ARGV`` in-process: its exit code, stdout and stderr (what was printed before is dropped)."""
     from ptz3d.cli import main

@@ -6,27 +6,9 @@ import json
 
 import pytest
 
-from conftest import assert_bad_input, run_main
+from conftest import PATROL_YARD, assert_bad_input, run_main
 
-SCENE = """version = 1
-[scene]
-name = "yard"
-size = [60.0, 40.0]
-interval = 2.0
-[[buildings]]
-corner = [25.0, 15.0]
-size = [10.0, 10.0, 12.0]
-[[cameras]]
-name = "C1"
-position = [5.0, 5.0, 6.0]
-tilt = 30.0
-[[cameras]]
-name = "C2"
-position = [55.0, 35.0, 6.0]
-pan = 200.0
-tilt = 30.0
-{extra}
-"""
+SCENE = PATROL_YARD + "{extra}\n"
 
 
 def write(tmp_path, extra: str = ""):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
-from conftest import run_main
+from conftest import PATROL_YARD, run_main
 from ptz3d.animation import TOUR_MAX_FRAMES, tour_frame, tour_frame_times, tour_frames, tour_views, write_tour_animation
 from ptz3d.camera import PTZCamera
 from ptz3d.control import Problem
@@ -116,24 +116,7 @@ def test_no_tours_is_refused(yard, tmp_path):
 
 def test_patrol_writes_tour_gif_beside_tours_json(tmp_path, capsys):
     scene = tmp_path / "scene.toml"
-    scene.write_text("""version = 1
-[scene]
-name = "yard"
-size = [60.0, 40.0]
-interval = 2.0
-[[buildings]]
-corner = [25.0, 15.0]
-size = [10.0, 10.0, 12.0]
-[[cameras]]
-name = "C1"
-position = [5.0, 5.0, 6.0]
-tilt = 30.0
-[[cameras]]
-name = "C2"
-position = [55.0, 35.0, 6.0]
-pan = 200.0
-tilt = 30.0
-""")
+    scene.write_text(PATROL_YARD)
     rc, out, err = run_main(capsys, "patrol", scene, "--cycle", "20", "--max-stops", "3", "-o", tmp_path / "out")
     assert rc == 0, err
     assert "tours.json, tour.gif" in out
