@@ -8,8 +8,8 @@ import pytest
 from ptz3d.control import Problem
 from ptz3d.scene import Building, Scene
 from ptz3d.camera import PTZCamera
-from ptz3d.sim.acquisition import best_static, pan_masks, simulate
-from ptz3d.sim.pan_tours import mass_transition, plan_pan_tour, run_tour
+from ptz3d.sim.acquisition import PanMasks, best_static, pan_masks, simulate
+from ptz3d.sim.pan_tours import expected_time_to_acquire, mass_transition, plan_pan_tour, run_tour
 from ptz3d.sim.targets import TargetWalk, random_trajectories
 from ptz3d.site import Site
 
@@ -82,3 +82,30 @@ def test_a_tour_that_jumps_is_refused(yard):
     problem, pm = yard
     with pytest.raises(ValueError, match="one pan step apart at most"):
         simulate(pm, np.zeros(2, int), 5, "patrol", tour=np.array([[0, 0], [3, 0]]))
+
+
+def test_the_expected_time_to_acquire_of_targets_that_stand_still_by_hand(yard):
+    # One camera, two pans: pan 0 sees the first 100 ROI cells, pan 1 the next 60, the rest none.
+    # Standing targets on the first 100 are acquired at step 0, on the next 60 at step 1 (after
+    # waiting one step), on the rest never (they never enter): mean 60 / 160 steps.
+    problem, pm = yard
+    masks = np.zeros((1, 2, len(pm.roi_cells)), dtype=bool)
+    masks[0, 0, :100] = True
+    masks[0, 1, 100:160] = True
+    two = PanMasks(pm.pans[:2], masks, pm.roi_cells, pm.roi, pm.interval, pm.n_samples)
+    still = TargetWalk(p_stand=1.0, p_turn=0.0)
+    assert expected_time_to_acquire(two, problem.grid, np.array([[0], [1], [0]]), still) == pytest.approx(60 / 160)
+    assert expected_time_to_acquire(two, problem.grid, np.array([[1], [1], [0]]), still) == pytest.approx(2 * 100 / 160)
+
+
+def test_the_expected_time_to_acquire_is_the_simulated_mean_of_many_targets(yard):
+    # The model is the walk itself: 4,000 seeded targets' mean lies within 3 standard errors of it.
+    problem, pm = yard
+    start = np.array(best_static(pm, "tva").pans)
+    tour = plan_pan_tour(pm, problem.grid, start, 60)
+    targets = random_trajectories(problem.grid, 4000, 300, pm.roi, seed=0)
+    for run in (simulate(pm, start, 300, "hill-climb", targets=targets),
+                simulate(pm, start, 300, "patrol", targets=targets, tour=tour)):
+        t = run.acquisition.time_to_acquire
+        expected = expected_time_to_acquire(pm, problem.grid, run.pans)
+        assert abs(t.mean() - expected) < 3 * t.std() / np.sqrt(len(t))

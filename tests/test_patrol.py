@@ -81,6 +81,19 @@ def test_a_designed_tour_sees_every_reachable_sample_once_a_cycle(strip):
     assert score.worst_gap_s <= 60.0
 
 
+def test_without_a_cap_on_stops_the_design_adds_them_until_every_grid_reachable_sample_is_seen(strip):
+    # Two stops cannot see both ends of the strip and the ground beneath the camera; the default
+    # (no max_stops) keeps adding stops while one adds anything seen, within the 60 s cycle.
+    site, cam = strip
+    problem = Problem(site, (cam,))
+    grid = dict(pan_step_deg=30.0, tilt_values_deg=(10.0, 25.0, 45.0, 70.0, 90.0), zooms=(1.0, 2.0))
+    (capped,) = design_tours(problem, 60.0, PatrolOptions(**grid, max_stops=2))
+    assert cycle_score(problem, [capped], 60.0).worst_gap_s == math.inf
+    (free,) = design_tours(problem, 60.0, PatrolOptions(**grid))
+    assert len(free.stops) > 2 and free.length_s() == pytest.approx(60.0)
+    assert cycle_score(problem, [free], 60.0).worst_gap_s <= 60.0
+
+
 def test_a_cycle_shorter_than_the_slowest_shortest_move_is_refused():
     slow = PTZCamera("slow", (0.0, 0.0, 8.0), pan_speed=R(1.0))          # 15 s for one 15 degree step
     fast = PTZCamera("fast", (5.0, 0.0, 8.0))

@@ -2,9 +2,13 @@
 
     .venv/bin/python tools/patrol_goals.py --out docs/results/patrol
 
-* Acquisition: the campus camera sets of Table III with two or more cameras, seeds 0-4,
-  100 targets, 1,000 steps, pan step 10: the mean steps to acquire of the patrol tours
-  against hill-climb and S-ALUL 5/10/15 (``experiments.acquisition.run_camera_set``).
+* Acquisition: the campus camera sets of Table III with two or more cameras, seeds 0-19
+  (``--seeds``), 100 targets, 1,000 steps, pan step 10: the mean steps to acquire of the
+  patrol tours against hill-climb and S-ALUL 5/10/15 (``experiments.acquisition.run_camera_set``),
+  over all the seeds and over seeds 0-4 alone; and the model's expectation of each run
+  (``sim.pan_tours.expected_time_to_acquire``), which no seed sways. The mean is decided by
+  its tail (a few targets that wait hundreds of steps), so five seeds of 100 targets are
+  noisy: over seeds 0-19 it is four times the targets.
 * The intersection: tours for a 60 s cycle on the sample intersection with one
   requirement written for it (recognise over the whole ROI), against the static design.
 * Time: a tour design for the 20 cameras of a protocol scene.
@@ -16,34 +20,62 @@ import argparse
 import dataclasses
 import json
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from ptz3d.control import Problem, solve
-from ptz3d.experiments.acquisition import CAMPUS, run_camera_set
+from ptz3d.experiments.acquisition import CAMPUS, THRESHOLDS, _setup, run_camera_set
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.files.scene_file import read_scene
 from ptz3d.patrol import Tour, cycle_score, design_tours
 from ptz3d.scene import Requirement
+from ptz3d.sim.acquisition import best_static, simulate
+from ptz3d.sim.pan_tours import CYCLE_STEPS, expected_time_to_acquire, plan_pan_tour, run_tour
 from ptz3d.site import Site
 
 SETS = ("AD", "ACD", "ABCD", "ABCDE")
 RUNS = ("hill-climb", "s-alul 5", "s-alul 10", "s-alul 15", "patrol")
+STEPS = 1000
 INTERSECTION = Path(__file__).resolve().parents[1] / "assets" / "intersection.toml"
 
 
-def acquisition(seeds) -> list[dict]:
+def _one_run(job: tuple[str, int]) -> dict:
+    cams, seed = job
+    out = run_camera_set(str(CAMPUS), cams, STEPS, 100, 10.0, seed, True, 200_000)
+    return {k: out["dynamic"][k]["mean_steps_to_acquire"] for k in RUNS}
+
+
+def expected(cams: str) -> dict[str, float]:
+    """The model's mean steps to acquire of each run of the set (no targets drawn)."""
+    problem, pm = _setup(str(CAMPUS), cams, 10.0)
+    start = np.array(best_static(pm, "tva", limit=200_000).pans)
+    runs = {"hill-climb": dict(algorithm="hill-climb")}
+    runs |= {f"s-alul {t:g}": dict(algorithm="s-alul", threshold=t * pm.interval) for t in THRESHOLDS}
+    pans = {k: simulate(pm, start, STEPS, **kw).pans for k, kw in runs.items()}
+    pans["patrol"] = run_tour(plan_pan_tour(pm, problem.grid, start, CYCLE_STEPS), STEPS)
+    return {k: expected_time_to_acquire(pm, problem.grid, p) for k, p in pans.items()}
+
+
+def _ratio(means: dict[str, float]) -> tuple[float, float]:
+    best = min(means[k] for k in RUNS if k != "patrol")
+    return best, means["patrol"] / best
+
+
+def acquisition(seeds: range, workers: int) -> list[dict]:
+    jobs = [(cams, seed) for cams in SETS for seed in seeds]
+    with ProcessPoolExecutor(workers) as pool:
+        done = dict(zip(jobs, pool.map(_one_run, jobs)))
     rows = []
     for cams in SETS:
-        per = {k: [] for k in RUNS}
-        for seed in seeds:
-            out = run_camera_set(str(CAMPUS), cams, 1000, 100, 10.0, seed, True, 200_000)
-            for k in RUNS:
-                per[k].append(out["dynamic"][k]["mean_steps_to_acquire"])
+        per = {k: [done[cams, seed][k] for seed in seeds] for k in RUNS}
         means = {k: float(np.mean(v)) for k, v in per.items()}
-        best = min(means[k] for k in RUNS if k != "patrol")
-        rows.append({"cameras": ",".join(cams), **means, "best_panning": best, "ratio": means["patrol"] / best,
+        first5 = {k: float(np.mean(v[:5])) for k, v in per.items()}
+        model = expected(cams)
+        best, ratio = _ratio(means)
+        rows.append({"cameras": ",".join(cams), **means, "best_panning": best, "ratio": ratio,
+                     "ratio_seeds_0_4": _ratio(first5)[1], "expected": model, "expected_ratio": _ratio(model)[1],
                      "per_seed": per})
     return rows
 
@@ -79,19 +111,31 @@ def twenty_cameras(cycle: float = 60.0) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=20, help="seeds 0 to N-1 (at least 5; default 20)")
+    parser.add_argument("--workers", type=int, default=2, help="processes for the simulation runs (default 2)")
     args = parser.parse_args()
+    if args.seeds < 5:
+        parser.error("--seeds must be at least 5 (the issue's seeds 0-4)")
     args.out.mkdir(parents=True, exist_ok=True)
-    doc = {"acquisition": acquisition(range(args.seeds)), "intersection": intersection(), "twenty": twenty_cameras()}
+    doc = {"acquisition": acquisition(range(args.seeds), args.workers), "intersection": intersection(),
+           "twenty": twenty_cameras()}
     (args.out / "patrol.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     acq = doc["acquisition"]
-    md = ["# Patrol goals (issue 24)", "", f"Made by `.venv/bin/python tools/patrol_goals.py --out {args.out}`.", "",
+    md = ["# Patrol goals (issue 24)", "", f"Made by `.venv/bin/python tools/patrol_goals.py --out {args.out} "
+          f"--seeds {args.seeds}`.", "",
           f"## Acquisition (campus, seeds 0-{args.seeds - 1}, 100 targets, 1,000 steps, pan step 10)", "",
           "Mean steps to acquire, averaged over the seeds.", "",
           "| cameras | " + " | ".join(RUNS) + " | patrol / best panning |", "|" + "---|" * (len(RUNS) + 2)]
     md += [f"| {r['cameras']} | " + " | ".join(f"{r[k]:.2f}" for k in RUNS) + f" | {r['ratio']:.3f} |" for r in acq]
-    md += ["", f"- mean ratio {np.mean([r['ratio'] for r in acq]):.3f} (goal <= 0.8); largest {max(r['ratio'] for r in acq):.3f} "
-           "(goal <= 1.0)", ""]
+    for label, key in ((f"seeds 0-{args.seeds - 1}", "ratio"), ("seeds 0-4 alone", "ratio_seeds_0_4"),
+                       ("the model's expectation", "expected_ratio")):
+        ratios = [r[key] for r in acq]
+        md += ["", f"- {label}: mean ratio {np.mean(ratios):.3f} (goal <= 0.8); largest {max(ratios):.3f} (goal <= 1.0); "
+               "per set " + ", ".join(f"{x:.3f}" for x in ratios)]
+    md += ["", "The model's expected steps to acquire (`expected_time_to_acquire`):", "",
+           "| cameras | " + " | ".join(RUNS) + " |", "|" + "---|" * (len(RUNS) + 1)]
+    md += [f"| {r['cameras']} | " + " | ".join(f"{r['expected'][k]:.2f}" for k in RUNS) + " |" for r in acq]
+    md += [""]
     x = doc["intersection"]
     md += ["## The sample intersection, recognise over the whole ROI, 60 s cycle", "",
            f"- seen per cycle {100 * x['seen_per_cycle']:.1f} % against the static design's {100 * x['static_seen']:.1f} %: "

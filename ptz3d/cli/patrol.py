@@ -104,7 +104,8 @@ def add_parser(sub) -> None:
     pa.add_argument("--cycle", type=positive_float, metavar="SECONDS", help="the tours' common cycle, seconds")
     pa.add_argument("--min-dwell", type=non_negative_float, default=MIN_DWELL_S, metavar="SECONDS",
                     help=f"seconds every stop holds at least (default {MIN_DWELL_S:g})")
-    pa.add_argument("--max-stops", type=positive_int, default=8, metavar="K", help="the most stops of a tour (default 8)")
+    pa.add_argument("--max-stops", type=positive_int, default=None, metavar="K",
+                    help="the most stops of a tour (default: as many as fit the cycle and add something seen)")
     pa.add_argument("--seed", type=non_negative_int, default=0, help="seed of the static design's restarts (default 0)")
     pa.add_argument("--simulate", action="store_true",
                     help="instead: the ALUL simulation of the scene's cameras panning (patrol against hill-climb and S-ALUL)")

@@ -8,7 +8,8 @@ and the revisit gaps); :mod:`~ptz3d.patrol.design` designs them.
 
 from ptz3d.patrol.design import MIN_DWELL_S, PatrolOptions, check_cycle, design_tours, shortest_move_s
 from ptz3d.patrol.score import CycleScore, RequirementTimes, cycle_score, stop_footprints
-from ptz3d.patrol.tours import Stop, Tour, cameras_at, events, pan_order, file_tours, travel_s
+from ptz3d.patrol.tours import Stop, Tour, cameras_at, events, pan_order, file_tours, tours_of_file, travel_s
 
 __all__ = ["MIN_DWELL_S", "PatrolOptions", "check_cycle", "design_tours", "shortest_move_s", "CycleScore",
-           "RequirementTimes", "cycle_score", "stop_footprints", "Stop", "Tour", "cameras_at", "events", "pan_order", "file_tours", "travel_s"]
+           "RequirementTimes", "cycle_score", "stop_footprints", "Stop", "Tour", "cameras_at", "events", "pan_order",
+           "file_tours", "tours_of_file", "travel_s"]

@@ -13,9 +13,11 @@ design (:func:`design_tours`):
    whose gain in the score of everything the tours see at some time in the
    cycle (each requirement's whole area counted, past its min_share) is largest per second it adds to its camera's round (the minimum
    dwell plus the extra travel, its stops taken in pan order), while the
-   round fits the cycle and the camera has fewer than ``max_stops`` stops. A
-   sample a stop sees is then seen once a cycle: its revisit gap is at most
-   the cycle.
+   round fits the cycle (and the camera has fewer than ``max_stops`` stops,
+   when that is given). It stops when no stop adds anything seen. A sample a
+   stop sees is then seen once a cycle: its revisit gap is at most the cycle.
+   With no ``max_stops``, every sample a stop of the grid can meet is met
+   once a cycle, unless the cycle is too short for the stops it takes.
 3. **Dwells.** Each non-home stop holds ``min_dwell`` seconds; the home stop
    holds the rest of the cycle, which keeps the time-averaged score near the
    static design's while the other stops fill in what it leaves unseen.
@@ -30,6 +32,7 @@ import heapq
 import math
 from typing import Callable, Sequence
 
+import numpy as np
 
 from ptz3d import defaults
 from ptz3d.camera import PTZCamera, move_time
@@ -48,14 +51,15 @@ class PatrolOptions(CandidateOptions):
     """Options of a tour design: the stop grid (:class:`~ptz3d.control.candidates.CandidateOptions`) and
 
     min_dwell_s : seconds every stop holds at least (default :data:`MIN_DWELL_S`).
-    max_stops : the most stops of one tour (default 8).
+    max_stops : the most stops of one tour; None (the default): as many as fit the cycle. A cap of
+        8 left 2.3 % of the sample intersection's reachable samples unseen at recognise over a 60 s cycle.
     """
 
     pan_step_deg: float = 15.0
     tilt_values_deg: tuple[float, ...] = defaults.PLAN_TILTS_DEG
     zooms: tuple[float, ...] = defaults.PLAN_ZOOMS
     min_dwell_s: float = MIN_DWELL_S
-    max_stops: int = 8
+    max_stops: int | None = None
 
 
 def shortest_move_s(cam: PTZCamera, options: PatrolOptions) -> float:
@@ -92,10 +96,11 @@ def design_tours(problem: Problem, cycle: float, options: PatrolOptions | None =
     if not n:
         return []
     # Everything seen once a cycle counts, past each requirement's min_share: the gaps are for all its samples.
-    state = RequirementCounts(problem, [None] * (n * options.max_stops), 0.0, whole=True)
-    cands = level_candidates(problem, state, options)
+    cands = level_candidates(problem, RequirementCounts(problem, [None] * n, 0.0, whole=True), options)
+    max_stops = _max_stops(cams, cycle, options, cands.set.camera)
+    state = RequirementCounts(problem, [None] * (n * max_stops), 0.0, whole=True)
     poses: list[list[tuple[float, float, float]]] = [[(c.pan, c.tilt, c.zoom)] for c in cams]
-    slot = [i * options.max_stops for i in range(n)]           # the next free footprint slot of each camera
+    slot = [i * max_stops for i in range(n)]           # the next free footprint slot of each camera
     for i, fp in enumerate(state.cover_many(list(cams))):
         state.place(slot[i], fp)
         slot[i] += 1
@@ -104,7 +109,7 @@ def design_tours(problem: Problem, cycle: float, options: PatrolOptions | None =
     def added_s(i: int, pose: tuple[float, float, float]) -> float:
         """Seconds the stop adds to camera i's round, or inf when the round would not fit the cycle."""
         now = poses[i]
-        if len(now) >= options.max_stops:
+        if len(now) >= max_stops:
             return math.inf
         order = pan_order(now + [pose])
         trial = [(now + [pose])[j] for j in order]
@@ -143,8 +148,17 @@ def design_tours(problem: Problem, cycle: float, options: PatrolOptions | None =
         poses[i].append(pose)
         added += 1
         if progress is not None:
-            progress(added, n * (options.max_stops - 1))
+            progress(added, n * (max_stops - 1))
     return [_tour(cam, stops, cycle, dwell) for cam, stops in zip(cams, poses)]
+
+
+def _max_stops(cams: Sequence[PTZCamera], cycle: float, options: PatrolOptions, camera_of_row) -> int:
+    """The most stops one tour can have: ``options.max_stops``, else as many as fit the cycle or the camera's grid."""
+    if options.max_stops is not None:
+        return options.max_stops
+    fit = max(1 + math.floor(cycle / (options.min_dwell_s + shortest_move_s(c, options))) for c in cams)
+    grid = 1 + int(np.bincount(np.asarray(camera_of_row, dtype=np.int64), minlength=len(cams)).max(initial=0))
+    return max(1, min(fit, grid))
 
 
 def _tour(cam: PTZCamera, poses: list[tuple[float, float, float]], cycle: float, dwell: float) -> Tour:

@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from ptz3d.camera import PTZCamera, move_time
+from ptz3d.errors import UsageError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,3 +134,28 @@ def file_tours(tours: Sequence[Tour], cycle: float, requirements: Sequence = (),
                                None if r.gap_s is None else RevisitGaps(**r.gap_s)) for r in requirements]
     return Tours(float(cycle), scene_file, tuple(cameras), tuple(shares))
 
+
+def tours_of_file(tours, cameras: Sequence[PTZCamera]) -> tuple[Tour, ...]:
+    """The tours of a tours.json (:class:`ptz3d.files.tours.Tours` from :func:`~ptz3d.files.tours.read_tours`,
+    checked against the scene) as :class:`Tour` of ``cameras`` (the scene's, by name), in the file's order:
+    the inverse of :func:`file_tours`.
+
+    A tour's timing is the camera's (:meth:`Tour.windows`: its dwells, and its moves
+    at the camera's speeds), as the patrol that wrote the file timed it. A tour
+    that would then take longer than the cycle (its file made for other speeds)
+    is a usage error naming the camera.
+    """
+    from ptz3d.files.tours import TIME_TOL_S
+
+    by_name = {c.name: c for c in cameras}
+    out = []
+    for t in tours.cameras:
+        if t.name not in by_name:
+            raise UsageError(f"--tours: {tours.path}: camera {t.name!r} is not one of the cameras shown")
+        tour = Tour(by_name[t.name], tuple(Stop(s.pan, s.tilt, s.zoom, s.dwell_s) for s in t.stops))
+        if tour.length_s() > tours.cycle_s + TIME_TOL_S:
+            raise UsageError(f"--tours: {tours.path}: the tour of camera {t.name!r} takes {tour.length_s():.3f} s at the "
+                             f"scene's camera speeds, longer than the {tours.cycle_s:g} s cycle; run ptz3d patrol on this "
+                             "scene again")
+        out.append(tour)
+    return tuple(out)

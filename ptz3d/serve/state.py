@@ -19,7 +19,7 @@ that footprint's samples are the camera's X_ci, so one pass gives both.
 :meth:`Problem.requirement_score <ptz3d.control.base.Problem.requirement_score>`
 of the current pointing.
 
-**Preset tours** (a ``tours.json`` of ``ptz3d patrol``, :func:`tours_for`):
+**Preset tours** (a ``tours.json`` of ``ptz3d patrol``, :func:`ptz3d.patrol.tours_of_file`):
 the clock of :meth:`ServeState.set_time` runs them too. At ``t`` seconds each
 toured camera takes its tour's pose at ``t`` modulo the cycle
 (:func:`ptz3d.patrol.cameras_at`); between two stops it is **moving**: it keeps
@@ -47,9 +47,9 @@ from ptz3d.control import Problem
 from ptz3d.control.requirement_counts import Footprint, RequirementCounts
 from ptz3d.coverage import Coverage, covered_in_frames
 from ptz3d.errors import UsageError
-from ptz3d.files.tours import TIME_TOL_S, Tours
+from ptz3d.files.tours import Tours
 from ptz3d.metrics import Evaluation
-from ptz3d.patrol import Stop, Tour, cameras_at
+from ptz3d.patrol import Tour, cameras_at, tours_of_file
 from ptz3d.requirements import RequirementReport
 from ptz3d.site import Site
 
@@ -57,29 +57,6 @@ from ptz3d.site import Site
 UNDO_DEPTH = 100
 # The covered samples of a camera that sees nothing (one on the move between two stops).
 NOTHING = np.zeros(0, dtype=np.int64)
-
-
-def tours_for(tours: Tours, cameras: Sequence[PTZCamera]) -> tuple[Tour, ...]:
-    """The tours of a tours.json (:func:`ptz3d.files.tours.read_tours`, checked against the scene) as
-    :class:`ptz3d.patrol.Tour` of ``cameras`` (the scene's, by name), in the file's order.
-
-    A tour's timing is the camera's (:meth:`Tour.windows`: its dwells, and its moves
-    at the camera's speeds), as the patrol that wrote the file timed it. A tour
-    that would then take longer than the cycle (its file made for other speeds)
-    is a usage error naming the camera.
-    """
-    by_name = {c.name: c for c in cameras}
-    out = []
-    for t in tours.cameras:
-        if t.name not in by_name:
-            raise UsageError(f"--tours: {tours.path}: camera {t.name!r} is not one of the cameras shown")
-        tour = Tour(by_name[t.name], tuple(Stop(s.pan, s.tilt, s.zoom, s.dwell_s) for s in t.stops))
-        if tour.length_s() > tours.cycle_s + TIME_TOL_S:
-            raise UsageError(f"--tours: {tours.path}: the tour of camera {t.name!r} takes {tour.length_s():.3f} s at the "
-                             f"scene's camera speeds, longer than the {tours.cycle_s:g} s cycle; run ptz3d patrol on this "
-                             "scene again")
-        out.append(tour)
-    return tuple(out)
 
 
 class TourPlace(NamedTuple):
@@ -142,7 +119,7 @@ class ServeState:
         self._requirements = RequirementCounts(self._problem, [None] * n_cameras, overlap_weight=0.0)
         start = tuple(self.installed if cameras is None else cameras)
         if tours is not None:
-            self.tours, self.cycle = tours_for(tours, start), tours.cycle_s
+            self.tours, self.cycle = tours_of_file(tours, start), tours.cycle_s
             posed = [tour.camera_at(j) for tour in self.tours for j in range(len(tour.stops))]
             self._stops = dict(zip(posed, zip(*self._footprints(posed))))
         self._set_all(start)

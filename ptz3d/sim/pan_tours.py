@@ -15,13 +15,21 @@ headings; each step it moves as one step of the targets' walk does
 (:func:`mass_transition`: the walk itself, as a Markov chain), and the mass on
 the cells seen at that step is acquired (removed). The headings matter: the
 targets mostly go straight on, so they spread out faster than a diffusion
-would (on seeds 100-104, a diffusion model's tours took 0.74-1.36 times the
-best panning's steps to acquire; this one's, 0.58-0.93). Each step, every camera in turn (the others as they stand)
-takes the move (left or right: it always moves, as Algorithm 1's cameras do)
-whose next ``horizon`` steps in that direction acquire the most mass. Mass acquired sooner is worth more time to
-acquire saved, so greedy on it is what the time to acquire asks for; the
-unmonitored-time utility of hill-climb weighs cells by how long they went
-unseen, whatever the chance that a target is still there.
+would. The mean time to acquire is the sum over the steps of the mass that has
+entered the visible ROI and is not yet acquired
+(:func:`expected_time_to_acquire`); its tail decides it: with hill-climb on
+the campus's A,B,C,D, half the targets are acquired at once, and the targets
+that take over 50 steps give 72 % of the summed steps. A look-ahead of a step
+or two weighs only the mass at the edge of the view.
+
+So each step, every camera in turn (the others as they now stand) takes the
+move, left or right, whose sweep on in that direction is worth the most: the
+mass it would newly see at each of the next ``n_pans`` steps (the others'
+cells taken out), the k-th step's weighed by ``DISCOUNT ** k``: mass further
+along still counts, nearer mass more. It always moves, as Algorithm 1's cameras do.
+Mass acquired sooner saves more waiting, so the discount is what the time to
+acquire asks for; the unmonitored-time utility of hill-climb weighs cells by
+how long they went unseen, whatever the chance that a target is still there.
 
 Steps near the end of the cycle allow only moves from which the camera can
 still get back to its first pan in time, so the tour closes.
@@ -38,12 +46,13 @@ from ptz3d.grid import GroundGrid
 from ptz3d.sim.acquisition import PanMasks
 from ptz3d.sim.targets import MOVES_8, TargetWalk, allowed_moves
 
-HORIZON = 2          # steps each move looks ahead (chosen on seeds 100-104, disjoint from the reported 0-4)
+# The weight of the mass a sweep newly sees k steps on, DISCOUNT ** k. Chosen on the model's own
+# expected time to acquire (expected_time_to_acquire: no seeded targets), over the four campus sets of
+# two or more cameras, as a ratio to the best panning's: 0.6 gave 0.721 (mean), 0.7 0.718, 0.8 0.719,
+# 0.9 0.731; 0.8 was best on the two hardest sets (A,B,C,D and A-E). The horizon-2 look-ahead of before gave 0.756.
+DISCOUNT = 0.8
 CYCLE_STEPS = 300    # a tour's cycle, time steps: the first sweeps, where the time to acquire is decided, then again
-# left, right: tried in this order, the first of equals wins. A camera always moves, as Algorithm 1's
-# do: on seeds 100-109 allowing it to stay gave 0.801 (mean) and 1.044 (largest) times the best
-# panning's steps to acquire, always moving 0.796 and 0.982.
-MOVES = (1, -1)
+MOVES = (1, -1)      # left, right: tried in this order, the first of equals wins
 
 
 def mass_transition(grid: GroundGrid, walk: TargetWalk = TargetWalk()) -> sp.csr_matrix:
@@ -92,13 +101,15 @@ def mass_transition(grid: GroundGrid, walk: TargetWalk = TargetWalk()) -> sp.csr
     return step.T.tocsr()
 
 
-def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int, horizon: int = HORIZON,
+def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int, discount: float = DISCOUNT,
                   walk: TargetWalk = TargetWalk(), progress: Callable[[int, int], None] | None = None) -> np.ndarray:
     """(cycle, n_cam) int64 pan indices of each camera's tour, starting at ``start`` (module header)."""
     n_cam, n_pans, n_roi = pm.masks.shape
     masks, roi = pm.masks, pm.roi_cells
     move = mass_transition(grid, walk)
     k = walk.neighbours
+    weights = discount ** np.arange(1, n_pans + 1)
+    ahead = np.arange(1, n_pans + 1)
     start = np.asarray(start, dtype=np.int64)
     pans = start.copy()
     tour = np.zeros((cycle, n_cam), dtype=np.int64)
@@ -109,23 +120,22 @@ def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int,
     _acquire(mass, roi[masks[np.arange(n_cam), pans].any(axis=0)], k)
     for t in range(1, cycle):
         left = cycle - t                         # steps after this one to get back to the first pan
+        cell_mass = (move @ mass).reshape(-1, k)[roi].sum(axis=1)      # what the next step can acquire
         for i in range(n_cam):
             others = np.zeros(n_roi, dtype=bool)
             for j in range(n_cam):
                 if j != i:
                     others |= masks[j, pans[j]]
+            free = np.where(others, 0.0, cell_mass)
             best, best_d = -1.0, 0
             for d in MOVES:
                 new = (pans[i] + d) % n_pans
                 if min((new - start[i]) % n_pans, (start[i] - new) % n_pans) > left:
                     continue                     # it could not get back to its first pan by the cycle's end
-                got, m, p = 0.0, mass, pans[i]
-                for _ in range(horizon):
-                    p = (p + d) % n_pans
-                    m = move @ m
-                    got += _acquire(m, roi[others | masks[i, p]], k)
-                if got > best + 1e-15:
-                    best, best_d = got, d
+                swept = np.logical_or.accumulate(masks[i, (pans[i] + d * ahead) % n_pans], axis=0)
+                value = float(np.diff(swept @ free, prepend=0.0) @ weights)
+                if value > best + 1e-15:
+                    best, best_d = value, d
             pans[i] = (pans[i] + best_d) % n_pans
         tour[t] = pans
         mass = move @ mass
@@ -133,6 +143,36 @@ def plan_pan_tour(pm: PanMasks, grid: GroundGrid, start: np.ndarray, cycle: int,
         if progress is not None:
             progress(t, cycle)
     return tour
+
+
+def expected_time_to_acquire(pm: PanMasks, grid: GroundGrid, pans: np.ndarray,
+                             walk: TargetWalk = TargetWalk()) -> float:
+    """The model's mean steps to acquire of a run of ``pans`` (steps, n_cam): the simulation's metric in expectation.
+
+    A target starts on a uniform ROI cell and heading and walks by
+    :func:`mass_transition`; it enters on its first step on a visible ROI cell
+    (seen from some camera at some pan) and is acquired on its first step on a
+    seen one. The mean of (acquired - entered) over the targets acquired within
+    the run is the sum over the steps of the entered, unacquired mass, over the
+    mass acquired. NaN when none is.
+    """
+    n_cam = pm.masks.shape[0]
+    move = mass_transition(grid, walk)
+    k = walk.neighbours
+    visible = pm.roi_cells[pm.masks.any(axis=(0, 1))]
+    outside = np.zeros((grid.n_samples, k))               # not yet entered
+    outside[pm.roi_cells] = 1.0 / (len(pm.roi_cells) * k)
+    waiting = np.zeros_like(outside)                      # entered, not yet acquired
+    waited = acquired = 0.0
+    for t, row in enumerate(np.asarray(pans, dtype=np.int64)):
+        if t:
+            outside = (move @ outside.ravel()).reshape(-1, k)
+            waiting = (move @ waiting.ravel()).reshape(-1, k)
+        waiting[visible] += outside[visible]
+        outside[visible] = 0.0
+        acquired += _acquire(waiting.ravel(), pm.roi_cells[pm.masks[np.arange(n_cam), row].any(axis=0)], k)
+        waited += float(waiting.sum())
+    return waited / acquired if acquired > 0 else float("nan")
 
 
 def _acquire(mass: np.ndarray, cells: np.ndarray, k: int) -> float:
