@@ -434,6 +434,9 @@ class PTZCamera:
         Radians per second of pan and tilt between presets (:func:`move_time`).
     zoom_time : float
         Seconds from one end of ``zoom_range`` to the other.
+    fixed : bool
+        A fixed camera (not PTZ): its pan, tilt and zoom are pinned, :meth:`with_ptz`
+        returns it unchanged, so no controller moves it (:meth:`pinned` makes one).
     """
 
     name: str
@@ -452,6 +455,7 @@ class PTZCamera:
     pan_speed: float = math.radians(defaults.PAN_SPEED_DEG_S)
     tilt_speed: float = math.radians(defaults.TILT_SPEED_DEG_S)
     zoom_time: float = defaults.ZOOM_TIME_S
+    fixed: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))
@@ -518,13 +522,19 @@ class PTZCamera:
         return aim_point(self.center, self.pan, self.tilt, ground_z)
 
     def with_ptz(self, pan: float | None = None, tilt: float | None = None, zoom: float | None = None) -> "PTZCamera":
-        """A copy with new pan/tilt/zoom (radians); ``None`` keeps the current value."""
+        """A copy with new pan/tilt/zoom (radians); ``None`` keeps the current value. A fixed camera stays as it is."""
+        if self.fixed:
+            return self
         return dataclasses.replace(
             self,
             pan=self.pan if pan is None else pan,
             tilt=self.tilt if tilt is None else tilt,
             zoom=self.zoom if zoom is None else zoom,
         )
+
+    def pinned(self) -> "PTZCamera":
+        """This camera fixed where it points: ``fixed``, and its tilt and zoom ranges the one pose's."""
+        return dataclasses.replace(self, fixed=True, tilt_range=(self.tilt, self.tilt), zoom_range=(self.zoom, self.zoom))
 
     def aimed_at(self, target: np.ndarray, zoom: float | None = None) -> "PTZCamera":
         """A copy whose optical axis passes through ``target``, tilt clamped to ``tilt_range``."""

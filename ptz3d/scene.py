@@ -186,6 +186,11 @@ class Scene:
         The pedestrians' bodies hide the ground samples and the other
         pedestrians behind them in the coverage model (:mod:`ptz3d.occlusion`);
         off for the papers' static tables, whose model has no such occlusion.
+    crs : str or None
+        The projected CRS (metres) the scene's x and y are eastings and northings of, less
+        ``geo_origin``'s (:mod:`ptz3d.geo.frame`); None: the scene is not placed on the Earth.
+    geo_origin : (float, float) or None
+        Longitude and latitude (degrees, WGS 84) of the scene's (0, 0); given with ``crs``.
     """
 
     name: str
@@ -207,8 +212,12 @@ class Scene:
     requirements: tuple[Requirement, ...] = ()
     mounts: tuple[Mount, ...] = ()
     camera_models: tuple[CameraModel, ...] = ()
+    crs: str | None = None
+    geo_origin: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if (self.crs is None) != (self.geo_origin is None):
+            raise ValueError(f"scene {self.name}: crs and geo_origin come together")
         if self.heightmap is not None and self.mesh is not None:
             raise ValueError(f"scene {self.name}: a scene has a mesh or a heightmap, not both")
         for key in ("mesh", "heightmap", "roi_mask"):

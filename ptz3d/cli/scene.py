@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 from ptz3d import defaults
@@ -86,6 +87,56 @@ def cmd_init(args: argparse.Namespace) -> int:
     print(f"wrote {out}: a draft scene for {mesh.name} (up {draft.up}, units {draft.units:g}, "
           f"ROI {draft.size[0]:g} m x {draft.size[1]:g} m at interval {draft.interval:g} m, {len(draft.mounts)} cameras)")
     print(f"  check the guesses in its comments, then: ptz3d scene check {out}")
+    return 0
+
+
+def bbox_arg(text: str) -> tuple[float, float, float, float]:
+    """``--bbox S,W,N,E``: degrees, south < north, west < east."""
+    try:
+        s, w, n, e = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not four numbers S,W,N,E; give for example "
+                                         "60.164,24.935,60.179,24.953") from None
+    if not (-90.0 <= s < n <= 90.0 and -180.0 <= w < e <= 180.0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a box S,W,N,E in degrees with south < north and west < east")
+    return s, w, n, e
+
+
+def cmd_from_osm(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from shapely.geometry import box
+
+    from ptz3d.files.atomic import atomic_path
+    from ptz3d.files.scene_writer import write_scene
+    from ptz3d.geo.from_osm import MapOptions, scene_from_map, write_mesh
+    from ptz3d.geo.osm import read_map
+
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise UsageError(f"{out}: exists; give --force to overwrite it, or another -o")
+    if not args.interval > 0:
+        raise UsageError(f"--interval: {args.interval} is not positive; give a sampling step in metres > 0")
+    with Console(stderr=True).status(f"reading {Path(args.file).name}..."):
+        data = read_map(args.file)
+        if args.bbox is not None:
+            w, s, e, n = data.bounds()
+            if not box(w, s, e, n).intersects(box(args.bbox[1], args.bbox[0], args.bbox[3], args.bbox[2])):
+                raise UsageError(f"--bbox: {','.join(f'{v:g}' for v in args.bbox)} lies outside the data of {args.file} "
+                                 f"(S,W,N,E {s:.5f},{w:.5f},{n:.5f},{e:.5f}); give a box within it")
+            data = data.within(args.bbox)
+        name = out.stem
+        built = scene_from_map(data, name, MapOptions(args.bbox, args.interval, args.crs, not args.no_requirements))
+    from ptz3d import budget
+
+    budget.check_samples(built.scene.size, built.scene.interval, field="--interval")
+    mesh = out.with_suffix(".glb")
+    scene = dataclasses.replace(built.scene, mesh=mesh.resolve())
+    with atomic_path(mesh) as tmp:
+        write_mesh(built.mesh, tmp)
+    write_scene(scene, out)
+    print(f"wrote {out} and {mesh.name}: {built.summary()}")
+    print(f"  ROI {scene.size[0]:.0f} m x {scene.size[1]:.0f} m at interval {scene.interval:g} m, crs {scene.crs}; "
+          f"next: ptz3d scene check {out}")
     return 0
 
 
@@ -193,6 +244,17 @@ def add_parser(sub) -> None:
                      f"of open ground, at most {defaults.DRAFT_MAX_CAMERAS})")
     ini.add_argument("--force", action="store_true", help="overwrite an existing file")
     ini.set_defaults(func=cmd_init)
+    osm = ssub.add_parser("from-osm", help="a scene from an OpenStreetMap extract (.osm, .osm.bz2, .osm.pbf) or GeoJSON "
+                          "footprints: buildings, lamps as mounts, cameras, crossings and footways as requirements")
+    osm.add_argument("file", help="OSM XML or PBF extract, or a GeoJSON FeatureCollection of building footprints")
+    osm.add_argument("--bbox", type=bbox_arg, metavar="S,W,N,E", help="the ROI, degrees (default: the whole extract)")
+    osm.add_argument("--interval", type=positive_float, default=2.0, help="sampling step in metres (default 2)")
+    osm.add_argument("--crs", help="the scene's projected CRS, for example EPSG:3067 (default: the site's UTM zone)")
+    osm.add_argument("--no-requirements", action="store_true", help="no requirements from crossings and footways")
+    osm.add_argument("-o", "--output", required=True, type=output_file(SCENE_SUFFIXES),
+                     help="scene file to write (.toml or .json); the buildings' mesh goes beside it (.glb)")
+    osm.add_argument("--force", action="store_true", help="overwrite an existing file")
+    osm.set_defaults(func=cmd_from_osm)
     chk = ssub.add_parser("check", help="validate a scene file and summarise it")
     chk.add_argument("file")
     chk.add_argument("--json", action="store_true", help="print one JSON object")

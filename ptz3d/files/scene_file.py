@@ -89,6 +89,9 @@ SCENE_FIELDS = {
     "roi_mask": Field("str"),
     # The pedestrians' bodies hide what stands behind them (ptz3d.occlusion).
     "pedestrians_occlude": Field("bool", default=True),
+    # Where the scene lies on the Earth (ptz3d.geo.frame): a projected CRS and the lon, lat of (0, 0).
+    "crs": Field("str"),
+    "geo_origin": Field("vec2"),
 }
 # Keys that only mean something for a mesh file, and for a heightmap.
 MESH_ONLY = ("up", "units", "origin")
@@ -136,6 +139,8 @@ CAMERA_FIELDS = {
     "pano_yaw_offset": Field("float", default=0.0),
     # How ONVIF generic PTZ values map to this camera's angles (ptz3d.export); None: the defaults.
     "onvif": Field("table"),
+    # A fixed camera: pan, tilt and zoom pinned where they are (PTZCamera.pinned).
+    "fixed": Field("bool", default=False),
 }
 # A camera's ``onvif`` table (docs/conventions.md, "ONVIF presets"): degrees; a key left out
 # takes OnvifMapping's default, so these hold none.
@@ -381,6 +386,24 @@ def parse_text(text: str, path: Path) -> dict[str, Any]:
     raise SceneError(path, "", "; ".join(errors) + "; fix the syntax")
 
 
+def _geo_frame(head: dict, errors) -> None:
+    """``crs`` and ``geo_origin`` come together; the CRS is a projected one in metres that pyproj knows."""
+    crs, origin = head["crs"], head["geo_origin"]
+    if (crs is None) != (origin is None):
+        given, missing = ("scene.crs", "scene.geo_origin") if origin is None else ("scene.geo_origin", "scene.crs")
+        errors.add(missing, f"is missing while {given} is given; give both (ptz3d scene from-osm writes them) or neither")
+        return
+    if _valid(origin) and origin is not None and not (-180.0 <= origin[0] <= 180.0 and -90.0 <= origin[1] <= 90.0):
+        errors.add("scene.geo_origin", f"{list(origin)} is not a [longitude, latitude] in degrees; give the lon, lat of "
+                   "the scene's (0, 0)")
+    if _valid(crs) and crs is not None:
+        from ptz3d.geo.frame import projected_crs
+        try:
+            projected_crs(crs)
+        except ValueError as err:
+            errors.add("scene.crs", str(err))
+
+
 def read_scene(path: str | Path) -> Scene:
     """Read and validate a scene file.
 
@@ -508,6 +531,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
         cameras.append((i, cam, c["name"]))
     _unique_names([(i, n) for i, _, n in cameras if _valid(n)], "cameras", "camera", errors)
     requirements = _requirements(sections["requirements"], size, len(pedestrians), errors)
+    _geo_frame(head, errors)
 
     errors.raise_any()
     return Scene(
@@ -516,7 +540,7 @@ def scene_from_dict(data: dict[str, Any], path: Path | None = None, max_errors: 
         mesh=mesh, up=head["up"], units=head["units"], origin=head["origin"], source=path,
         heightmap=heightmap, height_scale=head["height_scale"], roi_mask=roi,
         pedestrians_occlude=head["pedestrians_occlude"], requirements=tuple(requirements),
-        mounts=tuple(mounts), camera_models=tuple(camera_models),
+        mounts=tuple(mounts), camera_models=tuple(camera_models), crs=head["crs"], geo_origin=head["geo_origin"],
     )
 
 
@@ -964,7 +988,7 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
     onvif = _onvif(c["onvif"], f"{where}.onvif", errors)
     if len(errors.found) > before or not all(_valid(v) for v in c.values()):
         return None
-    return PTZCamera(
+    cam = PTZCamera(
         name=c["name"], position=c["position"], pan=math.radians(c["pan"]), tilt=math.radians(c["tilt"]),
         zoom=c["zoom"], hfov=math.radians(c["hfov"]), resolution=c["resolution"],
         zoom_range=c["zoom_range"], tilt_range=(math.radians(c["tilt_range"][0]), math.radians(c["tilt_range"][1])),
@@ -972,6 +996,7 @@ def _camera(c: dict[str, Any], i: int, size: Any, buildings: list[tuple[int, Bui
         onvif=onvif, model=c["model"], pan_speed=math.radians(c["pan_speed"]), tilt_speed=math.radians(c["tilt_speed"]),
         zoom_time=c["zoom_time"],
     )
+    return cam.pinned() if c["fixed"] else cam
 
 
 def _onvif(raw: Any, where: str, errors: ErrorList) -> OnvifMapping | None:

@@ -81,6 +81,8 @@ def camera_to_dict(cam: PTZCamera, relative_to: Path | None = None, model: Camer
         doc["pano_yaw_offset"] = _deg(cam.pano_yaw_offset)
     if cam.onvif is not None:  # written only when the scene set it, so other scenes are written as before
         doc["onvif"] = onvif_to_dict(cam.onvif)
+    if cam.fixed:  # written only when fixed, as other scenes are written as before
+        doc["fixed"] = True
     return doc
 
 
@@ -130,6 +132,9 @@ def scene_to_dict(scene: Scene, relative_to: Path | None = None) -> dict[str, An
         head["roi_mask"] = _file_path(scene.roi_mask, relative_to)
     if not scene.pedestrians_occlude:  # written only when off, the default being on
         head["pedestrians_occlude"] = False
+    if scene.crs is not None:
+        head["crs"] = scene.crs
+        head["geo_origin"] = [float(v) for v in scene.geo_origin]
     doc: dict[str, Any] = {"version": SCHEMA_VERSION, "scene": head}
     if scene.buildings:
         doc["buildings"] = [{"corner": list(b.corner), "size": list(b.size)} for b in scene.buildings]
