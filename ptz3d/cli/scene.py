@@ -123,7 +123,6 @@ def cmd_from_osm(args: argparse.Namespace) -> int:
             if not box(w, s, e, n).intersects(box(args.bbox[1], args.bbox[0], args.bbox[3], args.bbox[2])):
                 raise UsageError(f"--bbox: {','.join(f'{v:g}' for v in args.bbox)} lies outside the data of {args.file} "
                                  f"(S,W,N,E {s:.5f},{w:.5f},{n:.5f},{e:.5f}); give a box within it")
-            data = data.within(args.bbox)
         name = out.stem
         built = scene_from_map(data, name, MapOptions(args.bbox, args.interval, args.crs, not args.no_requirements))
     from ptz3d import budget

@@ -112,12 +112,14 @@ class Built:
 
 
 def scene_from_map(data: MapData, name: str, options: MapOptions = MapOptions()) -> Built:
-    """The scene of ``data`` (module header). UsageError for an extract that holds nothing, a box outside the
+    """The scene of ``data`` (module header): every element of it that meets the ROI, which is a little larger
+    than the lon/lat box (its slanted edges), so ``data`` is best the whole extract. UsageError for an extract that holds nothing, a box outside the
     data, an unknown CRS, or a height over :data:`MAX_HEIGHT_M`."""
     where = data.source
-    if not data.buildings and not (data.footways or data.crossings or data.other_highways):
-        within = "within the bbox " if options.bbox else ""
-        raise UsageError(f"{where}: holds no building and no highway {within}; give an extract (or a bbox) of a "
+    inside = data.within(options.bbox) if options.bbox else data
+    if not inside.buildings and not (inside.footways or inside.crossings or inside.other_highways):
+        box_text = "within the bbox " if options.bbox else ""
+        raise UsageError(f"{where}: holds no building and no highway {box_text}; give an extract (or a bbox) of a "
                          "place with streets or buildings")
     south, west, north, east = options.bbox if options.bbox else (*data.bounds()[1::-1], *data.bounds()[3:1:-1])
     crs = options.crs or utm_crs((west + east) / 2.0, (south + north) / 2.0)
@@ -143,8 +145,10 @@ def scene_from_map(data: MapData, name: str, options: MapOptions = MapOptions())
 
     footprints, heights = {}, {}
     for b in data.buildings:
-        footprints[b.id] = local(b.geometry)
-        heights[b.id] = _building_height(b, counts, where)
+        footprint = local(b.geometry)
+        if footprint.intersects(roi):            # kept whole where it crosses the ROI's edge
+            footprints[b.id] = footprint
+            heights[b.id] = _building_height(b, counts, where)
     mesh = _mesh(footprints, heights, size)
     buildings = shapely.union_all(list(footprints.values())) if footprints else Polygon()
     mounts = _lamp_mounts(data.lamps, local, roi, buildings, options.interval, size, counts, where)
