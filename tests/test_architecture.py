@@ -32,7 +32,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # visibility is the line of sight from camera positions to grid cells: geometry, and the Site holds its cache.
     ("geometry", ("ptz3d.camera", "ptz3d.scene", "ptz3d.mesh", "ptz3d.raycast", "ptz3d.grid", "ptz3d.terrain",
                   "ptz3d.visibility")),
-    ("files", ("ptz3d.files",)),
+    # geo: geodata in (OSM, GeoJSON footprints) and the GIS files out, the files layer of DESIGN.md.
+    ("files", ("ptz3d.files", "ptz3d.geo")),
     ("site", ("ptz3d.site",)),
     ("model", ("ptz3d.coverage", "ptz3d.quality", "ptz3d.pedestrians", "ptz3d.metrics", "ptz3d.alul", "ptz3d.reachable",
                "ptz3d.occlusion", "ptz3d.dori", "ptz3d.requirements")),
@@ -41,7 +42,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("design", ("ptz3d.tiling", "ptz3d.mounts", "ptz3d.placement", "ptz3d.patrol")),
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
-    ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export")),
+    ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export", "ptz3d.gis")),
     # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench times everything.
     ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench")),
 )

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-import trimesh
 
 pytest.importorskip("osmium")
 pytest.importorskip("pyproj")
@@ -322,3 +321,14 @@ def test_west_oakland_goes_from_the_map_to_a_plan(tmp_path, capsys):
     planned = read_scene(tmp_path / "plan" / "scene.toml")
     assert planned.crs == "EPSG:32610" and planned.geo_origin == read_scene(out).geo_origin   # kept by plan
     assert len(planned.cameras) == 2
+    # It has no cameras of its own: the rest of the chain runs on the planned ones.
+    placed = tmp_path / "plan" / "scene.toml"
+    assert main(["solve", str(placed), "-o", str(tmp_path / "solved")]) == 0
+    solved = tmp_path / "solved"
+    assert read_scene(solved / "scene.toml").crs == "EPSG:32610"                              # kept by solve
+    assert main(["report", str(solved / "scene.toml"), "--result", str(solved / "result.json"),
+                 "-o", str(tmp_path / "report")]) == 0
+    for fmt in ("geojson", "geotiff"):
+        assert main(["export", str(solved / "scene.toml"), "--format", fmt, "-o", str(tmp_path / fmt)]) == 0
+    pyogrio = pytest.importorskip("pyogrio")
+    assert pyogrio.read_info(tmp_path / "geojson" / "cameras.geojson")["features"] == 2

@@ -8,7 +8,7 @@ import sys
 from ptz3d.cli.common import console, load, output_folder, print_json, result_cameras
 from ptz3d.errors import UsageError
 
-FORMATS = ("onvif", "csv", "json")
+FORMATS = ("onvif", "csv", "json", "geojson", "geotiff")
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -24,6 +24,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     cameras = result_cameras(scene, args.result) if args.result else list(scene.cameras)
     if args.tours is not None:
         return _export_tours(args, scene, cameras)
+    if args.format in ("geojson", "geotiff"):
+        return _export_gis(args, scene, cameras)
     made = export.presets(cameras)
     if args.format == "onvif":
         for line in export.clamp_warnings(cameras, made):
@@ -89,6 +91,34 @@ def _export_tours(args: argparse.Namespace, scene, cameras) -> int:
     return 0
 
 
+def _export_gis(args: argparse.Namespace, scene, cameras) -> int:
+    """``--format geojson`` (cameras, footprints, coverage, requirements .geojson) or ``geotiff`` (coverage.tif)."""
+    from ptz3d import defaults, gis
+    from ptz3d.cli.common import load_site
+    from ptz3d.control import Problem
+    from ptz3d.files.atomic import atomic_path, atomic_write_text
+    from ptz3d.files.output_set import output_set
+
+    frame = gis.scene_frame(scene, f"--format {args.format}")
+    problem = Problem(load_site(scene, defaults.RHO_MIN), cameras)
+    with output_set(args.output, "export") as out:  # every file of the format, or none
+        if args.format == "geojson":
+            layers = gis.geojson_layers(problem, cameras, frame)
+            for name, text in layers.items():
+                atomic_write_text(out / name, text)
+            files = list(layers)
+        else:
+            with atomic_path(out / "coverage.tif") as tmp:
+                gis.write_coverage_tiff(tmp, problem, cameras, frame)
+            files = ["coverage.tif"]
+    if args.json:
+        print_json({"format": args.format, "output": str(args.output), "files": files, "crs": scene.crs})
+        return 0
+    console().print(f"[bold]{scene.name}[/bold]: {len(cameras)} cameras; wrote {', '.join(files)} in {args.output} "
+                    f"({'WGS 84' if args.format == 'geojson' else scene.crs})")
+    return 0
+
+
 def add_parser(sub) -> None:
     """Add ``export`` to the ``ptz3d`` subcommands."""
     ex = sub.add_parser("export", help="write the cameras' presets: ONVIF AbsoluteMove requests, CSV or JSON")
@@ -97,7 +127,9 @@ def add_parser(sub) -> None:
     ex.add_argument("--format", choices=FORMATS, required=True,
                     help="onvif: <camera>.xml (SOAP 1.2 AbsoluteMove, generic spaces) and presets.csv "
                          "(with --tours: <camera>/NN-<Operation>.xml instead); "
-                         "csv: presets.csv; json: presets.json")
+                         "csv: presets.csv; json: presets.json; "
+                         "geojson: cameras, footprints, coverage and requirements .geojson (WGS 84, for a GIS); "
+                         "geotiff: coverage.tif (cameras and DORI level per cell, in the scene's crs)")
     ex.add_argument("--tours", metavar="TOURS", help="the tours.json of `ptz3d patrol -o` (with --format onvif): "
                     "<camera>/NN-<Operation>.xml, the requests that install and start each camera's preset tour")
     ex.add_argument("-o", "--output", required=True, type=output_folder, help="folder for the presets")

@@ -95,6 +95,9 @@ def _solve_tiled(site, scene_file, tiles, options: dict, rho_min: float, dask: s
     return problem, result, tiled
 
 
+SHOWN_REQUIREMENTS = 8     # requirements named on the summary line; a city's crossings are hundreds
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from ptz3d import viz
     from ptz3d.files.output_set import output_set
@@ -148,8 +151,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
               + (f"   targets {ev.target_successes}/{ev.targets}" if ev.targets else ""))
     if not result.requirements.implicit:
         rows = doc["requirements"]
-        con.print(f"  requirement score {doc['requirement_score']:.4f}: "
-                  + ", ".join(f"{r['name']} {100 * r['share']:.1f} %{'' if r['met'] else ' (not met)'}" for r in rows))
+        shown = rows if len(rows) <= SHOWN_REQUIREMENTS else sorted(rows, key=lambda r: r["share"])[:SHOWN_REQUIREMENTS]
+        more = (f"; {len(rows) - len(shown)} more (result.json has them all)" if len(shown) < len(rows) else "")
+        lowest = " the lowest" if more else ""
+        con.print(f"  requirement score {doc['requirement_score']:.4f}, {sum(r['met'] for r in rows)} of {len(rows)} met;{lowest} "
+                  + ", ".join(f"{r['name']} {100 * r['share']:.1f} %{'' if r['met'] else ' (not met)'}" for r in shown)
+                  + more)
     for key, value in result.extra.items():
         if isinstance(value, (int, float, str, bool)) and key not in INTERNAL_EXTRA:
             con.print(f"  {key}: {value}")

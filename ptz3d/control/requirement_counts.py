@@ -369,6 +369,13 @@ class LevelCandidates:
         """
         if self._parts is None:
             a = self.set.incidence
+            # One entry mask per ground requirement while the patterns are compared, beside the state's
+            # two dense (requirement, sample) arrays: refused before it starts when that is over the budget.
+            need = (1 + len(state.ground)) * a.nnz + 2 * state.weights.nbytes
+            if need > memory_budget():
+                raise BudgetError(f"candidates: {len(state.ground)} ground requirements over {a.nnz:,} (pose, sample) "
+                                  f"entries need {human(need)}, over the {human(memory_budget())} budget; use fewer "
+                                  "requirements (merge small zones), a coarser interval, or raise --max-memory")
             owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
             keeps = [(a.data > state.k_overlap, -1)]
             keeps += [((a.data > state.level_of[g]) & (state.weights[g, a.indices] > 0), g) for g in range(len(state.ground))]

@@ -96,6 +96,14 @@ class GeoFrame:
         e0, n0 = self.origin_crs
         return np.asarray(x, dtype=float) + e0, np.asarray(y, dtype=float) + n0
 
+    def bearing_of_pan(self, x: float, y: float, pan: float) -> float:
+        """The compass bearing (degrees clockwise from true north, in [0, 360)) of a pan (radians) seen from scene
+        (x, y): the inverse of :meth:`pan_of_bearing`."""
+        lon, lat = self.to_lonlat([x, x + BEARING_STEP_M * math.cos(pan)], [y, y + BEARING_STEP_M * math.sin(pan)])
+        azimuth, _, _ = _pyproj().Geod(ellps="WGS84").inv(lon[0], lat[0], lon[1], lat[1])
+        bearing = float(azimuth) % 360.0
+        return 0.0 if bearing > 360.0 - 1e-9 else bearing       # north is 0, not 359.9999999999
+
     def pan_of_bearing(self, lon: float, lat: float, bearing_deg: float) -> float:
         """The pan (radians, counter-clockwise from scene +x) of a compass bearing (degrees clockwise from true
         north) seen from (lon, lat): the scene direction to a point ``BEARING_STEP_M`` along the geodesic."""

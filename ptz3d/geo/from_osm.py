@@ -112,16 +112,22 @@ class Built:
 
 
 def scene_from_map(data: MapData, name: str, options: MapOptions = MapOptions()) -> Built:
-    """The scene of ``data`` (module header): every element of it that meets the ROI, which is a little larger
-    than the lon/lat box (its slanted edges), so ``data`` is best the whole extract. UsageError for an extract that holds nothing, a box outside the
-    data, an unknown CRS, or a height over :data:`MAX_HEIGHT_M`."""
+    """The scene of ``data`` (module header): every element of it that meets the ROI.
+
+    The ROI is a little larger than the lon/lat box (its edges are slanted in the grid), so ``data`` is
+    best the whole extract. UsageError for an extract or box that holds nothing, an unknown CRS, a box
+    under two cells, or a height over :data:`MAX_HEIGHT_M`.
+    """
     where = data.source
     inside = data.within(options.bbox) if options.bbox else data
     if not inside.buildings and not (inside.footways or inside.crossings or inside.other_highways):
         box_text = "within the bbox " if options.bbox else ""
         raise UsageError(f"{where}: holds no building and no highway {box_text}; give an extract (or a bbox) of a "
                          "place with streets or buildings")
-    south, west, north, east = options.bbox if options.bbox else (*data.bounds()[1::-1], *data.bounds()[3:1:-1])
+    if options.bbox:
+        south, west, north, east = options.bbox
+    else:
+        west, south, east, north = data.bounds()
     crs = options.crs or utm_crs((west + east) / 2.0, (south + north) / 2.0)
     try:
         projected_crs(crs)
@@ -130,7 +136,7 @@ def scene_from_map(data: MapData, name: str, options: MapOptions = MapOptions())
     frame = GeoFrame(crs, (west, south))
     cx, cy = frame.to_local([west, east, east, west], [south, south, north, north])
     size = (float(np.max(cx)), float(np.max(cy)))
-    if min(size) <= options.interval:
+    if min(size) < 2.0 * options.interval:
         raise UsageError(f"{where}: the box is {size[0]:.1f} x {size[1]:.1f} m, smaller than two cells of "
                          f"{options.interval:g} m; give a larger bbox or a smaller --interval")
     roi = box(0.0, 0.0, *size)

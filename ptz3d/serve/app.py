@@ -16,7 +16,8 @@ to all connected browsers, so two clients see one state. The page shows:
 * the operational requirements' zones (``[[requirements]]`` polygons), each
   filled see-through a little above the ground, draped on the terrain, and
   outlined, blue while its share reaches its ``min_share`` and magenta while
-  it does not, and labelled with its name, its level and met (✓) or not (✗);
+  it does not, and labelled with its name, its level and met (✓) or not (✗) (up to
+  :data:`MAX_ZONE_LABELS` zones; past that, the panel alone names them);
 * the candidate mounts no camera stands on (``[[mounts]]`` with no camera
   within MOUNT_TAKEN of the centre; with a plan's result, its ``unused``
   list) as grey dots, one point cloud however many (``/mounts/unused``);
@@ -87,6 +88,9 @@ ZONE_OPACITY = 0.3               # a zone is filled see-through, so the sample c
 ZONE_LINE = 5.0                  # screen pixels, the width of a zone's outline
 ZONE_PIECES = 4096               # at most about this many squares of the grid drape a zone's fill on the terrain
 ZONE_LABEL_HEIGHT = 1.0          # metres above a zone's fill of its label
+# Zones labelled in the view: past this many (a city's crossings and footways from OSM are hundreds) the
+# labels hide one another and the ground, so the view shows the zones' colours and the panel their names.
+MAX_ZONE_LABELS = 24
 MOUNT_GREY = (150, 150, 150)     # an unused candidate mount (plan.png's grey)
 MOUNT_TAKEN = 0.5                # metres: a mount with a camera centre this close to its own is in use, not drawn
 MOUNT_SIZE = 0.4                 # an unused mount's dot, this fraction of the frustums' drawn depth (at least 0.75 m)
@@ -408,7 +412,9 @@ class ServeApp:
         scene, site = self.server.scene, self.state.site
         self._zones: dict[int, tuple] = {}
         self._zones_shown: dict[int, tuple[bool, str]] = {}
-        for r, req in enumerate(self.state.requirement_report().requirements):
+        requirements = self.state.requirement_report().requirements
+        labelled = sum(1 for req in requirements if req.polygon) <= MAX_ZONE_LABELS
+        for r, req in enumerate(requirements):
             if not req.polygon:
                 continue
             shape = zone_shape(req.polygon, site.scene.size)
@@ -422,7 +428,7 @@ class ServeApp:
                 scene.add_line_segments(f"/site/requirements/{r}/outline", segments, colors=ZONE_UNMET, thickness=ZONE_LINE,
                                         thickness_units="screen"),
                 scene.add_label(f"/site/requirements/{r}/label", req.name, position=(float(spot[0]), float(spot[1]), z),
-                                anchor="bottom-center"))  # above its spot: a small zone stays in sight
+                                anchor="bottom-center", visible=labelled))  # above its spot: a small zone stays in sight
 
     def _show_zones(self, report: RequirementReport) -> None:
         """Colour each zone by met or not, and say so on its label; a zone whose look did not change is not resent."""
