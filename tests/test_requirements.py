@@ -154,6 +154,48 @@ def test_requirement_counts_follow_the_score_through_random_moves():
         assert np.allclose(state.met, report.shares, atol=1e-9)
 
 
+def test_zones_that_share_no_sample_share_a_layer_and_the_counts_stay_exact():
+    # Twenty-five 2 m squares tiling the open crossing [30, 40] x [30, 40] at observe share no sample: one
+    # layer; the whole crossing at observe too overlaps them all: a second; the door at identify: a third.
+    # Through random moves the shares, F, the gains and the row gains of the grid's candidates stay those
+    # computed from scratch.
+    from ptz3d.control.candidates import CandidateOptions
+    from ptz3d.control.requirement_counts import level_candidates
+
+    scene = read_scene(INTERSECTION)
+    squares = tuple(Requirement(f"s{k}", 62.5, level="observe",
+                                polygon=((x, y), (x + 2.0, y), (x + 2.0, y + 2.0), (x, y + 2.0)))
+                    for k, (x, y) in enumerate((30.0 + 2.0 * (k % 5), 30.0 + 2.0 * (k // 5)) for k in range(25)))
+    whole = Requirement("crossing", 62.5, level="observe", min_share=0.5,
+                        polygon=((30.0, 30.0), (40.0, 30.0), (40.0, 40.0), (30.0, 40.0)))
+    door = next(r for r in scene.requirements if r.name == "door")
+    scene = dataclasses.replace(scene, requirements=squares + (whole, door))
+    problem = _problem(scene)
+    cams = list(scene.cameras)
+    state = RequirementCounts(problem, [None] * len(cams), 0.5)
+    assert len(state.members) == 3 and sorted(len(m) for m in state.members) == [1, 1, 25]
+    cands = level_candidates(problem, state, CandidateOptions(pan_step_deg=45.0, tilt_values_deg=(20.0, 45.0),
+                                                             zooms=(1.0, 3.0)))
+    for i, c in enumerate(cams):
+        state.place(i, state.cover(c))
+    rng = np.random.default_rng(5)
+    for _ in range(8):
+        i = int(rng.integers(len(cams)))
+        state.lift(i)
+        rows = state.row_gains(cands, 0, cands.set.incidence.shape[0])
+        some = rng.choice(len(rows), size=12, replace=False)
+        np.testing.assert_allclose(rows[some], [state.gain(cands.footprint(int(r))) for r in some], atol=1e-12)
+        np.testing.assert_allclose(state.gains_of_rows(cands, some), rows[some], atol=1e-12)
+        cams[i] = cams[i].with_ptz(pan=rng.uniform(0, 2 * np.pi), tilt=rng.uniform(0.05, 1.4), zoom=rng.uniform(1, 6))
+        fp = state.cover(cams[i])
+        predicted = state.objective() + state.gain(fp)
+        state.place(i, fp)
+        report = problem.requirement_score(cams)
+        assert state.objective() == pytest.approx(predicted, abs=1e-9)
+        assert state.objective() == pytest.approx(report.score - 0.5 * problem.evaluate(cams).overlap, abs=1e-9)
+        assert np.allclose(state.met, report.shares, atol=1e-9)
+
+
 def test_local_search_on_requirements_beats_todays_pointing_and_greedy():
     scene = read_scene(INTERSECTION)
     problem = _problem(scene)

@@ -43,6 +43,10 @@ from ptz3d.errors import BudgetError
 from ptz3d.requirements import meets
 
 
+# Bytes a layer of requirements takes per grid sample: owner (int32), weights and open (float64).
+LAYER_BYTES_PER_SAMPLE = 20
+
+
 class Footprint(NamedTuple):
     """What one camera pose gives the requirements.
 
@@ -76,11 +80,17 @@ class RequirementCounts:
     out, ``gain(fp)`` is what ``fp`` would add to F with it out, ``place(i, fp)``
     puts it back.
 
-    Two dense vectors per grid make every gain a gather: ``open[g]``, the
-    weight in ground requirement ``g`` of each sample not met yet at its
-    density, and ``once``, 1 where exactly one camera covers the sample at
+    Dense vectors over the grid make every gain a gather. The ground
+    requirements are packed into **layers**: the requirements of one density
+    level whose areas share no sample share one layer, whose ``owner`` says
+    which requirement each sample belongs to (-1: none), ``weights`` its
+    weight there and ``open`` that weight while the sample is not met yet at
+    the level. A city's hundreds of crossings and footways take a few layers,
+    not a row each. ``once`` is 1 where exactly one camera covers the sample at
     ``rho_min`` (one more makes it overlapped). They change only where a
-    footprint is counted in or out.
+    footprint is counted in or out. The score is a sum over requirements, so
+    a gain is summed requirement by requirement, never as a (rows x
+    requirements) matrix.
     """
 
     def __init__(self, problem: Problem, footprints: Sequence[Footprint | None], overlap_weight: float,
@@ -95,18 +105,9 @@ class RequirementCounts:
         self.peds = reqs.pedestrian_rows
         self.ped_rho = reqs.pedestrian_densities
         self.n_pedestrians = max(reqs.n_pedestrians, 1)
-        need = 2 * len(self.ground) * n * 8 + len(self.levels) * n * 4 + n * 8
-        if need > memory_budget():
-            raise BudgetError(f"requirements: {len(self.ground)} ground requirements over {n:,} samples need "
-                              f"{human(need)}, over the {human(memory_budget())} budget; use fewer requirements, "
-                              "a coarser interval, or raise --max-memory")
-        self.weights = np.zeros((len(self.ground), n))
-        for g, r in enumerate(self.ground):
-            self.weights[g, reqs.samples[r]] = reqs.weights[r]
         self.level_of = reqs.level_index[self.ground]
-        # Per level, the ground requirements counted there: (g, its number among all requirements).
-        self.by_level = [(k, [(int(g), int(self.ground[g])) for g in np.flatnonzero(self.level_of == k)])
-                         for k in range(len(self.levels))]
+        self._pack_layers(reqs, n)
+        self.layers_at = [(k, [int(l) for l in np.flatnonzero(self.layer_level == k)]) for k in range(len(self.levels))]
         w = np.array([r.weight for r in reqs.requirements], dtype=float)
         self.coef = w / w.sum()
         # ``whole``: every requirement asks for all of its area (min_share 1), so that a gain counts
@@ -115,6 +116,7 @@ class RequirementCounts:
         self._coef, self._min_share = self.coef.tolist(), self.min_share.tolist()   # for the scalar gain
         self.counts = np.zeros((len(self.levels), n), dtype=np.int32)
         self.open = self.weights.copy()
+        self.n_ground = len(self.ground)
         self.once = np.zeros(n)
         self.ped_counts = np.zeros((len(self.peds), len(problem.pedestrians)), dtype=np.int32)
         self.met = np.zeros(reqs.n)
@@ -123,6 +125,53 @@ class RequirementCounts:
         for fp in self.footprints:
             if fp is not None:
                 self._add(fp, +1)
+
+    def _pack_layers(self, reqs, n: int) -> None:
+        """Pack the ground requirements into layers (class docstring), first fit in their order.
+
+        Each layer costs ``owner``, ``weights`` and ``open`` over the grid (20 bytes a sample):
+        refused before it is made when the layers, the counts and ``once`` would pass the budget.
+        """
+        fixed = len(self.levels) * n * 4 + n * 8
+        owners: list[np.ndarray] = []
+        levels: list[int] = []
+        self.layer_of = np.zeros(len(self.ground), dtype=np.int64)
+        for g, r in enumerate(self.ground):
+            s, k = reqs.samples[r], int(self.level_of[g])
+            fit = next((l for l, (own, lk) in enumerate(zip(owners, levels)) if lk == k and not (own[s] >= 0).any()), None)
+            if fit is None:
+                need = (len(owners) + 1) * n * LAYER_BYTES_PER_SAMPLE + fixed
+                if need > memory_budget():
+                    raise BudgetError(f"requirements: {len(self.ground)} ground requirements over {n:,} samples need "
+                                      f"{len(owners) + 1} or more layers of overlapping zones, {human(need)}, over the "
+                                      f"{human(memory_budget())} budget; use fewer or less overlapping requirements, "
+                                      "a coarser interval, or raise --max-memory")
+                fit = len(owners)
+                owners.append(np.full(n, -1, dtype=np.int32))
+                levels.append(k)
+            owners[fit][s] = g
+            self.layer_of[g] = fit
+        self.owner = np.stack(owners) if owners else np.zeros((0, n), dtype=np.int32)
+        self.layer_level = np.array(levels, dtype=np.int64)
+        self.members = [np.flatnonzero(self.layer_of == l) for l in range(len(owners))]
+        self.weights = np.zeros((len(owners), n))
+        for g, r in enumerate(self.ground):
+            self.weights[self.layer_of[g], reqs.samples[r]] = reqs.weights[r]
+
+    def most_per_row(self, incidence: sp.csr_matrix) -> np.ndarray:
+        """(R,) the most one row of ``incidence`` (candidate x sample) could add to each ground requirement's share."""
+        owner_row = np.repeat(np.arange(incidence.shape[0]), np.diff(incidence.indptr))
+        most = np.zeros(len(self.met))
+        for l, members in enumerate(self.members):
+            w = self.weights[l, incidence.indices]
+            if len(members) == 1:
+                most[self.ground[members[0]]] = np.bincount(owner_row, weights=w, minlength=incidence.shape[0]).max(initial=0.0)
+                continue
+            o = self.owner[l, incidence.indices]
+            sel = o >= 0
+            keys, inv = np.unique(owner_row[sel] * self.n_ground + o[sel], return_inverse=True)
+            np.maximum.at(most, self.ground[keys % self.n_ground], np.bincount(inv, weights=w[sel]))
+        return most
 
     # ------------------------------------------------------------------
     # footprints
@@ -160,7 +209,7 @@ class RequirementCounts:
 
     def _add(self, fp: Footprint, sign: int) -> None:
         """Count ``fp`` in (+1) or out (-1), updating the shares met, ``open``, ``once`` and the overlapped samples."""
-        for k, rows in self.by_level:
+        for k, layers in self.layers_at:
             s = fp.by_level[k]
             if not len(s):
                 continue
@@ -176,9 +225,17 @@ class RequirementCounts:
                     self.overlapped -= int(np.count_nonzero(self.counts[k, s] == 1))
             if k == self.k_overlap:
                 self.once[s] = self.counts[k, s] == 1
-            for g, r in rows:
-                self.met[r] += sign * float(self.weights[g, fresh].sum())
-                self.open[g, fresh] = 0.0 if sign > 0 else self.weights[g, fresh]
+            for l in layers:
+                members = self.members[l]
+                if len(members) == 1:
+                    self.met[self.ground[members[0]]] += sign * float(self.weights[l, fresh].sum())
+                else:
+                    o = self.owner[l, fresh]
+                    sel = o >= 0
+                    if sel.any():
+                        self.met[self.ground] += sign * np.bincount(o[sel], weights=self.weights[l, fresh[sel]],
+                                                                    minlength=self.n_ground)
+                self.open[l, fresh] = 0.0 if sign > 0 else self.weights[l, fresh]
         for p, r in enumerate(self.peds):
             hit = meets(fp.pedestrians, self.ped_rho[p])
             if sign > 0:
@@ -240,26 +297,37 @@ class RequirementCounts:
         """The requirement score of shares ``met`` ((..., R) float)."""
         return np.minimum(met / self.min_share, 1.0) @ self.coef
 
-    def _value(self, add: np.ndarray, twice: np.ndarray | float) -> np.ndarray | float:
-        """F's change when the shares grow by ``add`` ((..., R)) and ``twice`` more samples are overlapped."""
-        return self._score(self.met + add) - self._score(self.met) - self.overlap_weight * twice / max(self.n_samples, 1)
-
     def objective(self) -> float:
         """F of the current counts."""
         return float(self._score(self.met)) - self.overlap_weight * self.overlapped / max(self.n_samples, 1)
 
     def gain(self, fp: Footprint) -> float:
-        """What ``fp`` would add to F given the counts (in plain floats: a handful of requirements)."""
+        """What ``fp`` would add to F given the counts (in plain floats for a layer of one requirement)."""
         delta = 0.0
         coef, shares = self._coef, self._min_share
-        for k, rows in self.by_level:
-            for g, r in rows:
-                m, have = shares[r], float(self.met[r])
-                if have >= m:
-                    continue                          # capped: more of it adds nothing to the score
-                more = float(self.open[g, fp.by_level[k]].sum())
-                if more > 0.0:
-                    delta += coef[r] * (min((have + more) / m, 1.0) - have / m)
+        for k, layers in self.layers_at:
+            s = fp.by_level[k]
+            for l in layers:
+                members = self.members[l]
+                if len(members) == 1:
+                    r = int(self.ground[members[0]])
+                    m, have = shares[r], float(self.met[r])
+                    if have >= m:
+                        continue                      # capped: more of it adds nothing to the score
+                    more = float(self.open[l, s].sum())
+                    if more > 0.0:
+                        delta += coef[r] * (min((have + more) / m, 1.0) - have / m)
+                    continue
+                o = self.owner[l, s]
+                sel = o >= 0
+                if not sel.any():
+                    continue
+                more = np.bincount(o[sel], weights=self.open[l, s[sel]], minlength=self.n_ground)
+                gs = np.flatnonzero(more > 0.0)
+                if len(gs):
+                    r = self.ground[gs]
+                    have, m = self.met[r], self.min_share[r]
+                    delta += float(self.coef[r] @ (np.minimum((have + more[gs]) / m, 1.0) - np.minimum(have / m, 1.0)))
         for p, r in enumerate(self.peds):
             m, have = shares[r], float(self.met[r])
             if have < m:
@@ -277,28 +345,12 @@ class RequirementCounts:
         return g
 
     def row_gains(self, cands: "LevelCandidates", lo: int, hi: int) -> np.ndarray:
-        """(hi - lo,) the gain of candidates ``lo..hi-1`` at once (their entries split by requirement, :meth:`LevelCandidates.parts`)."""
-        m = hi - lo
-        parts = cands.parts(self)
-        add = np.zeros((m, len(self.met)))
-        twice = np.zeros(m)
-        full = self.met >= self.min_share            # capped: more of it adds nothing to the score
-        for indptr, indices, owner, members in parts:
-            members = [g for g in members if g < 0 or not full[self.ground[g]]]
-            if not members:
-                continue
+        """(hi - lo,) the gain of candidates ``lo..hi-1`` at once (their entries split by layer, :meth:`LevelCandidates.parts`)."""
+        entries = []
+        for indptr, indices, owner, members in cands.parts(self):
             a, b = indptr[lo], indptr[hi]
-            rows, cols = owner[a:b] - lo, indices[a:b]
-            for g in members:
-                row = np.bincount(rows, weights=(self.once if g < 0 else self.open[g])[cols], minlength=m)
-                if g < 0:
-                    twice = row
-                else:
-                    add[:, self.ground[g]] = row
-        for p, r in enumerate(self.peds):
-            hit = meets(cands.pedestrians[lo:hi], self.ped_rho[p]) & (self.ped_counts[p] == 0)
-            add[:, r] = hit.sum(axis=1) / self.n_pedestrians
-        return self._value(add, twice)
+            entries.append((members, owner[a:b] - lo, indices[a:b]))
+        return self._rows_value(entries, cands.pedestrians[lo:hi], hi - lo)
 
     def gains_of_rows(self, cands: "LevelCandidates", rows: np.ndarray) -> np.ndarray:
         """(len(rows),) the gain of any candidates ``rows`` (int, any order), as :meth:`row_gains` gives a range's.
@@ -309,27 +361,54 @@ class RequirementCounts:
         """
         rows = np.asarray(rows, dtype=np.int64)
         m = len(rows)
-        add = np.zeros((m, len(self.met)))
-        twice = np.zeros(m)
-        full = self.met >= self.min_share
+        entries = []
         for indptr, indices, owner, members in cands.parts(self):
-            members = [g for g in members if g < 0 or not full[self.ground[g]]]
-            if not members or not m:
+            if not m:
                 continue
             starts, lengths = indptr[rows], indptr[rows + 1] - indptr[rows]
             which = np.repeat(np.arange(m), lengths)
             at = np.repeat(starts - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + np.arange(int(lengths.sum()))
-            cols = indices[at]
-            for g in members:
-                row = np.bincount(which, weights=(self.once if g < 0 else self.open[g])[cols], minlength=m)
-                if g < 0:
-                    twice = row
-                else:
-                    add[:, self.ground[g]] = row
+            entries.append((members, which, indices[at]))
+        return self._rows_value(entries, cands.pedestrians[rows], m)
+
+    def _rows_value(self, entries, pedestrians: np.ndarray, m: int) -> np.ndarray:
+        """(m,) F's change for m candidate rows: ``entries`` holds, per part, its members (layers, -1 the overlap)
+        and its entries' (row, sample); ``pedestrians`` (m, n_ped) their densities. Summed requirement by
+        requirement (the score is a sum of capped terms), so no (rows x requirements) matrix is made."""
+        delta = np.zeros(m)
+        twice = np.zeros(m)
+        full = self.met >= self.min_share            # capped: more of it adds nothing to the score
+        met, ms, coef = self.met, self.min_share, self.coef
+        for members, rows, cols in entries:
+            for l in members:
+                if l < 0:
+                    twice = np.bincount(rows, weights=self.once[cols], minlength=m)
+                    continue
+                group = self.members[l]
+                if len(group) == 1:
+                    r = int(self.ground[group[0]])
+                    if full[r]:
+                        continue
+                    more = np.bincount(rows, weights=self.open[l, cols], minlength=m)
+                    delta += coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - min(met[r] / ms[r], 1.0))
+                    continue
+                o = self.owner[l, cols]
+                sel = o >= 0
+                sel[sel] = ~full[self.ground[o[sel]]]
+                if not sel.any():
+                    continue
+                keys, inv = np.unique(rows[sel] * self.n_ground + o[sel], return_inverse=True)
+                more = np.bincount(inv, weights=self.open[l, cols[sel]])
+                r = self.ground[keys % self.n_ground]
+                term = coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - np.minimum(met[r] / ms[r], 1.0))
+                delta += np.bincount(keys // self.n_ground, weights=term, minlength=m)
         for p, r in enumerate(self.peds):
-            hit = meets(cands.pedestrians[rows], self.ped_rho[p]) & (self.ped_counts[p] == 0)
-            add[:, r] = hit.sum(axis=1) / self.n_pedestrians
-        return self._value(add, twice)
+            if full[r]:
+                continue
+            hit = meets(pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)
+            more = hit.sum(axis=1) / self.n_pedestrians
+            delta += coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - min(met[r] / ms[r], 1.0))
+        return delta - self.overlap_weight * twice / max(self.n_samples, 1)
 
     def coverage(self) -> Coverage:
         """The coverage model's X_ci at ``rho_min`` (what is reported as coverage and overlap)."""
@@ -362,23 +441,24 @@ class LevelCandidates:
     def parts(self, state: RequirementCounts) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]]:
         """The incidence split by what an entry counts for: CSR patterns ``(indptr, indices, row, members)``.
 
-        An entry counts for ground requirement ``g`` of ``state`` when it lies
-        in its area at its density or more, and for the overlap (member -1)
-        when it is at ``rho_min`` or more; requirements whose entries are the
-        same share one pattern. The same for every state of one problem, so made once.
+        An entry counts for layer ``l`` of ``state`` when it lies in the area
+        of one of its requirements at the layer's density or more, and for the
+        overlap (member -1) when it is at ``rho_min`` or more; layers whose
+        entries are the same share one pattern. The same for every state of
+        one problem, so made once.
         """
         if self._parts is None:
             a = self.set.incidence
-            # One entry mask per ground requirement while the patterns are compared, beside the state's
-            # two dense (requirement, sample) arrays: refused before it starts when that is over the budget.
-            need = (1 + len(state.ground)) * a.nnz + 2 * state.weights.nbytes
+            # One entry mask per layer while the patterns are compared: refused before when over the budget.
+            need = (1 + len(state.members)) * a.nnz
             if need > memory_budget():
-                raise BudgetError(f"candidates: {len(state.ground)} ground requirements over {a.nnz:,} (pose, sample) "
+                raise BudgetError(f"candidates: {len(state.members)} layers of requirements over {a.nnz:,} (pose, sample) "
                                   f"entries need {human(need)}, over the {human(memory_budget())} budget; use fewer "
-                                  "requirements (merge small zones), a coarser interval, or raise --max-memory")
+                                  "requirements, a coarser interval, or raise --max-memory")
             owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
             keeps = [(a.data > state.k_overlap, -1)]
-            keeps += [((a.data > state.level_of[g]) & (state.weights[g, a.indices] > 0), g) for g in range(len(state.ground))]
+            keeps += [((a.data > state.layer_level[l]) & (state.owner[l, a.indices] >= 0), l)
+                      for l in range(len(state.members))]
             groups: list[tuple[np.ndarray, list[int]]] = []
             for keep, member in keeps:
                 same = next((grp for grp in groups if np.array_equal(grp[0], keep)), None)

@@ -187,7 +187,6 @@ class RowGains:
         state, cands = choice.state, choice.cands
         a = cands.set.incidence
         self.local = not len(state.peds) and a.nnz > 0
-        owner = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
         xy = choice.problem.grid.points[a.indices, :2]
         self.box = np.full((a.shape[0], 4), np.nan)             # x0, y0, x1, y1 of each row's samples
         filled = np.diff(a.indptr) > 0
@@ -195,9 +194,7 @@ class RowGains:
         for k, (op, col) in enumerate(((np.minimum, 0), (np.minimum, 1), (np.maximum, 0), (np.maximum, 1))):
             self.box[filled, k] = op.reduceat(xy[:, col], starts)
         # The most one row adds to each ground requirement's share: the cap is out of reach while met + this < m.
-        self.most = np.zeros(len(state.met))
-        for g, r in enumerate(state.ground):
-            self.most[r] = np.bincount(owner, weights=state.weights[g, a.indices], minlength=a.shape[0]).max(initial=0.0)
+        self.most = state.most_per_row(a)
         self.gains = None
         self.pending: list[int] = []
 
