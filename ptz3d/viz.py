@@ -13,6 +13,7 @@ from typing import Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -168,6 +169,10 @@ def dori_figure(scene: Scene, grid: GroundGrid, levels: np.ndarray, title: str |
     return fig
 
 
+# Requirements drawn each apart (an image, an outline, a name and a legend entry each) up to this many.
+MAX_ZONES_APART = 24
+
+
 def requirement_cells(grid: GroundGrid, samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> np.ndarray:
     """(R, ny, nx) int8 per requirement and cell: 1 met, 0 unmet, -1 outside its area or off the ground.
 
@@ -217,6 +222,9 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
     base = np.where(grid.ground, 0, 1)
     ax.imshow(base, origin="lower", extent=_extent(grid), cmap=ListedColormap(REQUIREMENT_GROUND),
               vmin=-0.5, vmax=1.5, interpolation="nearest")
+    if len(report.requirements) > MAX_ZONES_APART:
+        _plot_many_requirements(ax, scene, grid, report, samples, met)
+        return
     cells = requirement_cells(grid, samples, met)
     palette = np.array(REQUIREMENT_COLOURS)
     for req, layer in zip(report.requirements, cells):
@@ -276,6 +284,43 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False,
               title=f"requirement score {report.score:.4f}\n{what}", title_fontsize=8.5, alignment="left",
               labelspacing=0.9)
+
+
+def _plot_many_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport,
+                            samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> None:
+    """:func:`plot_requirements` past :data:`MAX_ZONES_APART` requirements (a city's crossings and footways).
+
+    One image of every zone's cells (a cell is met when every zone it lies in meets it), every polygon
+    outlined in one colour, and a legend that counts them: a translucent image and a legend entry per zone
+    would take gigabytes and a page of legend. The report's table names each.
+    """
+    values = np.full(grid.n_samples, -1, dtype=np.int8)
+    for req, s, m in zip(report.requirements, samples, met):
+        if req.area == "pedestrians" or not len(s):
+            continue
+        s = np.asarray(s, dtype=np.int64)
+        new = np.asarray(m, dtype=np.int8)[:len(s)]
+        values[s] = np.where(values[s] < 0, new, np.minimum(values[s], new))
+    cells = grid.to_raster(values, -1).astype(np.int8)
+    palette = np.array(REQUIREMENT_COLOURS)
+    ax.imshow(np.where((cells >= 0)[..., None], palette[np.maximum(cells, 0)], 0.0), origin="lower",
+              extent=_extent(grid), interpolation="nearest", gid="requirements")
+    polygons = [np.asarray(r.polygon, dtype=float) for r in report.requirements if r.area == "polygon"]
+    ax.add_collection(PolyCollection(polygons, facecolors="none", edgecolors=ZONE_COLOURS[0], linewidths=0.6))
+    for cam in scene.cameras:
+        aim = cam.aim_point()
+        if aim is not None:
+            ax.plot([cam.position[0], aim[0]], [cam.position[1], aim[1]], lw=0.8, color="#6a1b9a", alpha=0.8)
+    draw_scene_outline(ax, scene, names=len(scene.cameras) <= MAX_LABELLED_CAMERAS)
+    handles = [Patch(fc=REQUIREMENT_COLOURS[1], ec="none", label="sample met (in every zone it lies in)"),
+               Patch(fc=REQUIREMENT_COLOURS[0], ec="none", label="sample not met"),
+               Patch(fc=REQUIREMENT_GROUND[1], ec="none", label="building"),
+               Line2D([], [], color=ZONE_COLOURS[0], lw=0.8, label=f"{len(polygons)} zones (the report's table names each)"),
+               Line2D([], [], marker="^", ls="none", mfc="#6a1b9a", mec="white", label="camera"),
+               Line2D([], [], color="#6a1b9a", lw=0.8, label="to its aim point")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False,
+              title=f"requirement score {report.score:.4f}\n{sum(report.met)} of {len(report.requirements)} met",
+              title_fontsize=8.5, alignment="left", labelspacing=0.9)
 
 
 def requirements_figure(scene: Scene, grid: GroundGrid, report: RequirementReport, samples: Sequence[np.ndarray],

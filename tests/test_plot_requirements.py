@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from conftest import run_main
 from ptz3d import viz
 from ptz3d.control import Problem
 from ptz3d.files.scene_file import read_scene
+from ptz3d.scene import Requirement
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 REQUIREMENTS = ASSETS / "intersection_requirements.toml"
@@ -140,3 +142,27 @@ def test_plot_requirements_writes_a_png(tmp_path, capsys, scene_file):
         assert im.format == "PNG" and im.width > 800 and im.height > 600
         pixels = np.asarray(im.convert("RGB"))
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # a drawn map, not a blank page
+
+
+def test_past_max_zones_apart_one_image_draws_every_zone(tmp_path):
+    # Under the nadir camera, 16 one-metre observe squares tiling [8, 12]^2 (all within the observe reach,
+    # so met) and 16 recognise squares on the same cells (never within recognise reach, so not met):
+    # 32 zones, past MAX_ZONES_APART. One image holds them; a cell of both is not met, as one zone misses it.
+    path = tmp_path / "nadir.toml"
+    path.write_text(NADIR.split("[[requirements]]")[0], encoding="utf-8")
+    scene = read_scene(path)
+    squares = [((8.0 + (k % 4), 8.0 + (k // 4))) for k in range(16)]
+    reqs = tuple(Requirement(f"{level}-{k}", px, level=level, polygon=((x, y), (x + 1, y), (x + 1, y + 1), (x, y + 1)))
+                 for level, px in (("observe", 62.5), ("recognise", 125.0)) for k, (x, y) in enumerate(squares))
+    assert len(reqs) > viz.MAX_ZONES_APART
+    problem = Problem.from_scene(dataclasses.replace(scene, requirements=reqs))
+    fig, report, met = figure_of(problem)
+    assert sum(report.met) == 16
+    images = [im for im in fig.axes[0].get_images() if im.get_gid()]
+    assert [im.get_gid() for im in images] == ["requirements"]
+    rgba = np.asarray(images[0].get_array())[problem.grid.ground]
+    xy = problem.grid.points[:, :2]
+    inside = (xy[:, 0] > 8) & (xy[:, 0] < 12) & (xy[:, 1] > 8) & (xy[:, 1] < 12)
+    assert (rgba[inside, 3] > 0).all() and (rgba[~inside, 3] == 0).all()
+    assert (rgba[inside, 0] > rgba[inside, 1]).all()                  # red: the recognise zone misses every cell
+    assert "16 of 32 met" in fig.axes[0].get_legend().get_title().get_text()
