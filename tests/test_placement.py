@@ -196,3 +196,22 @@ def test_a_score_below_the_ceiling_that_one_camera_a_mount_cannot_reach_is_refus
     assert P.ceiling_score(*prepared) > 0.9
     with pytest.raises(UsageError, match=r"--score 0.9 is not reached: the best plan found, 1 camera on 1 mount, scores 0\."):
         P.plan(site, cands, P.Goal(score=0.9), options, prepared=prepared)
+
+
+def test_the_choice_is_not_coarsened_past_a_zone_narrower_than_the_coarser_step(monkeypatch):
+    # A 40 m yard at 1 m with a pole in its middle. A zone 0.8 m wide, x in [10.1, 10.9], holds the 1 m
+    # grid's centres at x = 10.5 but none of a 2 m grid's (x = 9, 11). With PLAN_MAX_NONZEROS at 0 the
+    # step would double; for the narrow zone it stays at 1 m (the choice would fall back to the 1 m
+    # site, so the budget must be checked there), for a 4 m wide zone it doubles.
+    from ptz3d import defaults
+    from ptz3d.scene import Requirement
+
+    monkeypatch.setattr(defaults, "PLAN_MAX_NONZEROS", 0)
+    pole = (Mount("P", ground=(20.0, 20.0), height=6.0),)
+    for x0, x1, coarser in ((10.1, 10.9, False), (10.0, 14.0, True)):
+        zone = Requirement("strip", 62.5, level="observe", polygon=((x0, 2.0), (x1, 2.0), (x1, 38.0), (x0, 38.0)))
+        site = Site.from_scene(Scene("yard", (40.0, 40.0), 1.0, requirements=(zone,), mounts=pole))
+        assert P.zones_hold_samples(site, 1.0) and P.zones_hold_samples(site, 2.0) == coarser
+        _, candidates = P.plan_candidates(site, "scene")
+        interval, _ = P.planning_interval(site, candidates, P.PlanOptions())
+        assert (interval > 1.0) == coarser

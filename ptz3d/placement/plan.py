@@ -8,6 +8,7 @@ import time
 from typing import Callable, Sequence
 
 import numpy as np
+import shapely
 
 from ptz3d import defaults
 from ptz3d.budget import human, memory_budget
@@ -241,8 +242,10 @@ def planning_interval(site: Site, candidates: Sequence[Candidate], options: Plan
     The triples are measured on :data:`~ptz3d.defaults.PLAN_SAMPLE_CANDIDATES`
     seeded candidates and scaled to all. Past :data:`~ptz3d.defaults.PLAN_MAX_NONZEROS`
     the step doubles (a quarter of the triples), at most
-    :data:`~ptz3d.defaults.PLAN_MAX_COARSENING` times; a heightmap scene and one
-    with an ROI mask keep theirs (their rasters are at that step).
+    :data:`~ptz3d.defaults.PLAN_MAX_COARSENING` times, and only while every
+    requirement zone keeps a sample (:func:`zones_hold_samples`: the budget is
+    then checked on the grid the choice is really made on); a heightmap scene
+    and one with an ROI mask keep theirs (their rasters are at that step).
     """
     scene = site.scene
     rng = np.random.default_rng(options.seed)
@@ -254,10 +257,35 @@ def planning_interval(site: Site, candidates: Sequence[Candidate], options: Plan
     if scene.heightmap is not None or scene.roi_mask is not None:
         return interval, triples
     for _ in range(defaults.PLAN_MAX_COARSENING):
-        if triples <= defaults.PLAN_MAX_NONZEROS:
-            break
+        if triples <= defaults.PLAN_MAX_NONZEROS or not zones_hold_samples(site, 2.0 * interval):
+            break                         # a zone with no sample at the coarser step: the choice stays on this grid
         interval, triples = 2.0 * interval, triples // 4
     return interval, triples
+
+
+def zones_hold_samples(site: Site, interval: float) -> bool:
+    """Whether every polygon requirement would hold a ground sample of a grid of step ``interval``.
+
+    A coarser grid's sample is its cell's centre, on the ground where this grid's cell holding that point
+    is (the same point under the same roofs), so no coarser site is built to know. A zone that holds none
+    sends the choice back to the scene's own grid (:func:`planning_site`), so the coarsening stops first.
+    """
+    grid = site.grid
+    ny, nx = grid.shape
+    for req in site.scene.requirements:
+        if not req.polygon:
+            continue
+        poly = shapely.Polygon(req.polygon)
+        x0, y0, x1, y1 = poly.bounds
+        cx = (np.arange(np.floor(x0 / interval), np.ceil(x1 / interval)) + 0.5) * interval
+        cy = (np.arange(np.floor(y0 / interval), np.ceil(y1 / interval)) + 0.5) * interval
+        x, y = (v.ravel() for v in np.meshgrid(cx, cy))
+        c = np.clip(np.floor(x / grid.interval).astype(np.int64), 0, nx - 1)
+        r = np.clip(np.floor(y / grid.interval).astype(np.int64), 0, ny - 1)
+        inside = (x < site.scene.size[0]) & (y < site.scene.size[1]) & shapely.intersects_xy(poly, x, y)
+        if not (inside & grid.ground[r, c]).any():
+            return False
+    return True
 
 
 def planning_site(site: Site, interval: float, candidates: Sequence[Candidate]) -> Site:
