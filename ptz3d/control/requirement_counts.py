@@ -325,9 +325,7 @@ class RequirementCounts:
                 more = np.bincount(o[sel], weights=self.open[l, s[sel]], minlength=self.n_ground)
                 gs = np.flatnonzero(more > 0.0)
                 if len(gs):
-                    r = self.ground[gs]
-                    have, m = self.met[r], self.min_share[r]
-                    delta += float(self.coef[r] @ (np.minimum((have + more[gs]) / m, 1.0) - np.minimum(have / m, 1.0)))
+                    delta += float(self._capped_gain(self.ground[gs], more[gs]).sum())
         for p, r in enumerate(self.peds):
             m, have = shares[r], float(self.met[r])
             if have < m:
@@ -371,6 +369,12 @@ class RequirementCounts:
             entries.append((members, which, indices[at]))
         return self._rows_value(entries, cands.pedestrians[rows], m)
 
+    def _capped_gain(self, r, more):
+        """The score's change when requirements ``r`` (numbers, or one) gain shares ``more``: their capped
+        terms ``coef_r (min((met_r + more) / m_r, 1) - min(met_r / m_r, 1))``, element by element."""
+        met, m = self.met[r], self.min_share[r]
+        return self.coef[r] * (np.minimum((met + more) / m, 1.0) - np.minimum(met / m, 1.0))
+
     def _rows_value(self, entries, pedestrians: np.ndarray, m: int) -> np.ndarray:
         """(m,) F's change for m candidate rows: ``entries`` holds, per part, its members (layers, -1 the overlap)
         and its entries' (row, sample); ``pedestrians`` (m, n_ped) their densities. Summed requirement by
@@ -378,7 +382,6 @@ class RequirementCounts:
         delta = np.zeros(m)
         twice = np.zeros(m)
         full = self.met >= self.min_share            # capped: more of it adds nothing to the score
-        met, ms, coef = self.met, self.min_share, self.coef
         for members, rows, cols in entries:
             for l in members:
                 if l < 0:
@@ -390,7 +393,7 @@ class RequirementCounts:
                     if full[r]:
                         continue
                     more = np.bincount(rows, weights=self.open[l, cols], minlength=m)
-                    delta += coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - min(met[r] / ms[r], 1.0))
+                    delta += self._capped_gain(r, more)
                     continue
                 o = self.owner[l, cols]
                 sel = o >= 0
@@ -400,14 +403,13 @@ class RequirementCounts:
                 keys, inv = np.unique(rows[sel] * self.n_ground + o[sel], return_inverse=True)
                 more = np.bincount(inv, weights=self.open[l, cols[sel]])
                 r = self.ground[keys % self.n_ground]
-                term = coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - np.minimum(met[r] / ms[r], 1.0))
-                delta += np.bincount(keys // self.n_ground, weights=term, minlength=m)
+                delta += np.bincount(keys // self.n_ground, weights=self._capped_gain(r, more), minlength=m)
         for p, r in enumerate(self.peds):
             if full[r]:
                 continue
             hit = meets(pedestrians, self.ped_rho[p]) & (self.ped_counts[p] == 0)
             more = hit.sum(axis=1) / self.n_pedestrians
-            delta += coef[r] * (np.minimum((met[r] + more) / ms[r], 1.0) - min(met[r] / ms[r], 1.0))
+            delta += self._capped_gain(r, more)
         return delta - self.overlap_weight * twice / max(self.n_samples, 1)
 
     def coverage(self) -> Coverage:
