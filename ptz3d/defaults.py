@@ -32,6 +32,9 @@ RHO_MIN = 25.0                     # px/m
 RHO_WORK = 62.5                    # px/m
 # EN 62676-4's DORI levels, px/m, lowest first: what a requirement's level names (ptz3d.requirements).
 DORI_LEVELS = {"detect": 25.0, "observe": 62.5, "recognise": 125.0, "identify": 250.0}
+# Requirement zones shown each with its name (a label, a legend entry) up to this many; past it (a city's
+# crossings and footways from OSM are hundreds) the map and the web view draw them together, the tables name them.
+MAX_NAMED_ZONES = 24
 
 # --- mesh scenes ----------------------------------------------------------------
 OBSTACLE_HEIGHT = 0.5              # metres above the terrain that make a cell an obstacle

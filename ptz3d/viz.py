@@ -169,10 +169,6 @@ def dori_figure(scene: Scene, grid: GroundGrid, levels: np.ndarray, title: str |
     return fig
 
 
-# Requirements drawn each apart (an image, an outline, a name and a legend entry each) up to this many.
-MAX_ZONES_APART = 24
-
-
 def requirement_cells(grid: GroundGrid, samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> np.ndarray:
     """(R, ny, nx) int8 per requirement and cell: 1 met, 0 unmet, -1 outside its area or off the ground.
 
@@ -222,7 +218,7 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
     base = np.where(grid.ground, 0, 1)
     ax.imshow(base, origin="lower", extent=_extent(grid), cmap=ListedColormap(REQUIREMENT_GROUND),
               vmin=-0.5, vmax=1.5, interpolation="nearest")
-    if len(report.requirements) > MAX_ZONES_APART:
+    if len(report.requirements) > defaults.MAX_NAMED_ZONES:
         _plot_many_requirements(ax, scene, grid, report, samples, met)
         return
     cells = requirement_cells(grid, samples, met)
@@ -288,7 +284,7 @@ def plot_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: Requirem
 
 def _plot_many_requirements(ax: Axes, scene: Scene, grid: GroundGrid, report: RequirementReport,
                             samples: Sequence[np.ndarray], met: Sequence[np.ndarray]) -> None:
-    """:func:`plot_requirements` past :data:`MAX_ZONES_APART` requirements (a city's crossings and footways).
+    """:func:`plot_requirements` past :data:`~ptz3d.defaults.MAX_NAMED_ZONES` requirements (a city's crossings and footways).
 
     One image of every zone's cells (a cell is met when every zone it lies in meets it), every polygon
     outlined in one colour, and a legend that counts them: a translucent image and a legend entry per zone

@@ -11,6 +11,7 @@ from PIL import Image
 
 from conftest import run_main
 from ptz3d import viz
+from ptz3d.defaults import MAX_NAMED_ZONES
 from ptz3d.control import Problem
 from ptz3d.files.scene_file import read_scene
 from ptz3d.scene import Requirement
@@ -147,14 +148,14 @@ def test_plot_requirements_writes_a_png(tmp_path, capsys, scene_file):
 def test_past_max_zones_apart_one_image_draws_every_zone(tmp_path):
     # Under the nadir camera, 16 one-metre observe squares tiling [8, 12]^2 (all within the observe reach,
     # so met) and 16 recognise squares on the same cells (never within recognise reach, so not met):
-    # 32 zones, past MAX_ZONES_APART. One image holds them; a cell of both is not met, as one zone misses it.
+    # 32 zones, past MAX_NAMED_ZONES. One image holds them; a cell of both is not met, as one zone misses it.
     path = tmp_path / "nadir.toml"
     path.write_text(NADIR.split("[[requirements]]")[0], encoding="utf-8")
     scene = read_scene(path)
     squares = [((8.0 + (k % 4), 8.0 + (k // 4))) for k in range(16)]
     reqs = tuple(Requirement(f"{level}-{k}", px, level=level, polygon=((x, y), (x + 1, y), (x + 1, y + 1), (x, y + 1)))
                  for level, px in (("observe", 62.5), ("recognise", 125.0)) for k, (x, y) in enumerate(squares))
-    assert len(reqs) > viz.MAX_ZONES_APART
+    assert len(reqs) > MAX_NAMED_ZONES
     problem = Problem.from_scene(dataclasses.replace(scene, requirements=reqs))
     fig, report, met = figure_of(problem)
     assert sum(report.met) == 16

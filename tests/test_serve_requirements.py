@@ -154,18 +154,19 @@ def test_each_zone_is_drawn_coloured_by_met_and_labelled(app):
 
 
 def test_past_max_zone_labels_the_zones_are_drawn_without_labels(app, site, tmp_path):
-    from ptz3d.serve.app import MAX_ZONE_LABELS, free_port
+    from ptz3d.defaults import MAX_NAMED_ZONES
+    from ptz3d.serve.app import free_port
 
     assert all(label.visible for _, _, label in app._zones.values())          # four zones: labelled
     # A city's worth of zones (OSM's crossings): 2 m squares tiling the open crossing at [30, 40] x [30, 40].
-    corners = [(30.0 + 2.0 * (k % 5), 30.0 + 2.0 * (k // 5)) for k in range(MAX_ZONE_LABELS + 1)]
+    corners = [(30.0 + 2.0 * (k % 5), 30.0 + 2.0 * (k // 5)) for k in range(MAX_NAMED_ZONES + 1)]
     assert max(y for _, y in corners) <= 38.0
     squares = tuple(Requirement(f"z{k}", 62.5, level="observe", polygon=((x, y), (x + 2.0, y), (x + 2.0, y + 2.0), (x, y + 2.0)))
                     for k, (x, y) in enumerate(corners))
     many = Site.from_scene(dataclasses.replace(site.scene, requirements=squares))
     page = ServeApp(ServeState(many), tmp_path / "out", port=free_port(), views=False)
     try:
-        assert len(page._zones) == MAX_ZONE_LABELS + 1
+        assert len(page._zones) == MAX_NAMED_ZONES + 1
         assert not any(label.visible for _, _, label in page._zones.values())
         assert all(fill.visible for fill, _, _ in page._zones.values())
     finally:

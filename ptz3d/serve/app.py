@@ -17,7 +17,7 @@ to all connected browsers, so two clients see one state. The page shows:
   filled see-through a little above the ground, draped on the terrain, and
   outlined, blue while its share reaches its ``min_share`` and magenta while
   it does not, and labelled with its name, its level and met (✓) or not (✗) (up to
-  :data:`MAX_ZONE_LABELS` zones; past that, the panel alone names them);
+  :data:`~ptz3d.defaults.MAX_NAMED_ZONES` zones; past that, the panel alone names them);
 * the candidate mounts no camera stands on (``[[mounts]]`` with no camera
   within MOUNT_TAKEN of the centre; with a plan's result, its ``unused``
   list) as grey dots, one point cloud however many (``/mounts/unused``);
@@ -88,9 +88,6 @@ ZONE_OPACITY = 0.3               # a zone is filled see-through, so the sample c
 ZONE_LINE = 5.0                  # screen pixels, the width of a zone's outline
 ZONE_PIECES = 4096               # at most about this many squares of the grid drape a zone's fill on the terrain
 ZONE_LABEL_HEIGHT = 1.0          # metres above a zone's fill of its label
-# Zones labelled in the view: past this many (a city's crossings and footways from OSM are hundreds) the
-# labels hide one another and the ground, so the view shows the zones' colours and the panel their names.
-MAX_ZONE_LABELS = 24
 MOUNT_GREY = (150, 150, 150)     # an unused candidate mount (plan.png's grey)
 MOUNT_TAKEN = 0.5                # metres: a mount with a camera centre this close to its own is in use, not drawn
 MOUNT_SIZE = 0.4                 # an unused mount's dot, this fraction of the frustums' drawn depth (at least 0.75 m)
@@ -413,7 +410,7 @@ class ServeApp:
         self._zones: dict[int, tuple] = {}
         self._zones_shown: dict[int, tuple[bool, str]] = {}
         requirements = self.state.requirement_report().requirements
-        labelled = sum(1 for req in requirements if req.polygon) <= MAX_ZONE_LABELS
+        labelled = sum(1 for req in requirements if req.polygon) <= defaults.MAX_NAMED_ZONES
         for r, req in enumerate(requirements):
             if not req.polygon:
                 continue
