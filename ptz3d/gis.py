@@ -34,7 +34,7 @@ from shapely.geometry import MultiPoint, MultiPolygon, Point, box
 
 from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.control import Problem
-from ptz3d.dori import DORI_LEVELS, DORI_NAMES, detection_site, dori_distances, site_dori_levels
+from ptz3d.dori import DORI_LEVELS, DORI_NAMES, dori_distances, site_dori_levels
 from ptz3d.errors import UsageError
 from ptz3d.geo.frame import GeoFrame
 from ptz3d.geo.gis_files import cells_polygon, feature_collection, write_geotiff
@@ -53,9 +53,9 @@ def scene_frame(scene, flag: str) -> GeoFrame:
 
 
 def _levels_raster(problem: Problem, cameras: Sequence[PTZCamera]) -> np.ndarray:
-    """(ny, nx) uint8 best DORI level of each cell, NODATA off the ground (on the 25 px/m site of the same grid)."""
-    grid = detection_site(problem.site).grid
-    return grid.to_raster(site_dori_levels(problem.site, cameras).astype(np.uint8), NODATA).astype(np.uint8)
+    """(ny, nx) uint8 best DORI level of each cell, NODATA off the ground (:func:`site_dori_levels`: at 25 px/m,
+    on the site's own grid, which its detection site shares)."""
+    return problem.site.grid.to_raster(site_dori_levels(problem.site, cameras).astype(np.uint8), NODATA).astype(np.uint8)
 
 
 def geojson_layers(problem: Problem, cameras: Sequence[PTZCamera], frame: GeoFrame) -> dict[str, str]:
@@ -76,13 +76,13 @@ def geojson_layers(problem: Problem, cameras: Sequence[PTZCamera], frame: GeoFra
             prints.append((poly, {"name": cam.name, "area_m2": round(poly.area, 3), "rho_min": problem.rho_min}))
     levels = _levels_raster(problem, cameras)
     ground = levels != NODATA
+    cell = site.grid.interval
     cover = []
     for k, name in enumerate(DORI_NAMES[1:], start=1):
         mask = ground & (levels >= k)
         if mask.any():
-            grid = detection_site(site).grid
-            area = float(mask.sum()) * grid.interval ** 2
-            poly = cells_polygon(mask, grid.interval)       # one geometry type per layer, as GIS layers want
+            area = float(mask.sum()) * cell ** 2
+            poly = cells_polygon(mask, cell)       # one geometry type per layer, as GIS layers want
             cover.append((poly if poly.geom_type == "MultiPolygon" else MultiPolygon([poly]),
                           {"level": name, "px_per_m": DORI_LEVELS[name], "area_m2": area,
                            "share_of_ground": float(mask.sum() / ground.sum())}))
