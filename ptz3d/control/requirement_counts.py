@@ -284,6 +284,12 @@ class RequirementCounts:
         self.footprints[i] = fp
         self._add(fp, +1)
 
+    def add(self, fp: Footprint) -> int:
+        """Count ``fp`` in, in a slot of its own after the others (a tour's next stop); the slot's number."""
+        self.footprints.append(None)
+        self.place(len(self.footprints) - 1, fp)
+        return len(self.footprints) - 1
+
     @property
     def indices(self) -> list:
         """The footprint of each camera (what ``CoverageCounts.indices`` holds there)."""

@@ -96,14 +96,12 @@ def design_tours(problem: Problem, cycle: float, options: PatrolOptions | None =
     if not n:
         return []
     # Everything seen once a cycle counts, past each requirement's min_share: the gaps are for all its samples.
-    cands = level_candidates(problem, RequirementCounts(problem, [None] * n, 0.0, whole=True), options)
+    state = RequirementCounts(problem, [None] * n, 0.0, whole=True)     # camera i's home stop in slot i
+    cands = level_candidates(problem, state, options)
     max_stops = _max_stops(cams, cycle, options, cands.set.camera)
-    state = RequirementCounts(problem, [None] * (n * max_stops), 0.0, whole=True)
     poses: list[list[tuple[float, float, float]]] = [[(c.pan, c.tilt, c.zoom)] for c in cams]
-    slot = [i * max_stops for i in range(n)]           # the next free footprint slot of each camera
     for i, fp in enumerate(state.cover_many(list(cams))):
-        state.place(slot[i], fp)
-        slot[i] += 1
+        state.place(i, fp)
     dwell = options.min_dwell_s
 
     def added_s(i: int, pose: tuple[float, float, float]) -> float:
@@ -143,8 +141,7 @@ def design_tours(problem: Problem, cycle: float, options: PatrolOptions | None =
         if heap and value > heap[0][0] + 1e-15:           # worth less now than the next: price it again later
             heapq.heappush(heap, (value, r))
             continue
-        state.place(slot[i], cands.footprint(r))
-        slot[i] += 1
+        state.add(cands.footprint(r))
         poses[i].append(pose)
         added += 1
         if progress is not None:
