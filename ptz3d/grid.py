@@ -189,6 +189,16 @@ class GroundGrid:
         return out
 
 
+def cell_centres_within(bounds: tuple[float, float, float, float], step: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y), flat: the centres of the cells of a grid of side ``step`` from (0, 0) that meet ``bounds`` =
+    (x0, y0, x1, y1), metres. Where a grid of that step would put its samples in the box, without building it."""
+    x0, y0, x1, y1 = bounds
+    cx = (np.arange(np.floor(x0 / step), np.ceil(x1 / step)) + 0.5) * step
+    cy = (np.arange(np.floor(y0 / step), np.ceil(y1 / step)) + 0.5) * step
+    x, y = np.meshgrid(cx, cy)
+    return x.ravel(), y.ravel()
+
+
 def _footprint(xs: np.ndarray, ys: np.ndarray, b: Building) -> tuple[slice, slice]:
     """Rows and columns of the cell centres inside a building's footprint (borders included)."""
     x0, y0 = b.corner

@@ -63,6 +63,7 @@ from ptz3d.errors import UsageError
 from ptz3d.geo.frame import GeoFrame, projected_crs, utm_crs
 from ptz3d.geo.osm import Element, MapData
 from ptz3d.geo.tags import read_count, read_direction, read_length
+from ptz3d.grid import cell_centres_within
 from ptz3d.mesh import Y_UP_TO_Z_UP
 from ptz3d.scene import Mount, Requirement, Scene
 
@@ -320,10 +321,7 @@ def _width(e: Element, default: float, counts: collections.Counter) -> float:
 
 def _open_centres(poly: Polygon, buildings, interval: float) -> bool:
     """Whether some grid cell centre in ``poly`` is not under a roof: a requirement needs a ground sample."""
-    x0, y0, x1, y1 = poly.bounds
-    cx = (np.arange(np.floor(x0 / interval), np.ceil(x1 / interval)) + 0.5) * interval
-    cy = (np.arange(np.floor(y0 / interval), np.ceil(y1 / interval)) + 0.5) * interval
-    x, y = (v.ravel() for v in np.meshgrid(cx, cy))
+    x, y = cell_centres_within(poly.bounds, interval)
     inside = shapely.intersects_xy(poly, x, y)
     if not buildings.is_empty:
         inside &= ~shapely.intersects_xy(buildings, x, y)

@@ -17,6 +17,7 @@ from ptz3d.control.base import Problem
 from ptz3d.control.candidates import CandidateOptions
 from ptz3d.control.local_search import LocalSearch, LocalSearchOptions
 from ptz3d.errors import BudgetError, SceneError, UsageError
+from ptz3d.grid import cell_centres_within
 from ptz3d.placement.candidates import Candidate
 from ptz3d.placement.choice import Choice, ceiling_score, drop_one, fewer_cameras, greedy_choice, prepare, relocate, restore
 from ptz3d.placement.goal import SCORE_TOL, Goal, check_goal, knee_of
@@ -276,10 +277,7 @@ def zones_hold_samples(site: Site, interval: float) -> bool:
         if not req.polygon:
             continue
         poly = shapely.Polygon(req.polygon)
-        x0, y0, x1, y1 = poly.bounds
-        cx = (np.arange(np.floor(x0 / interval), np.ceil(x1 / interval)) + 0.5) * interval
-        cy = (np.arange(np.floor(y0 / interval), np.ceil(y1 / interval)) + 0.5) * interval
-        x, y = (v.ravel() for v in np.meshgrid(cx, cy))
+        x, y = cell_centres_within(poly.bounds, interval)
         c = np.clip(np.floor(x / grid.interval).astype(np.int64), 0, nx - 1)
         r = np.clip(np.floor(y / grid.interval).astype(np.int64), 0, ny - 1)
         inside = (x < site.scene.size[0]) & (y < site.scene.size[1]) & shapely.intersects_xy(poly, x, y)
