@@ -26,13 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from ptz3d.control import Problem, solve
-from ptz3d.experiments.acquisition import CAMPUS, THRESHOLDS, _setup, run_camera_set
+from ptz3d.experiments.acquisition import CAMPUS, expected_camera_set, run_camera_set
 from ptz3d.experiments.protocol import protocol_scene
 from ptz3d.files.scene_file import read_scene
 from ptz3d.patrol import Tour, cycle_score, design_tours
 from ptz3d.scene import Requirement
-from ptz3d.sim.acquisition import best_static, simulate
-from ptz3d.sim.pan_tours import CYCLE_STEPS, expected_time_to_acquire, plan_pan_tour, run_tour
 from ptz3d.site import Site
 
 SETS = ("AD", "ACD", "ABCD", "ABCDE")
@@ -45,17 +43,6 @@ def _one_run(job: tuple[str, int]) -> dict:
     cams, seed = job
     out = run_camera_set(str(CAMPUS), cams, STEPS, 100, 10.0, seed, True, 200_000)
     return {k: out["dynamic"][k]["mean_steps_to_acquire"] for k in RUNS}
-
-
-def expected(cams: str) -> dict[str, float]:
-    """The model's mean steps to acquire of each run of the set (no targets drawn)."""
-    problem, pm = _setup(str(CAMPUS), cams, 10.0)
-    start = np.array(best_static(pm, "tva", limit=200_000).pans)
-    runs = {"hill-climb": dict(algorithm="hill-climb")}
-    runs |= {f"s-alul {t:g}": dict(algorithm="s-alul", threshold=t * pm.interval) for t in THRESHOLDS}
-    pans = {k: simulate(pm, start, STEPS, **kw).pans for k, kw in runs.items()}
-    pans["patrol"] = run_tour(plan_pan_tour(pm, problem.grid, start, CYCLE_STEPS), STEPS)
-    return {k: expected_time_to_acquire(pm, problem.grid, p) for k, p in pans.items()}
 
 
 def _ratio(means: dict[str, float]) -> tuple[float, float]:
@@ -72,7 +59,7 @@ def acquisition(seeds: range, workers: int) -> list[dict]:
         per = {k: [done[cams, seed][k] for seed in seeds] for k in RUNS}
         means = {k: float(np.mean(v)) for k, v in per.items()}
         first5 = {k: float(np.mean(v[:5])) for k, v in per.items()}
-        model = expected(cams)
+        model = expected_camera_set(str(CAMPUS), cams, STEPS, 10.0, 200_000)
         best, ratio = _ratio(means)
         rows.append({"cameras": ",".join(cams), **means, "best_panning": best, "ratio": ratio,
                      "ratio_seeds_0_4": _ratio(first5)[1], "expected": model, "expected_ratio": _ratio(model)[1],

@@ -59,11 +59,35 @@ def _setup(scene_file: str | Path, cams: str, pan_step: float):
     return problem, pan_masks(problem, chosen, site.roi, pan_step_deg=pan_step)
 
 
+def panning_runs(pm, grid, start: np.ndarray, cycle: int, sep: str = " ") -> dict[str, dict[str, Any]]:
+    """The :func:`~ptz3d.sim.acquisition.simulate` arguments of every panning run of a comparison, by name:
+    hill-climb, S-ALUL at each of THRESHOLDS (cells; named ``"s-alul{sep}{t}"``), and the patrol tour of
+    ``cycle`` steps planned from ``start`` on the targets' expected mass (not on any drawn targets)."""
+    from ptz3d.sim.pan_tours import plan_pan_tour
+
+    runs: dict[str, dict[str, Any]] = {"hill-climb": dict(algorithm="hill-climb")}
+    runs |= {f"s-alul{sep}{t:g}": dict(algorithm="s-alul", threshold=t * pm.interval) for t in THRESHOLDS}
+    runs["patrol"] = dict(algorithm="patrol", tour=plan_pan_tour(pm, grid, start, cycle))
+    return runs
+
+
+def expected_camera_set(scene_file: str, cams: str, steps: int, pan_step: float, static_limit: int) -> dict[str, float]:
+    """The model's mean steps to acquire (:func:`~ptz3d.sim.pan_tours.expected_time_to_acquire`, no targets drawn)
+    of each panning run of :func:`run_camera_set`, by the same names."""
+    from ptz3d.sim.acquisition import best_static, simulate
+    from ptz3d.sim.pan_tours import CYCLE_STEPS, expected_time_to_acquire
+
+    problem, pm = _setup(scene_file, cams, pan_step)
+    start = np.array(best_static(pm, "tva", limit=static_limit).pans)
+    runs = panning_runs(pm, problem.grid, start, CYCLE_STEPS)
+    return {k: expected_time_to_acquire(pm, problem.grid, simulate(pm, start, steps, **kw).pans) for k, kw in runs.items()}
+
+
 def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_step: float, seed: int,
                    dynamic: bool, static_limit: int) -> dict[str, Any]:
     """Every run of one camera set: the two static configurations and (``dynamic``) the panning algorithms."""
     from ptz3d.sim.acquisition import best_static, simulate
-    from ptz3d.sim.pan_tours import CYCLE_STEPS, plan_pan_tour
+    from ptz3d.sim.pan_tours import CYCLE_STEPS
     from ptz3d.sim.targets import random_trajectories
 
     t0 = time.perf_counter()
@@ -85,20 +109,11 @@ def run_camera_set(scene_file: str, cams: str, steps: int, n_targets: int, pan_s
     out["roi_cells"] = int(pm.masks.shape[2])
     if dynamic:
         start = np.array(best_static(pm, "tva", limit=static_limit).pans)
-        runs = [("hill-climb", None)] + [("s-alul", t) for t in THRESHOLDS]
-        for algorithm, threshold in runs:
-            r = simulate(pm, start, steps, algorithm, threshold=None if threshold is None else threshold * cell,
-                         targets=targets)
-            key = algorithm if threshold is None else f"s-alul {threshold:g}"
+        for key, kw in panning_runs(pm, problem.grid, start, CYCLE_STEPS).items():
+            r = simulate(pm, start, steps, targets=targets, **kw)
             out["dynamic"][key] = {"s_alul_cells": r.s_alul / cell, "mean_max_alul_cells": float(r.max_alul.mean() / cell),
                                    "mean_tva": float(r.tva.mean()), **_acq(r)}
             out["series"][key] = (r.max_alul / cell).round(4).tolist()
-        # The patrol tours: planned from the same start on the targets' expected mass, not on these targets.
-        tour = plan_pan_tour(pm, problem.grid, start, CYCLE_STEPS)
-        r = simulate(pm, start, steps, "patrol", targets=targets, tour=tour)
-        out["dynamic"]["patrol"] = {"s_alul_cells": r.s_alul / cell, "mean_max_alul_cells": float(r.max_alul.mean() / cell),
-                                    "mean_tva": float(r.tva.mean()), **_acq(r)}
-        out["series"]["patrol"] = (r.max_alul / cell).round(4).tolist()
     out["time_s"] = time.perf_counter() - t0
     return out
 
@@ -114,7 +129,7 @@ def compare_on_scene(scene, n_targets: int, steps: int, seed: int, pan_step: flo
     """
     from ptz3d.control import Problem
     from ptz3d.sim.acquisition import best_static, pan_masks, simulate
-    from ptz3d.sim.pan_tours import CYCLE_STEPS, plan_pan_tour
+    from ptz3d.sim.pan_tours import CYCLE_STEPS
     from ptz3d.sim.targets import random_trajectories
     from ptz3d.site import Site
 
@@ -123,9 +138,7 @@ def compare_on_scene(scene, n_targets: int, steps: int, seed: int, pan_step: flo
     pm = pan_masks(problem, site.cameras, site.roi, pan_step_deg=pan_step)
     targets = random_trajectories(problem.grid, n_targets, steps, pm.roi, seed=seed)
     start = np.array(best_static(pm, "tva").pans)
-    runs = {"hill-climb": dict(algorithm="hill-climb")}
-    runs |= {f"s-alul-{t:g}": dict(algorithm="s-alul", threshold=t * pm.interval) for t in THRESHOLDS}
-    runs["patrol"] = dict(algorithm="patrol", tour=plan_pan_tour(pm, problem.grid, start, min(CYCLE_STEPS, steps)))
+    runs = panning_runs(pm, problem.grid, start, min(CYCLE_STEPS, steps), sep="-")
     methods = {}
     for name, kw in runs.items():
         r = simulate(pm, start, steps, targets=targets, **kw)
