@@ -52,6 +52,17 @@ def result_cameras(scene, path: str):
         raise UsageError(f"--result: {err}") from None
 
 
+def scene_tours(scene, path: str):
+    """``--tours``: the tours.json at ``path`` read and checked against ``scene`` (:func:`ptz3d.files.tours.read_tours`);
+    one that is not a tours file, or is another scene's, is a usage error (one line, exit 2)."""
+    from ptz3d.files.tours import read_tours
+
+    try:
+        return read_tours(path, scene)
+    except SceneError as err:
+        raise UsageError(f"--tours: {err}") from None
+
+
 def box_source(kind: str, site, backend: str = "egl"):
     """The ``--boxes`` source on the site (None for analytic); a detector that is not installed is a usage error."""
     from ptz3d.render.sources import make_box_source

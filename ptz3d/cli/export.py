@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ptz3d.cli.common import console, load, output_folder, print_json, result_cameras
+from ptz3d.cli.common import console, load, output_folder, print_json, result_cameras, scene_tours
 from ptz3d.errors import UsageError
 
 FORMATS = ("onvif", "csv", "json", "geojson", "geotiff")
@@ -55,15 +55,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 def _export_tours(args: argparse.Namespace, scene, cameras) -> int:
     """``--tours``: per camera of the tours, ``OUT/<camera>/NN-<Operation>.xml`` in sending order."""
     from ptz3d import export
-    from ptz3d.errors import SceneError
     from ptz3d.files.atomic import atomic_write_text
     from ptz3d.files.output_set import output_set
-    from ptz3d.files.tours import read_tours
 
-    try:
-        tours = read_tours(args.tours, scene)  # --result moves no camera: the scene's positions hold
-    except SceneError as err:
-        raise UsageError(f"--tours: {err}") from None
+    tours = scene_tours(scene, args.tours)  # --result moves no camera: the scene's positions hold
     by_name = {c.name: c for c in cameras}
     made = [export.tour_requests(by_name[t.name], t) for t in tours.cameras]
     for m in made:

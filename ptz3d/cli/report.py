@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, output_folder, positive_float, print_json, result_cameras
+from ptz3d.cli.common import load, load_site, output_folder, positive_float, print_json, result_cameras, scene_tours
 from ptz3d.errors import RenderError, UsageError
 
 
@@ -31,16 +31,12 @@ def result_plan(path: str) -> dict | None:
 
 
 def report_tours(path: str, scene):
-    """``--tours``: the tours.json at ``path`` read and checked against ``scene`` (:func:`ptz3d.files.tours.read_tours`);
-    a file that is not one, or is another scene's, is a usage error (one line, exit 2)."""
-    from ptz3d.errors import SceneError
-    from ptz3d.files.tours import OTHER_SCENE_FIX, read_tours
+    """``--tours``: the tours.json at ``path`` read and checked against ``scene`` (:func:`~ptz3d.cli.common.scene_tours`),
+    and scored for the scene's requirements; otherwise a usage error (one line, exit 2)."""
+    from ptz3d.files.tours import OTHER_SCENE_FIX
     from ptz3d.requirements import IMPLICIT_NAME
 
-    try:
-        tours = read_tours(path, scene)
-    except SceneError as err:
-        raise UsageError(f"--tours: {err}") from None
+    tours = scene_tours(scene, path)
     # read_tours ties the tours to the scene by its cameras; the shares the report prints must be this scene's
     # requirements too (a scene with the same cameras and other requirements is another scene).
     names = [r.name for r in tours.requirements]

@@ -10,7 +10,7 @@ import threading
 from pathlib import Path
 
 from ptz3d import defaults
-from ptz3d.cli.common import load, load_site, output_folder, result_cameras, whole_number
+from ptz3d.cli.common import load, load_site, output_folder, result_cameras, scene_tours, whole_number
 from ptz3d.errors import UsageError
 
 DEFAULT_OUT = "out/serve"
@@ -45,18 +45,6 @@ def port_number(text: str) -> int:
     return v
 
 
-def serve_tours(path: str, scene):
-    """``--tours``: the tours.json at ``path``, read and checked against ``scene`` (:func:`ptz3d.files.tours.read_tours`);
-    one that is not a tours file, or is another scene's, is a usage error (one line, exit 2)."""
-    from ptz3d.errors import SceneError
-    from ptz3d.files.tours import read_tours
-
-    try:
-        return read_tours(path, scene)
-    except SceneError as err:
-        raise UsageError(f"--tours: {err}") from None
-
-
 def cmd_serve(args: argparse.Namespace) -> int:
     from ptz3d.cli.report import result_plan
     from ptz3d.serve.app import ServeApp
@@ -65,7 +53,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     scene = load(args.file)
     cameras = result_cameras(scene, args.result) if args.result else None
     plan = result_plan(args.result) if args.result else None   # a plan's unused candidates, drawn grey
-    tours = serve_tours(args.tours, scene) if args.tours else None
+    tours = scene_tours(scene, args.tours) if args.tours else None
     check_port(args.host, args.port)
     state = ServeState(load_site(scene, defaults.RHO_MIN), cameras, tours=tours)
     app = ServeApp(state, Path(args.out), host=args.host, port=args.port, plan=plan)
