@@ -171,13 +171,23 @@ class RequirementSet:
 
 
 def polygon_samples(grid: GroundGrid, polygon: Sequence[Sequence[float]], among: np.ndarray) -> np.ndarray:
-    """Sorted sample numbers of ``among`` whose (x, y) lies inside ``polygon`` or on its edge."""
+    """Sorted sample numbers of ``among`` (sorted) whose (x, y) lies inside ``polygon`` or on its edge.
+
+    Only the samples of the cells in the polygon's bounding box are tested, so a city's thousand small
+    zones each cost their own size, not the grid's.
+    """
     import shapely
 
     shape = shapely.Polygon(polygon)
-    shapely.prepare(shape)
-    xy = grid.points[among, :2]
-    return among[shapely.intersects_xy(shape, xy[:, 0], xy[:, 1])]
+    x0, y0, x1, y1 = shape.bounds
+    cols = slice(int(np.searchsorted(grid.xs, x0, side="left")), int(np.searchsorted(grid.xs, x1, side="right")))
+    rows = slice(int(np.searchsorted(grid.ys, y0, side="left")), int(np.searchsorted(grid.ys, y1, side="right")))
+    box = grid.index[rows, cols].ravel()
+    box = np.sort(box[box >= 0])
+    at = np.minimum(np.searchsorted(among, box), max(len(among) - 1, 0))
+    box = box[among[at] == box] if len(among) else box[:0]
+    xy = grid.points[box, :2]
+    return box[shapely.intersects_xy(shape, xy[:, 0], xy[:, 1])]
 
 
 # --------------------------------------------------------------------------

@@ -523,7 +523,12 @@ def plot_plan_curve(ax: Axes, plan: dict) -> None:
     key = "cost" if by_cost else "cameras"
     x = [p[key] for p in plan["curve"]]
     y = [100 * p["score"] for p in plan["curve"]]
-    ax.plot(x, y, "-o", ms=3, color="#424242", lw=1.2, label="best score found at the pose grid")
+    # A city's plan chooses on a coarser grid than the scene's (ptz3d.placement.coarse): its curve is
+    # scored there, the chosen point on the scene's grid.
+    stages = plan.get("stages", {})
+    coarse = stages.get("interval", 0.0) != stages.get("scene_interval", stages.get("interval", 0.0))
+    ax.plot(x, y, "-o", ms=3, color="#424242", lw=1.2, label="best score found at the pose grid"
+            + (f", scored on the {stages['interval']:g} m grid the choice is made on" if coarse else ""))
     ax.axhline(100 * plan["ceiling"], color="#757575", ls=":", lw=1, label=f"ceiling of the candidates ({100 * plan['ceiling']:.1f} %)")
     knee = plan.get("knee")
     p = next((p for p in plan["curve"] if p["cameras"] == knee), None) if knee is not None else None
@@ -531,8 +536,9 @@ def plot_plan_curve(ax: Axes, plan: dict) -> None:
         ax.plot([p[key]], [100 * p["score"]], "s", ms=9, mfc="none", mec=PLAN_KNEE_COLOUR, mew=2,
                 label=f"knee: {knee} cameras, {100 * p['score']:.1f} %")
     c = plan["chosen_point"]
+    on_scene = f" on the {stages['scene_interval']:g} m grid" if coarse else ""
     ax.plot([c[key]], [100 * c["score"]], "*", ms=14, color=PLAN_CHOSEN_COLOUR,
-            label=f"chosen, pointing refined: {c['cameras']} cameras, {100 * c['score']:.1f} %")
+            label=f"chosen, pointing refined{on_scene}: {c['cameras']} cameras, {100 * c['score']:.1f} %")
     goal = plan["goal"]
     if goal["kind"] == "score":
         ax.axhline(100 * goal["value"], color=PLAN_CHOSEN_COLOUR, ls="--", lw=0.8, label=f"goal {100 * goal['value']:g} %")

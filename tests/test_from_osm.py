@@ -332,3 +332,20 @@ def test_west_oakland_goes_from_the_map_to_a_plan(tmp_path, capsys):
         assert main(["export", str(solved / "scene.toml"), "--format", fmt, "-o", str(tmp_path / fmt)]) == 0
     pyogrio = pytest.importorskip("pyogrio")
     assert pyogrio.read_info(tmp_path / "geojson" / "cameras.geojson")["features"] == 2
+    # The web tool on the solved scene: its page state, a move, and the shares it keeps against the score from scratch.
+    from ptz3d.control import Problem
+    from ptz3d.serve.app import ServeApp, free_port
+    from ptz3d.serve.state import ServeState
+    from ptz3d.site import Site
+
+    state = ServeState(Site.from_scene(read_scene(solved / "scene.toml")))
+    page = ServeApp(state, tmp_path / "serve", port=free_port(), views=False)
+    try:
+        name = state.names[0]
+        state.move(name, pan=math.degrees(state.camera(name).pan) + 30.0)
+        got, ref = state.requirement_report(), Problem(state.site).requirement_score(state.cameras)
+        assert np.allclose(got.shares, ref.shares, atol=1e-9) and got.score == pytest.approx(ref.score, abs=1e-9)
+        scene_out, _ = state.save(tmp_path / "serve" / "saved")
+        assert read_scene(scene_out).crs == "EPSG:32610"                                      # kept by serve's Save
+    finally:
+        page.close()

@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 
 from ptz3d import placement as P
 from ptz3d.errors import UsageError
@@ -198,20 +199,54 @@ def test_a_score_below_the_ceiling_that_one_camera_a_mount_cannot_reach_is_refus
         P.plan(site, cands, P.Goal(score=0.9), options, prepared=prepared)
 
 
-def test_the_choice_is_not_coarsened_past_a_zone_narrower_than_the_coarser_step(monkeypatch):
-    # A 40 m yard at 1 m with a pole in its middle. A zone 0.8 m wide, x in [10.1, 10.9], holds the 1 m
-    # grid's centres at x = 10.5 but none of a 2 m grid's (x = 9, 11). With PLAN_MAX_NONZEROS at 0 the
-    # step would double; for the narrow zone it stays at 1 m (the choice would fall back to the 1 m
-    # site, so the budget must be checked there), for a 4 m wide zone it doubles.
+def test_a_zone_narrower_than_the_coarser_step_is_grown_to_its_nearest_open_sample(monkeypatch):
+    # A 40 m yard at 1 m with a pole in its middle. A strip 0.8 m wide, x in [10.1, 10.9], holds the 1 m
+    # grid's centres at x = 10.5 but none of a 2 m grid's (x = 9, 11). For the choice on the 2 m grid it
+    # is grown by 0.1 m (the distance to x = 11) and 1 % of the step, so it holds the 2 m column at x = 11
+    # (18 centres, y = 3 ... 37) and not the one at x = 9 (1.1 m away). A 4 m wide strip, x in [10, 14],
+    # already holds the columns x = 11 and 13 and stays as it is.
     from ptz3d import defaults
+    from ptz3d.control.base import Problem
     from ptz3d.scene import Requirement
 
     monkeypatch.setattr(defaults, "PLAN_MAX_NONZEROS", 0)
     pole = (Mount("P", ground=(20.0, 20.0), height=6.0),)
-    for x0, x1, coarser in ((10.1, 10.9, False), (10.0, 14.0, True)):
+    for x0, x1, grown in ((10.1, 10.9, True), (10.0, 14.0, False)):
         zone = Requirement("strip", 62.5, level="observe", polygon=((x0, 2.0), (x1, 2.0), (x1, 38.0), (x0, 38.0)))
         site = Site.from_scene(Scene("yard", (40.0, 40.0), 1.0, requirements=(zone,), mounts=pole))
-        assert P.zones_hold_samples(site, 1.0) and P.zones_hold_samples(site, 2.0) == coarser
+        (planned,) = P.grown_zones(site.at_interval(2.0))
+        assert (planned != zone) == grown
+        if grown:
+            assert shapely.Polygon(planned.polygon).bounds == pytest.approx((9.98, 1.88, 11.02, 38.12), abs=1e-3)
         _, candidates = P.plan_candidates(site, "scene")
         interval, _ = P.planning_interval(site, candidates, P.PlanOptions())
-        assert (interval > 1.0) == coarser
+        assert interval > 1.0
+        coarse = P.planning_site(site, 2.0, candidates)
+        assert coarse.scene.interval == 2.0
+        samples = coarse.grid.points[Problem(coarse).requirements.samples[0]]
+        assert sorted(set(samples[:, 0])) == ([11.0] if grown else [11.0, 13.0])
+        assert len(samples) == 18 * (1 if grown else 2)
+
+
+def test_the_choice_stays_on_a_grid_where_a_zone_has_no_open_sample_within_a_cell(monkeypatch):
+    # A 5 m courtyard, x and y in [18, 23], closed by four 9 m blocks that cover [2, 38]^2 around it,
+    # with a 0.8 m zone in it, x and y in [20.1, 20.9]. At 2 m the nearest open centre, (21, 21), is
+    # 0.1 m away and the zone grows to hold it. At 16 m the centres within a cell of the zone are
+    # (8 | 24, 8 | 24), all under the blocks: the zone cannot be kept, and the choice stays at 8 m at most
+    # (PLAN_MAX_COARSENING = 3 doublings, each checked).
+    from ptz3d import defaults
+    from ptz3d.scene import Requirement
+
+    monkeypatch.setattr(defaults, "PLAN_MAX_NONZEROS", 0)
+    zone = Requirement("spot", 62.5, level="observe", polygon=((20.1, 20.1), (20.9, 20.1), (20.9, 20.9), (20.1, 20.9)))
+    blocks = (Building((2.0, 2.0), (36.0, 16.0, 9.0)), Building((2.0, 23.0), (36.0, 15.0, 9.0)),
+              Building((2.0, 18.0), (16.0, 5.0, 9.0)), Building((23.0, 18.0), (15.0, 5.0, 9.0)))
+    site = Site.from_scene(Scene("court", (40.0, 40.0), 1.0, buildings=blocks, requirements=(zone,),
+                                 mounts=(Mount("P", ground=(22.0, 19.0), height=6.0),)))
+    (planned,) = P.grown_zones(site.at_interval(2.0))
+    assert shapely.intersects_xy(shapely.Polygon(planned.polygon), 21.0, 21.0)
+    assert P.grown_zones(site.at_interval(16.0)) is None
+    _, candidates = P.plan_candidates(site, "scene")
+    assert P.planning_interval(site, candidates, P.PlanOptions())[0] == 8.0
+    with pytest.raises(UsageError, match="no open ground within 16 m of it on a 16 m grid"):
+        P.planning_site(site, 16.0, candidates)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -390,6 +391,22 @@ def test_scene_check_lists_the_requirements_and_refuses_an_empty_zone(tmp_path, 
     rc, out, err = run_main(capsys, "scene", "check", path)
     assert_bad_input(rc, err, "requirements[0].polygon", "no ground sample")
 
+
+
+def test_scene_check_counts_the_requirements_by_level_past_the_named_zones(tmp_path, capsys):
+    # 30 zones on the base scene's 1 m grid (past MAX_NAMED_ZONES = 24): 20 one-cell squares at recognise,
+    # x in [i + 0.1, i + 0.9] (each holds the centre i + 0.5), and 10 two-cell strips at observe.
+    doc = base_doc()
+    doc["requirements"] = (
+        [{"name": f"r{i}", "level": "recognise", "polygon": [[i + 0.1, 0.1], [i + 0.9, 0.1], [i + 0.9, 0.9], [i + 0.1, 0.9]]}
+         for i in range(20)]
+        + [{"name": f"o{i}", "level": "observe", "polygon": [[i + 0.1, 8.1], [i + 1.9, 8.1], [i + 1.9, 8.9], [i + 0.1, 8.9]]}
+           for i in range(0, 20, 2)])
+    rc, out, _ = run_main(capsys, "scene", "check", write_doc(tmp_path, doc, "toml"))
+    assert rc == 0
+    assert "30 requirements: 20 at recognise (1 sample each), 10 at observe (2 samples each); --json lists each" in out
+    rc, out, _ = run_main(capsys, "scene", "check", write_doc(tmp_path, doc, "toml"), "--json")
+    assert len(json.loads(out)["requirements"]) == 30
 
 def _long_street(seed: int = 0) -> Scene:
     """Six cameras 55 m apart along a 480 m street: far enough that most cannot see each other's ground."""

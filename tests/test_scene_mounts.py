@@ -8,7 +8,6 @@ holds a fix (``problem; fix``).
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import tomllib

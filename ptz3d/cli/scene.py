@@ -216,10 +216,33 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
         print(f"  heightmap {summary['heightmap']}")
     print(f"  {summary['mesh_faces']} occluder triangles (buildings and mesh)")
     if summary["requirements"]:
-        described = [f"{r['name']} ({r['level'] or format(r['px_per_m'], 'g') + ' px/m'}, {r['samples']} "
-                     f"{'pedestrians' if r['area'] == 'pedestrians' else 'samples'})" for r in summary["requirements"]]
-        print(f"  {len(described)} requirements: " + ", ".join(described))
+        print(f"  {len(summary['requirements'])} requirements: " + _requirements_line(summary["requirements"]))
     return 0
+
+
+def _level_name(r: dict) -> str:
+    return r["level"] or format(r["px_per_m"], "g") + " px/m"
+
+
+def _requirements_line(requirements: list[dict]) -> str:
+    """Each requirement with its level and samples; past :data:`~ptz3d.defaults.MAX_NAMED_ZONES` (a city
+    from OSM), how many at each level and their sizes, and that ``--json`` lists each."""
+    from ptz3d import defaults
+
+    def unit(r):
+        return "pedestrians" if r["area"] == "pedestrians" else "samples"
+
+    if len(requirements) <= defaults.MAX_NAMED_ZONES:
+        return ", ".join(f"{r['name']} ({_level_name(r)}, {r['samples']} {unit(r)})" for r in requirements)
+    by_level: dict[str, list[dict]] = {}
+    for r in requirements:
+        by_level.setdefault(_level_name(r), []).append(r)
+    parts = []
+    for name, reqs in by_level.items():
+        lo, hi = min(r["samples"] for r in reqs), max(r["samples"] for r in reqs)
+        sizes = f"{lo}-{hi} {unit(reqs[0])}" if lo < hi else f"{lo} {unit(reqs[0])[:-1] if lo == 1 else unit(reqs[0])}"
+        parts.append(f"{len(reqs)} at {name} ({sizes} each)")
+    return ", ".join(parts) + "; --json lists each"
 
 
 def add_parser(sub) -> None:

@@ -32,7 +32,7 @@ from ptz3d.metrics import (
 from ptz3d.occlusion import OccludedVisibility, pedestrian_visibility
 from ptz3d.pedestrians import BoxSource, analytic_boxes, body_centres, camera_pedestrian_quality
 from ptz3d.requirements import (
-    LevelFootprint, RequirementReport, RequirementSet, best_levels, level_footprints, meets,
+    LevelFootprint, RequirementReport, RequirementSet, best_levels, level_footprints,
     met_masks, pedestrian_box_densities, pedestrian_reach_density, reachable_shares, shares_of,
 )
 from ptz3d.scene import Scene

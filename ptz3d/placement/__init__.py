@@ -44,12 +44,12 @@ from ptz3d.placement.choice import Choice, RowGains, ceiling_score, greedy_choic
 from ptz3d.placement.exact import MILP_TIME_LIMIT, ExactPlan, exact_fewest, exact_plan
 from ptz3d.placement.goal import GAIN_TOL, SCORE_TOL, Goal, check_goal, knee_of
 from ptz3d.placement.plan import (
-    Plan, PlanOptions, check_plan_budget, plan, planning_interval, planning_site, prune_by_effectiveness, refine_pointing,
-    set_cover_greedy, zones_hold_samples,
+    Plan, PlanOptions, check_plan_budget, plan, prune_by_effectiveness, refine_pointing, set_cover_greedy,
 )
+from ptz3d.placement.coarse import grown_zones, planning_interval, planning_site
 
 __all__ = ["DEFAULT_MODEL", "MOUNT_SOURCES", "Candidate", "make_candidates", "plan_candidates", "scene_models", "Choice",
            "RowGains", "ceiling_score", "greedy_choice", "prepare", "relocate", "MILP_TIME_LIMIT", "ExactPlan",
            "exact_fewest", "exact_plan", "GAIN_TOL", "SCORE_TOL", "Goal", "check_goal", "knee_of", "Plan", "PlanOptions",
            "check_plan_budget", "plan", "planning_interval", "planning_site", "prune_by_effectiveness", "refine_pointing",
-           "set_cover_greedy", "zones_hold_samples"]
+           "set_cover_greedy", "grown_zones"]

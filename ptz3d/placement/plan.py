@@ -8,7 +8,6 @@ import time
 from typing import Callable, Sequence
 
 import numpy as np
-import shapely
 
 from ptz3d import defaults
 from ptz3d.budget import human, memory_budget
@@ -16,9 +15,9 @@ from ptz3d.camera import PTZCamera
 from ptz3d.control.base import Problem
 from ptz3d.control.candidates import CandidateOptions
 from ptz3d.control.local_search import LocalSearch, LocalSearchOptions
-from ptz3d.errors import BudgetError, SceneError, UsageError
-from ptz3d.grid import cell_centres_within
+from ptz3d.errors import BudgetError, UsageError
 from ptz3d.placement.candidates import Candidate
+from ptz3d.placement.coarse import planning_interval, planning_site
 from ptz3d.placement.choice import Choice, ceiling_score, drop_one, fewer_cameras, greedy_choice, prepare, relocate, restore
 from ptz3d.placement.goal import SCORE_TOL, Goal, check_goal, knee_of
 from ptz3d.scene import Mount
@@ -158,6 +157,7 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     problem, cands = prepared
     choose_on = problem.site
     stages["interval"] = choose_on.scene.interval
+    stages["scene_interval"] = site.scene.interval
     stages["candidate_poses_s"] = time.perf_counter() - started
     stages["rows"] = int(cands.set.incidence.shape[0])
     stages["nonzeros"] = int(cands.set.incidence.nnz)
@@ -235,70 +235,6 @@ def plan(site: Site, candidates: Sequence[Candidate], goal: Goal, options: PlanO
     for p in points:
         best = p["score"] = max(best, p["score"])
     return Plan(list(candidates), list(choice.order), cameras, float(score), points, float(ceiling), goal, stages)
-
-
-def planning_interval(site: Site, candidates: Sequence[Candidate], options: PlanOptions) -> tuple[float, int]:
-    """``(interval, triples)``: the sampling step to choose on, and the (candidate, pose, sample) triples there.
-
-    The triples are measured on :data:`~ptz3d.defaults.PLAN_SAMPLE_CANDIDATES`
-    seeded candidates and scaled to all. Past :data:`~ptz3d.defaults.PLAN_MAX_NONZEROS`
-    the step doubles (a quarter of the triples), at most
-    :data:`~ptz3d.defaults.PLAN_MAX_COARSENING` times, and only while every
-    requirement zone keeps a sample (:func:`zones_hold_samples`: the budget is
-    then checked on the grid the choice is really made on); a heightmap scene
-    and one with an ROI mask keep theirs (their rasters are at that step).
-    """
-    scene = site.scene
-    rng = np.random.default_rng(options.seed)
-    pick = rng.choice(len(candidates), min(len(candidates), defaults.PLAN_SAMPLE_CANDIDATES), replace=False)
-    sample = [candidates[int(k)] for k in np.sort(pick)]
-    _, cands = prepare(site, sample, options)
-    triples = int(cands.set.incidence.nnz * len(candidates) / max(len(sample), 1))
-    interval = scene.interval
-    if scene.heightmap is not None or scene.roi_mask is not None:
-        return interval, triples
-    for _ in range(defaults.PLAN_MAX_COARSENING):
-        if triples <= defaults.PLAN_MAX_NONZEROS or not zones_hold_samples(site, 2.0 * interval):
-            break                         # a zone with no sample at the coarser step: the choice stays on this grid
-        interval, triples = 2.0 * interval, triples // 4
-    return interval, triples
-
-
-def zones_hold_samples(site: Site, interval: float) -> bool:
-    """Whether every polygon requirement would hold a ground sample of a grid of step ``interval``.
-
-    A coarser grid's sample is its cell's centre, on the ground where this grid's cell holding that point
-    is (the same point under the same roofs), so no coarser site is built to know. A zone that holds none
-    sends the choice back to the scene's own grid (:func:`planning_site`), so the coarsening stops first.
-    """
-    grid = site.grid
-    ny, nx = grid.shape
-    for req in site.scene.requirements:
-        if not req.polygon:
-            continue
-        poly = shapely.Polygon(req.polygon)
-        x, y = cell_centres_within(poly.bounds, interval)
-        c = np.clip(np.floor(x / grid.interval).astype(np.int64), 0, nx - 1)
-        r = np.clip(np.floor(y / grid.interval).astype(np.int64), 0, ny - 1)
-        inside = (x < site.scene.size[0]) & (y < site.scene.size[1]) & shapely.intersects_xy(poly, x, y)
-        if not (inside & grid.ground[r, c]).any():
-            return False
-    return True
-
-
-def planning_site(site: Site, interval: float, candidates: Sequence[Candidate]) -> Site:
-    """The site on a coarser grid with the candidates installed (:meth:`Site.at_interval`), or ``site`` at its own step.
-
-    ``site`` itself, too, when a requirement's zone holds no sample of the coarser grid.
-    """
-    if interval == site.scene.interval:
-        return site
-    coarse = site.at_interval(interval, [c.camera for c in candidates])
-    try:
-        Problem(coarse).requirements            # a zone narrower than the coarse step holds no sample there
-    except SceneError:
-        return site
-    return coarse
 
 
 def check_plan_budget(site: Site, candidates: Sequence[Candidate], options: PlanOptions,
