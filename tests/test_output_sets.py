@@ -192,3 +192,118 @@ def test_an_unknown_output_suffix_is_one_line_before_any_work(tmp_path, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ptz3d: error: ") and "give a file ending in" in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def _dead_pid() -> int:
+    """The id of a process that has ended (a child run and waited for)."""
+    import subprocess
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def staging_folders(out: Path) -> list[str]:
+    return sorted(p.name for p in out.iterdir() if p.name.startswith(".ptz3d-staging-"))
+
+
+def test_a_run_killed_mid_set_leaves_its_staging_folder_and_the_next_set_removes_it(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "OUT"
+    before = earlier_set(out)
+    writer = ("import sys, time\n"
+              "from ptz3d.files.output_set import output_set\n"
+              f"with output_set({str(out)!r}, 'test') as stage:\n"
+              "    (stage / 'result.json').write_text('half')\n"
+              "    print('staged', flush=True)\n"
+              "    time.sleep(60)\n")
+    child = subprocess.Popen([sys.executable, "-c", writer], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline() == "staged\n"
+        (left,) = staging_folders(out)
+        assert left.startswith(f".ptz3d-staging-{child.pid}-")
+        with output_set(out, "other"):           # the child still holds its lock: its folder stays
+            assert left in staging_folders(out)
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    assert staging_folders(out) == [left]
+    with output_set(out, "test") as stage:
+        atomic_write_text(stage / "result.json", "new\n")
+    assert staging_folders(out) == []
+    assert {k: v for k, v in snapshot(out).items() if k != "result.json" and not k.startswith(".ptz3d-set-")} == \
+        {k: v for k, v in before.items() if k != "result.json"}
+
+
+def test_only_unlocked_staging_folders_of_ended_processes_are_removed(tmp_path):
+    from ptz3d.files.output_set import _lock, remove_stale_staging
+
+    out = tmp_path / "OUT"
+    out.mkdir()
+    dead, alive = _dead_pid(), os.getpid()
+    (out / f".ptz3d-staging-{dead}-abc").mkdir()                       # stale: removed
+    (out / f".ptz3d-staging-{dead}-abc" / "half.png").write_bytes(b"")
+    (out / f".ptz3d-staging-{alive}-def").mkdir()                      # its process lives (not locked yet): kept
+    (out / ".ptz3d-staging-nopid").mkdir()                             # not a name output_set gives: kept
+    (out / f".ptz3d-staging-{dead}-file").write_text("a file\n")      # not a folder: kept
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (out / f".ptz3d-staging-{dead}-link").symlink_to(target)          # a symlink: kept, and its target
+    removed = remove_stale_staging(out)
+    assert [p.name for p in removed] == [f".ptz3d-staging-{dead}-abc"]
+    assert staging_folders(out) == sorted([f".ptz3d-staging-{alive}-def", ".ptz3d-staging-nopid",
+                                           f".ptz3d-staging-{dead}-file", f".ptz3d-staging-{dead}-link"])
+    assert target.is_dir()
+    with output_set(out, "test") as stage:                             # a set in use (this process's) stays
+        assert remove_stale_staging(out) == [] and stage.is_dir()
+    # The lock alone keeps a folder whose named process is gone (its id reused for another run's, say).
+    locked = out / f".ptz3d-staging-{dead}-held"
+    locked.mkdir()
+    fd = _lock(locked)
+    try:
+        assert remove_stale_staging(out) == [] and locked.is_dir()
+    finally:
+        os.close(fd)
+    assert [p.name for p in remove_stale_staging(out)] == [locked.name]
+
+
+@pytest.mark.parametrize("renames", [1, 2, 3])
+def test_a_commit_killed_between_its_renames_is_finished_by_the_next_set(tmp_path, renames):
+    # The earlier set wrote a, b and old; the new one writes a, b and c. The child is killed (SIGKILL) right
+    # after its commit's `renames`-th rename: the folder then mixes the two sets, and holds the commit
+    # folder. The next set written there finishes the commit first: the new set whole, old gone, the
+    # user's notes kept, the manifest the new one's.
+    import subprocess
+    import sys
+
+    out = tmp_path / "OUT"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's own file\n")
+    with output_set(out, "test") as stage:
+        for name in ("a", "b", "old"):
+            atomic_write_text(stage / f"{name}.txt", f"earlier {name}\n")
+    writer = ("import os, signal\n"
+              "from ptz3d.files.output_set import output_set\n"
+              "real, done = os.replace, []\n"
+              "def replace(src, dst):\n"
+              "    real(src, dst)\n"
+              "    done.append(dst)\n"
+              f"    if len(done) == {renames}:\n"
+              "        os.kill(os.getpid(), signal.SIGKILL)\n"
+              f"with output_set({str(out)!r}, 'test') as stage:\n"
+              "    for name in ('a', 'b', 'c'):\n"
+              "        (stage / f'{name}.txt').write_text(f'new {name}\\n')\n"
+              "    os.replace = replace\n")
+    child = subprocess.run([sys.executable, "-c", writer])
+    assert child.returncode == -9
+    left = [p.name for p in out.iterdir() if p.name.startswith(".ptz3d-commit-")]
+    assert len(left) == 1                                             # cut short: a mix, and the commit folder
+    with output_set(out, "other") as stage:
+        atomic_write_text(stage / "other.txt", "x\n")
+    got = {k: v for k, v in snapshot(out).items() if k not in ("other.txt", ".ptz3d-set-other.txt")}
+    assert got == {"a.txt": b"new a\n", "b.txt": b"new b\n", "c.txt": b"new c\n", "notes.txt": b"the user's own file\n",
+                   ".ptz3d-set-test.txt": b"a.txt\nb.txt\nc.txt\n"}

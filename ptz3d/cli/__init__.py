@@ -169,6 +169,12 @@ def _run(argv: list[str], stops: interrupt.Stops) -> int:
         print(f"ptz3d: error: {_one_line(err)}", file=sys.stderr)
         return 2
     except OSError as err:
+        from ptz3d.files.atomic import OUTPUT_FULL
+
         where = err.filename or "output"
+        if err.errno in OUTPUT_FULL:
+            print(f"ptz3d: error: {where}: {err.strerror or err} ({OUTPUT_FULL[err.errno]}); nothing of this run was "
+                  "written there: free space, or write elsewhere with -o", file=sys.stderr)
+            return 2
         print(f"ptz3d: error: {where}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
         return 2

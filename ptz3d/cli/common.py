@@ -123,6 +123,8 @@ def place_problem(path: str, folder: bool) -> str | None:
     if not here.is_dir():
         return f"{path}: {here} is a file, not a folder; give a path whose folders are folders"
     if not os.access(here, os.W_OK | os.X_OK):
+        if os.statvfs(here).f_flag & os.ST_RDONLY:
+            return f"{path}: cannot write in {here}: it is on a read-only file system; give a folder on a writable disk"
         return f"{path}: cannot write in {here} (permission denied); give a folder you may write in"
     return None
 

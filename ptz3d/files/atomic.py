@@ -10,6 +10,7 @@ an error names the path the caller gave, never the temporary name.
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
 import os
 import tempfile
@@ -70,6 +71,19 @@ def as_user_path(err: OSError, prefix: str | Path, path: str | Path) -> OSError:
     return OSError(err.errno, err.strerror or str(err), user(err.filename), None, user(err.filename2))
 
 
+# Errors of the output's own file system, whatever file the failing call named (shutil.copyfile names its source
+# first): a full disk, a used-up quota, a read-only mount. They name the output path the user gave.
+OUTPUT_FULL = {errno.ENOSPC: "the disk holding it is full", errno.EDQUOT: "the disk quota there is used up",
+               errno.EROFS: "it is on a read-only file system"}
+
+
+def as_output_error(err: OSError, path: str | Path) -> OSError:
+    """``err`` naming the output ``path`` alone when it is one of :data:`OUTPUT_FULL`; else ``err``."""
+    if err.errno not in OUTPUT_FULL:
+        return err
+    return OSError(err.errno, err.strerror or os.strerror(err.errno), str(path))
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
@@ -93,7 +107,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             os.replace(tmp, path)
             temporaries.unregister(tmp)
     except OSError as err:
-        mapped = as_user_path(err, path.parent / f".{path.name}.", path)
+        mapped = as_output_error(as_user_path(err, path.parent / f".{path.name}.", path), path)
         if mapped is err:
             raise
         raise mapped from None
