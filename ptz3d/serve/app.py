@@ -66,8 +66,9 @@ from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.grid import GroundGrid
 from ptz3d.requirements import RequirementReport
 from ptz3d.scene import Mount
-from ptz3d.serve.state import ServeState
+from ptz3d.serve.moves import MoveQueue
 from ptz3d.serve.samples import SampleTiles
+from ptz3d.serve.state import ServeState
 
 YELLOW = (255, 210, 0)           # a camera's frustum and footprint (Figure 10)
 RED = (220, 30, 30)              # the selected camera's
@@ -338,6 +339,9 @@ class ServeApp:
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: ptz3d serve prints its own line with the URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._renderer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ptz3d-render")
+        self._render_slot = threading.Lock()
+        self._render_next: PTZCamera | None = None   # the view to render next (the latest asked for)
+        self._syncing = False                         # the sliders are being set to the selected camera
         self._draw_lock = threading.RLock()
         self._frustums: dict[str, object] = {}
         self._panoramas: dict[str, np.ndarray] = {}  # read once each (the render thread alone uses them)
@@ -353,6 +357,7 @@ class ServeApp:
 
     def close(self) -> None:
         self._closing.set()
+        self.moves.close()
         self._renderer.shutdown(wait=True)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's "Server stopped"
             self.server.stop()
@@ -583,8 +588,11 @@ class ServeApp:
         self._history.on_update(lambda _: self.step_history(int(self._history.value)))
 
         self._camera.on_update(lambda _: self.select(self._camera.value))
+        # A slider's events are merged while a move is being drawn (MoveQueue): a flood costs one move at a time.
+        self.moves = MoveQueue(self._apply_move)
         for key, slider in (("pan", self._pan), ("tilt", self._tilt), ("zoom", self._zoom)):
-            slider.on_update(lambda _, key=key, slider=slider: self.move(**{key: float(slider.value)}))
+            slider.on_update(lambda _, key=key, slider=slider: None if self._syncing else
+                             self.moves.submit(**{key: float(slider.value)}))
         reset.on_click(lambda _: self._whole(self.state.reset))
         undo.on_click(lambda _: self._whole(self.state.undo))
         save.on_click(lambda _: self.save())
@@ -617,11 +625,20 @@ class ServeApp:
         self.redraw([n for n in (before, name) if n is not None])
 
     def move(self, pan: float | None = None, tilt: float | None = None, zoom: float | None = None) -> None:
-        if getattr(self, "_syncing", False) or self.state.selected is None:
+        if self._syncing or self.state.selected is None:
             return
         before = self.state.camera(self.state.selected)
         if self.state.move(self.state.selected, pan=pan, tilt=tilt, zoom=zoom) != before:
             self.redraw([self.state.selected])
+
+    def _apply_move(self, values: dict) -> None:
+        """The sliders' merged move (:class:`MoveQueue`'s worker); a value the state refuses is said on the page."""
+        from ptz3d.errors import UsageError
+
+        try:
+            self.move(**values)
+        except UsageError as err:                # a client that sent a slider value no browser would (NaN)
+            self._status.content = f"move refused: {err}"
 
     # ------------------------------------------------------------------
     # solving, in a worker thread
@@ -708,7 +725,17 @@ class ServeApp:
         cam = self.state.camera(self.state.selected)
         w = PREVIEW_WIDTH
         small = dataclasses.replace(cam, resolution=(w, max(1, round(w * cam.resolution[1] / cam.resolution[0]))))
-        self._renderer.submit(self._render_and_show, small)
+        # The latest pointing only: views asked for while one renders are replaced, not queued behind it.
+        with self._render_slot:
+            queued, self._render_next = self._render_next is not None, small
+        if not queued:
+            self._renderer.submit(self._render_latest)
+
+    def _render_latest(self) -> None:
+        with self._render_slot:
+            cam, self._render_next = self._render_next, None
+        if cam is not None:
+            self._render_and_show(cam)
 
     def _render_and_show(self, cam: PTZCamera) -> None:
         site = self.state.site
