@@ -23,9 +23,11 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def _one_line(text: str) -> str:
-    """``text`` on one line, whatever a key or value in a file holds."""
-    return text.replace("\r", "\\r").replace("\n", "\\n")
+def one_line(text: str) -> str:
+    """``text`` on one line, whatever a key or value in a file holds: each character that is not printable
+    (a line break of any kind, a form feed, a terminal escape) is written as its escape (``\\n``, ``\\x0c``)."""
+    return "".join(ch if ch.isprintable() or ch == " " else ch.encode("unicode_escape").decode("ascii")
+                   for ch in str(text))
 
 
 class SceneError(ValueError):
@@ -36,7 +38,7 @@ class SceneError(ValueError):
         self.field = field
         self.problem = problem
         text = f"{self.path}: {field}: {problem}" if field else f"{self.path}: {problem}"
-        super().__init__(_one_line(text))
+        super().__init__(one_line(text))
 
 
 class SceneErrors(SceneError):
@@ -72,7 +74,7 @@ class BudgetError(ValueError):
     """
 
     def __init__(self, message: str):
-        super().__init__(_one_line(message))
+        super().__init__(one_line(message))
 
 
 class MeshError(ValueError):

@@ -43,8 +43,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("sim", ("ptz3d.sim",)),
     ("render", ("ptz3d.render",)),
     ("outputs", ("ptz3d.viz", "ptz3d.animation", "ptz3d.report", "ptz3d.export", "ptz3d.gis")),
-    # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench times everything.
-    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench")),
+    # procedural writes sample scenes (and renders their panoramas), draft the draft scene of a mesh; bench times
+    # everything; fuzzing runs the CLI on hostile files.
+    ("apps", ("ptz3d.experiments", "ptz3d.serve", "ptz3d.cli", "ptz3d.procedural", "ptz3d.draft", "ptz3d.bench",
+              "ptz3d.fuzzing")),
 )
 
 # Imports that break the layer order today, each with the reason and who removes it.

@@ -161,6 +161,8 @@ def test_extract_needs_one_form(tmp_path, capsys):
     ([{"name": "a", "pan": 0, "tilt": 0}, {"name": "a", "pan": 1, "tilt": 0}], ("[1]", "name")),
     ([{"name": "a", "pan": 0, "tilt": 0, "size": [10]}], ("size", "[width, height]")),
     ([{"name": "a", "pan": "east", "tilt": 0}], ("pan", "finite")),
+    ([{"name": "a", "pan": 0, "tilt": 0, "size": None}], ("size", "[width, height]")),            # found by tools/fuzz.py
+    ([{"name": "a", "pan": 0, "tilt": 0, "\x0c\x1b[2J": 1}], ("\\x0c\\x1b[2J", "unknown key")),     # a form feed, a terminal escape
 ])
 def test_extract_refuses_bad_poses_files(tmp_path, capsys, poses, words):
     smooth_pano(tmp_path / "p.png")
@@ -168,6 +170,7 @@ def test_extract_refuses_bad_poses_files(tmp_path, capsys, poses, words):
     path.write_text(poses if isinstance(poses, str) else json.dumps(poses), encoding="utf-8")
     rc, _, err = run_main(capsys, "pano", "extract", tmp_path / "p.png", "--poses", path, "-o", tmp_path / "views")
     assert_bad_input(rc, err, "poses.json", *words)
+    assert err.rstrip("\n").isprintable()          # one line in any terminal: no control character of the file's
     assert not (tmp_path / "views").exists()
 
 

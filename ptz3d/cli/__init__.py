@@ -79,8 +79,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split("\n")).replace("\r", " ")
+def _one_line(text) -> str:
+    """An error's text on one line: its own line breaks as spaces, any other character that is not printable
+    (from a stranger's file: a form feed, a terminal escape) escaped (:func:`ptz3d.errors.one_line`)."""
+    from ptz3d.errors import one_line
+
+    return one_line(" ".join(str(text).replace("\r", " ").split("\n")))
 
 
 def _wants_debug(argv: Sequence[str]) -> bool:
@@ -173,8 +177,8 @@ def _run(argv: list[str], stops: interrupt.Stops) -> int:
 
         where = err.filename or "output"
         if err.errno in OUTPUT_FULL:
-            print(f"ptz3d: error: {where}: {err.strerror or err} ({OUTPUT_FULL[err.errno]}); nothing of this run was "
-                  "written there: free space, or write elsewhere with -o", file=sys.stderr)
+            print(_one_line(f"ptz3d: error: {where}: {err.strerror or err} ({OUTPUT_FULL[err.errno]}); nothing of this "
+                            "run was written there: free space, or write elsewhere with -o"), file=sys.stderr)
             return 2
-        print(f"ptz3d: error: {where}: {err.strerror or err}; check the path and its permissions", file=sys.stderr)
+        print(_one_line(f"ptz3d: error: {where}: {err.strerror or err}; check the path and its permissions"), file=sys.stderr)
         return 2

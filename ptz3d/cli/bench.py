@@ -19,6 +19,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeat: {args.repeat} is below 1; give a number of repeats >= 1")
     if args.render:
         return _bench_render(args)
+    if args.serve_load:
+        return _bench_serve_load(args)
     if args.serve:
         return _bench_serve(args)
     if args.scale:
@@ -152,6 +154,32 @@ def _bench_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_serve_load(args: argparse.Namespace) -> int:
+    import shlex
+    import sys
+
+    from ptz3d.bench.serve_load import load_markdown, run_serve_load
+    from ptz3d.files.atomic import atomic_write_text
+    from ptz3d.files.output_set import output_set
+
+    con = console()
+    res = run_serve_load(clients=args.clients, duration=args.duration, flood_s=args.flood_duration, seed=args.seed,
+                         views=not args.no_views, progress=(lambda text: None) if args.json else con.print)
+    command = "ptz3d " + shlex.join(sys.argv[1:])
+    if args.output:
+        with output_set(args.output, "bench-serve-load") as out:  # both files, or neither
+            atomic_write_text(out / "serve_load.json", json.dumps(to_jsonable(res | {"command": command}), indent=2) + "\n")
+            atomic_write_text(out / "serve_load.md", load_markdown(res, command))
+    if args.json:
+        print_json(res)
+        return 0
+    for goal, met in res["goals"].items():
+        con.print(f"  {goal:<52} {'met' if met else 'MISSED'}")
+    if args.output:
+        con.print(f"wrote {args.output}/serve_load.md, serve_load.json")
+    return 0
+
+
 def _bench_render(args: argparse.Namespace) -> int:
     from ptz3d.bench.render import run_render_benchmark
 
@@ -192,6 +220,13 @@ def add_parser(sub) -> None:
     be.add_argument("--method", default="pq-vpf", choices=list(CONTROLLERS), help="controller timed end to end (default pq-vpf)")
     be.add_argument("--render", action="store_true", help="instead: mesh, rendering and panorama extraction on the sample intersection")
     be.add_argument("--serve", action="store_true", help="instead: ptz3d serve's slider moves and preview views, against a full evaluation")
+    be.add_argument("--serve-load", action="store_true",
+                    help="instead: ptz3d serve with many websocket clients moving sliders, one flooding, one leaving mid-solve")
+    be.add_argument("--clients", type=positive_int, default=20, help="--serve-load: clients (default 20)")
+    be.add_argument("--duration", type=positive_float, default=60.0, help="--serve-load: seconds of the load phase (default 60)")
+    be.add_argument("--flood-duration", type=positive_float, default=20.0,
+                    help="--serve-load: seconds of the phase with a client sending 1,000 moves a second (default 20)")
+    be.add_argument("--no-views", action="store_true", help="--serve-load: the page without its camera view")
     be.add_argument("--alul", action="store_true", help="instead: Max-ALUL of a 100 x 100 raster")
     be.add_argument("--acquisition", action="store_true", help="instead: a 1,000-step hill-climb with the campus's five cameras")
     be.add_argument("--scale", action="store_true",
@@ -199,6 +234,7 @@ def add_parser(sub) -> None:
     be.add_argument("--sizes", default="250,500,1000,2000", help="--scale: city sides in metres (default 250,500,1000,2000)")
     be.add_argument("--iterations", type=non_negative_int, default=50, help="--scale: pq-vpf iterations (default 50)")
     be.add_argument("--baseline", help="--scale: a checkout of an earlier ptz3d; times its `ptz3d evaluate` of the 300 m city beside this one")
-    be.add_argument("-o", "--output", type=output_folder, help="--scale: folder for scale.md and scale.json")
+    be.add_argument("-o", "--output", type=output_folder,
+                    help="--scale: folder for scale.md and scale.json; --serve-load: for serve_load.md and serve_load.json")
     be.add_argument("--json", action="store_true", help="print one JSON object")
     be.set_defaults(func=cmd_bench)

@@ -57,7 +57,8 @@ def make_pose(where: str, name: str, pan: float, tilt: float, zoom: float, hfov:
         raise UsageError(f"{where}: zoom: {zoom:g} is below 1; give the optical zoom factor, 1 or more")
     if not 0.0 < hfov < 180.0:
         raise UsageError(f"{where}: hfov: {hfov:g} is not in (0, 180); give the horizontal field of view at zoom 1 in degrees")
-    if len(size) != 2 or any(not isinstance(s, int) or isinstance(s, bool) or s < 1 for s in size):
+    if not isinstance(size, (tuple, list)) or len(size) != 2 or \
+            any(not isinstance(s, int) or isinstance(s, bool) or s < 1 for s in size):
         raise UsageError(f"{where}: size: {size!r} is not [width, height] in whole pixels; give for example [1280, 960]")
     return Pose(name, math.radians(pan % 360.0), math.radians(tilt), float(zoom), math.radians(hfov), (size[0], size[1]))
 

@@ -195,7 +195,7 @@ def cmd_scene_check(args: argparse.Namespace) -> int:
     except SceneErrors as err:
         # Every problem of the file at once, one line each (the reader stops at its limit).
         for e in err.errors:
-            print(f"ptz3d: error: {e}", file=sys.stderr)
+            print(f"ptz3d: error: {e}", file=sys.stderr)          # each a SceneError: one line already
         if err.truncated:
             print(f"ptz3d: error: {args.file}: stopped after {len(err.errors)} errors; fix these and check again", file=sys.stderr)
         return 2
