@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import faulthandler
 import io
 import json
 import math
@@ -42,6 +43,7 @@ from ptz3d.files.scene_file import SCENE_FIELDS, SECTIONS
 
 ROI = 30.0                 # metres, the side of a fuzzed scene: a few hundred samples, each example quick
 TIME_LIMIT_S = 10.0        # no command on a fuzzed file may take longer
+WATCHDOG_S = 120.0         # one that is still running after this is a hang: the process ends with its stacks
 MEMORY_BUDGET = "1G"       # --max-memory of every run: a document asking for more is refused, not tried
 MEMORY_BYTES = 2 ** 30
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -342,8 +344,13 @@ def run_cli(*argv: str) -> Run:
     err, out = io.StringIO(), io.StringIO()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024          # Linux: kilobytes
     started = time.perf_counter()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-        code = main(["--max-memory", MEMORY_BUDGET, *args])
+    # A run that hangs must not hang the session: past WATCHDOG_S the process ends, every thread's stack dumped.
+    faulthandler.dump_traceback_later(WATCHDOG_S, exit=True)
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            code = main(["--max-memory", MEMORY_BUDGET, *args])
+    finally:
+        faulthandler.cancel_dump_traceback_later()
     rise = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - peak
     run = Run(args, code, err.getvalue(), time.perf_counter() - started, rise)
     TALLY.add(run)
