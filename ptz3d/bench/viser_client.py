@@ -224,23 +224,11 @@ def camera_message(position=DEFAULT_CAMERA["position"], look_at=DEFAULT_CAMERA["
 
 
 def _quaternion_wxyz(rotation: np.ndarray) -> list[float]:
-    """The unit quaternion (w, x, y, z), w >= 0, of a (3, 3) rotation matrix (Shepperd's method)."""
-    r = rotation
-    trace = np.trace(r)
-    if trace > 0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = [s / 4, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k])
-        q = [0.0] * 4
-        q[0] = (r[k, j] - r[j, k]) / s
-        q[1 + i] = s / 4
-        q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + k] = (r[k, i] + r[i, k]) / s
-    if q[0] < 0:
-        q = [-v for v in q]
+    """The unit quaternion (w, x, y, z), w >= 0, of a (3, 3) rotation matrix (viser's order; scipy's is x, y, z, w)."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(rotation).as_quat()
+    q = [w, x, y, z] if w >= 0 else [-w, -x, -y, -z]
     return [float(v) for v in q]
 
 
@@ -250,7 +238,7 @@ class ViserClient:
     Parameters
     ----------
     url : str
-        The server's websocket address, ``ws://host:port`` (the page's address with ``ws``).
+        The server's websocket address, ``ws://host:port``, or the page's ``http://host:port/``.
     timeout : float
         Seconds to open the connection, and the default wait of the ``wait_*`` methods and of a send.
     version : str, optional
