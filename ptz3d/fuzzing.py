@@ -44,8 +44,11 @@ from ptz3d.files.scene_file import SCENE_FIELDS, SECTIONS
 ROI = 30.0                 # metres, the side of a fuzzed scene: a few hundred samples, each example quick
 TIME_LIMIT_S = 10.0        # no command on a fuzzed file may take longer
 WATCHDOG_S = 120.0         # one that is still running after this is a hang: the process ends with its stacks
-MEMORY_BUDGET = "1G"       # --max-memory of every run: a document asking for more is refused, not tried
-MEMORY_BYTES = 2 ** 30
+# --max-memory of every run: a document asking for more is refused, not tried. It also bounds the work of what
+# is admitted (a 512 MiB budget admits views of about 15 Mpx, a few seconds of PNG), so that TIME_LIMIT_S
+# catches hangs, not large jobs: with 1 GiB a 28.6 Mpx view took 12.7 s here, beside the test suite.
+MEMORY_BUDGET = "512M"
+MEMORY_BYTES = 512 * 2 ** 20
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 RESULT_SCENE = ASSETS / "sample_plaza.toml"
 

@@ -67,3 +67,24 @@ def test_close_applies_what_is_pending():
     queue.submit(pan=5.0)
     queue.close()
     assert applied and applied[-1] == {"pan": 5.0}
+
+
+def test_on_idle_runs_after_the_moves_settle_and_not_while_requests_wait():
+    # While requests keep arriving during each 10 ms apply, the worker is never idle between them; once the
+    # flood stops, on_idle runs after the last move (the page then sends every client the settled sliders).
+    events: list[str] = []
+
+    def apply(values):
+        events.append("move")
+        time.sleep(0.01)
+
+    queue = MoveQueue(apply, on_idle=lambda: events.append("idle"))
+    try:
+        for k in range(300):
+            queue.submit(pan=float(k))
+            time.sleep(0.0005)
+        assert queue.wait_idle(5.0)
+        assert events[-1] == "idle" and events[-2] == "move"
+        assert events.count("idle") < events.count("move")
+    finally:
+        queue.close()

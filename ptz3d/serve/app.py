@@ -589,7 +589,7 @@ class ServeApp:
 
         self._camera.on_update(lambda _: self.select(self._camera.value))
         # A slider's events are merged while a move is being drawn (MoveQueue): a flood costs one move at a time.
-        self.moves = MoveQueue(self._apply_move)
+        self.moves = MoveQueue(self._apply_move, on_idle=self._resend_sliders)
         for key, slider in (("pan", self._pan), ("tilt", self._tilt), ("zoom", self._zoom)):
             slider.on_update(lambda _, key=key, slider=slider: None if self._syncing else
                              self.moves.submit(**{key: float(slider.value)}))
@@ -630,6 +630,18 @@ class ServeApp:
         before = self.state.camera(self.state.selected)
         if self.state.move(self.state.selected, pan=pan, tilt=tilt, zoom=zoom) != before:
             self.redraw([self.state.selected])
+
+    def _resend_sliders(self) -> None:
+        """Send the sliders' values to every page once the moves have settled.
+
+        viser sends a slider's value only when it changes, and never back to
+        the client that sent it: when two clients move one slider at once,
+        the first one's value, relayed, reaches the second after its own
+        went out, and the second would show it for good. The server's value
+        is the one its camera took.
+        """
+        for slider in (self._pan, self._tilt, self._zoom):
+            slider._queue_update("value", slider.value)   # viser's own update message, unconditionally
 
     def _apply_move(self, values: dict) -> None:
         """The sliders' merged move (:class:`MoveQueue`'s worker); a value the state refuses is said on the page."""

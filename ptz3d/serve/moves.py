@@ -24,11 +24,14 @@ class MoveQueue:
 
     ``apply(values)`` : applies ``{key: value}`` (a camera's pan, tilt or zoom); it runs in the
     worker thread, one call at a time, and must not raise (it is told every request merged in it).
+    ``on_idle()`` : called in the worker after a move when no request is left (the moves have settled).
     ``history`` : how many request latencies to keep.
     """
 
-    def __init__(self, apply: Callable[[dict], None], name: str = "ptz3d-moves", history: int = 100_000):
+    def __init__(self, apply: Callable[[dict], None], name: str = "ptz3d-moves", history: int = 100_000,
+                 on_idle: Callable[[], None] | None = None):
         self._apply = apply
+        self._on_idle = on_idle
         self._pending: dict = {}
         self._arrived: list[float] = []
         self._cond = threading.Condition()
@@ -59,6 +62,10 @@ class MoveQueue:
                 self._pending, self._arrived, self._busy = {}, [], True
             try:
                 self._apply(values)
+                with self._cond:
+                    settled = not self._pending
+                if settled and self._on_idle is not None:
+                    self._on_idle()
             finally:
                 done = time.perf_counter()
                 with self._cond:
