@@ -88,3 +88,35 @@ def test_on_idle_runs_after_the_moves_settle_and_not_while_requests_wait():
         assert events.count("idle") < events.count("move")
     finally:
         queue.close()
+
+
+def test_the_event_throttle_passes_one_event_per_gap_and_always_the_last():
+    # 200 events of one client on one slider, 1 ms apart, against a 20 ms gap: about one in 20 passes (the
+    # first at once, then one per gap, each the latest held), and the very last value is passed after the gap.
+    # Another client's event is not held behind them.
+    import asyncio
+    from types import SimpleNamespace
+
+    from ptz3d.serve.moves import EventThrottle
+
+    seen: list[tuple[str, float]] = []
+
+    async def handler(client, message):
+        seen.append((client, message.value))
+
+    async def flood():
+        throttle = EventThrottle(handler, gap=0.02)
+        for k in range(200):
+            await throttle.handle("A", SimpleNamespace(uuid="pan", value=float(k)))
+            if k == 100:
+                await throttle.handle("B", SimpleNamespace(uuid="pan", value=-1.0))
+            await asyncio.sleep(0.001)
+        await asyncio.sleep(0.05)
+        return throttle
+
+    throttle = asyncio.run(flood())
+    from_a = [v for c, v in seen if c == "A"]
+    assert ("B", -1.0) in seen
+    assert from_a[0] == 0.0 and from_a[-1] == 199.0
+    assert 3 <= len(from_a) <= 40 and throttle.passed == len(seen) and throttle.held >= 150
+    assert from_a == sorted(from_a)

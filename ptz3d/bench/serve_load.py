@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -74,6 +75,20 @@ def serve_process(scene: str, out: str, views: bool) -> None:
     app.close()
 
 
+def split_cores(server_pid: int) -> dict[str, list[int]]:
+    """Give the server all cores but one and this process (the clients) the last, where there are two or more.
+
+    The clients stand for browsers on other machines: here they decode every frame the server sends, twenty
+    times over, and on a shared core that work would be counted against the server's moves.
+    """
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return {"server": cores, "clients": cores}
+    os.sched_setaffinity(server_pid, cores[:-1])
+    os.sched_setaffinity(0, cores[-1:])
+    return {"server": cores[:-1], "clients": cores[-1:]}
+
+
 class Server:
     """The server process: its URL, its memory, and its ``stats``."""
 
@@ -81,6 +96,7 @@ class Server:
         code = f"from ptz3d.bench.serve_load import serve_process; serve_process({str(scene)!r}, {str(out)!r}, {views!r})"
         self.proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True, bufsize=1)
+        self.cores = split_cores(self.proc.pid)
         self.url = json.loads(self.proc.stdout.readline())["url"]
 
     def rss_mb(self) -> float:
@@ -228,7 +244,8 @@ def run_serve_load(scene: Path = INTERSECTION, out: Path | None = None, clients:
         for c in page:
             c.close()
         server.stop()
-    res = {"scene": str(scene.name), "clients": clients, "rate": rate, "duration_s": duration, "flood_rate": flood_rate,
+        os.sched_setaffinity(0, sorted(set(server.cores["server"]) | set(server.cores["clients"])))
+    res = {"scene": str(scene.name), "cores": server.cores, "clients": clients, "rate": rate, "duration_s": duration, "flood_rate": flood_rate,
            "flood_s": flood_s, "views": views, "load": load, "flood": flood, "solve": solve, "save": save,
            "server_mb_before": rss0, "server_mb_after": rss1, "server_growth_mb": rss1 - rss0}
     res["goals"] = {
@@ -251,7 +268,9 @@ def load_markdown(res: dict[str, Any], command: str) -> str:
     return (f"# The web tool under load\n\n```bash\n{command}\n```\n\n"
             f"{res['clients']} clients on {res['scene']}, each moving a slider {res['rate']:g} times a second for "
             f"{res['duration_s']:g} s (load), then {res['flood_s']:g} s more with one client sending "
-            f"{res['flood_rate']:g} a second (flood); camera views {'on' if res['views'] else 'off'}. "
+            f"{res['flood_rate']:g} a second (flood); camera views {'on' if res['views'] else 'off'}. The server ran "
+            f"on cores {res['cores']['server']}, the clients (which stand for browsers elsewhere) on "
+            f"{res['cores']['clients']}. "
             "A server-side move: a slider event from its arrival to the move that included it drawn.\n\n"
             "| phase | events sent | events the server took | moves drawn (merged) | p50 ms | p95 ms | max ms | "
             "all clients the same after, s |\n|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"

@@ -54,6 +54,7 @@ import dataclasses
 import io
 import math
 import threading
+import time
 from pathlib import Path
 from typing import Any, NamedTuple, Sequence
 
@@ -66,7 +67,7 @@ from ptz3d.camera import PTZCamera, footprint_polygon
 from ptz3d.grid import GroundGrid
 from ptz3d.requirements import RequirementReport
 from ptz3d.scene import Mount
-from ptz3d.serve.moves import MoveQueue
+from ptz3d.serve.moves import EventThrottle, MoveQueue
 from ptz3d.serve.samples import SampleTiles
 from ptz3d.serve.state import ServeState
 
@@ -74,6 +75,8 @@ YELLOW = (255, 210, 0)           # a camera's frustum and footprint (Figure 10)
 RED = (220, 30, 30)              # the selected camera's
 MOVING = (150, 150, 150)         # a camera moving between two stops of its tour (it sees nothing: no footprint)
 PREVIEW_WIDTH = 320              # pixels, the width of the camera view in the panel
+VIEW_SETTLE_S = 0.25             # the camera view is rendered once the sliders have rested this long,
+VIEW_STALE_S = 2.0               # or when it is this old while they keep moving
 WALK_STEP = 0.5                  # seconds of walking (and touring) per step of Play (two steps a second: real time)
 FRUSTUM_SIZE = 1 / 25            # the drawn depth of a frustum: this fraction of the ROI's larger side, at least 2 m,
 FRUSTUM_SPACING = 1 / 4          # and at most this fraction of the median distance from a camera to its nearest neighbour
@@ -338,9 +341,12 @@ class ServeApp:
         self.out = Path(out)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: ptz3d serve prints its own line with the URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.throttle = self._throttle_events()
         self._renderer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ptz3d-render")
         self._render_slot = threading.Lock()
         self._render_next: PTZCamera | None = None   # the view to render next (the latest asked for)
+        self._last_render = -math.inf                 # perf_counter when the last view began
+        self._last_move = -math.inf                   # and when the last slider move was drawn
         self._syncing = False                         # the sliders are being set to the selected camera
         self._draw_lock = threading.RLock()
         self._frustums: dict[str, object] = {}
@@ -350,6 +356,24 @@ class ServeApp:
         self._draw_scene()
         self._build_panel()
         self.redraw()
+
+    def _throttle_events(self) -> EventThrottle | None:
+        """Put :class:`EventThrottle` in front of viser's handler of GUI events (None where this viser has none).
+
+        viser has no public hook before its handler; its websocket interface's
+        handler registry is the one place a client's events can be paced.
+        """
+        from viser._messages import GuiUpdateMessage
+
+        gui = self.server.gui
+        interface, handler = getattr(gui, "_websock_interface", None), getattr(gui, "_handle_gui_updates", None)
+        if interface is None or handler is None:
+            return None
+        throttle = EventThrottle(handler)
+        interface.unregister_handler(GuiUpdateMessage, handler)
+        interface.register_handler(GuiUpdateMessage, throttle.handle)
+        self.server.on_client_disconnect(lambda client: throttle.forget(client.client_id))
+        return throttle
 
     @property
     def url(self) -> str:
@@ -649,6 +673,7 @@ class ServeApp:
 
         try:
             self.move(**values)
+            self._last_move = time.perf_counter()
         except UsageError as err:                # a client that sent a slider value no browser would (NaN)
             self._status.content = f"move refused: {err}"
 
@@ -744,9 +769,17 @@ class ServeApp:
             self._renderer.submit(self._render_latest)
 
     def _render_latest(self) -> None:
+        # A view costs tens of moves: it waits until the sliders rest (VIEW_SETTLE_S without a move), or at
+        # most VIEW_STALE_S while they keep moving, so that a crowd of pages dragging sliders is not slowed.
+        while not self._closing.is_set():
+            now = time.perf_counter()
+            if now - self._last_move >= VIEW_SETTLE_S or now - self._last_render >= VIEW_STALE_S:
+                break
+            time.sleep(VIEW_SETTLE_S / 5)
         with self._render_slot:
             cam, self._render_next = self._render_next, None
         if cam is not None:
+            self._last_render = time.perf_counter()
             self._render_and_show(cam)
 
     def _render_and_show(self, cam: PTZCamera) -> None:

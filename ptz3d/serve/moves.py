@@ -9,6 +9,9 @@ each slider asked for since the last move began, and one worker thread
 applies them together: the queue is never longer than one move, whoever
 floods it. It also keeps how long each request waited until the move that
 included it was drawn (``ptz3d bench --serve-load`` reports them).
+:class:`EventThrottle` paces each client's events before viser handles them,
+as a browser paces its own, so a flood does not cost a decode, a broadcast
+and a callback per event either.
 """
 
 from __future__ import annotations
@@ -91,3 +94,53 @@ class MoveQueue:
             self._closing = True
             self._cond.notify_all()
         self._thread.join(timeout=30.0)
+
+
+class EventThrottle:
+    """At most one GUI event per client and component every ``gap`` seconds, the latest kept (a browser's pace).
+
+    A browser sends a slider's moves at most every 50 ms; a client that sends
+    more is not a browser, and each of its events would cost the server a
+    decode, a broadcast to every other page and a callback. ``handle(client,
+    message)`` replaces viser's handler of ``GuiUpdateMessage``: an event
+    within ``gap`` of the last one passed for its (client, component) waits,
+    and a later one replaces it; the one left is passed when the gap is over
+    (trailing edge), so the last value always arrives. ``passed`` and
+    ``held`` count them (a held event that is then passed counts in both).
+    """
+
+    def __init__(self, handler, gap: float = 0.02):
+        import asyncio
+
+        self._handler, self._gap = handler, gap
+        self._asyncio = asyncio
+        self._last: dict[tuple, float] = {}
+        self._waiting: dict[tuple, object] = {}
+        self.passed = 0
+        self.held = 0
+
+    async def handle(self, client_id, message) -> None:
+        key = (client_id, message.uuid)
+        now = time.monotonic()
+        if key in self._waiting or now - self._last.get(key, -1e9) < self._gap:
+            if key not in self._waiting:
+                self._asyncio.get_running_loop().call_later(self._last[key] + self._gap - now, self._release, key)
+            self._waiting[key] = message                  # the latest wins; an earlier held one is dropped
+            self.held += 1
+            return
+        self._last[key] = now
+        self.passed += 1
+        await self._handler(client_id, message)
+
+    def _release(self, key) -> None:
+        message = self._waiting.pop(key, None)
+        if message is not None:
+            self._last[key] = time.monotonic()
+            self.passed += 1
+            self._asyncio.get_running_loop().create_task(self._handler(key[0], message))
+
+    def forget(self, client_id) -> None:
+        """Drop a disconnected client's state."""
+        for key in [k for k in self._last if k[0] == client_id]:
+            self._last.pop(key, None)
+            self._waiting.pop(key, None)
