@@ -38,8 +38,12 @@ to all connected browsers, so two clients see one state. The page shows:
 
 A slider move recomputes the moved camera only (:meth:`ServeState.move`) and
 redraws its frustum and footprint, the sample colours, and the requirements'
-shares and zone colours (kept move by move in the state). Offscreen rendering
-runs in one worker thread: an OpenGL context belongs to the thread that made it.
+shares and zone colours (kept move by move in the state). Many pages at once
+(:mod:`ptz3d.serve.moves`): each client's events are paced as a browser's, the
+rest merged while a move is drawn, and the sliders' settled values sent to
+every page. Offscreen rendering runs in one worker thread (an OpenGL context
+belongs to the thread that made it), for the latest pointing only, once the
+sliders rest (VIEW_SETTLE_S) or every VIEW_STALE_S while they move.
 
 Frames: the world is ptz3d's (x east, y north, z up, metres); viser's camera
 frustums follow OpenCV's camera frame (x right, y down, z forward), which is
