@@ -245,8 +245,8 @@ def run_serve_load(scene: Path = INTERSECTION, out: Path | None = None, clients:
             c.close()
         server.stop()
         os.sched_setaffinity(0, sorted(set(server.cores["server"]) | set(server.cores["clients"])))
-    res = {"scene": str(scene.name), "cores": server.cores, "clients": clients, "rate": rate, "duration_s": duration, "flood_rate": flood_rate,
-           "flood_s": flood_s, "views": views, "load": load, "flood": flood, "solve": solve, "save": save,
+    res = {"scene": str(scene.name), "cores": server.cores, "clients": clients, "rate": rate, "duration_s": duration,
+           "flood_rate": flood_rate, "flood_s": flood_s, "views": views, "load": load, "flood": flood, "solve": solve, "save": save,
            "server_mb_before": rss0, "server_mb_after": rss1, "server_growth_mb": rss1 - rss0}
     res["goals"] = {
         "load p95 <= 100 ms": load["p95_ms"] <= MOVE_GOAL_MS,
