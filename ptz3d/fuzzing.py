@@ -74,6 +74,11 @@ def _vec(n: int, elements) -> st.SearchStrategy:
     return st.lists(elements, min_size=n, max_size=n)
 
 
+# A zone's corners as a stranger may draw them: a bow tie, a repeated corner, a line, a point, corners off the
+# ROI or at 1e300, NaN; a point is [x, y] or not.
+polygons = st.lists(st.one_of(_vec(2, st.one_of(inside, st.floats(-1e3, 1e3), st.sampled_from(HOSTILE_NUMBERS))),
+                              st.lists(st.floats(0, ROI), max_size=3), hostile), max_size=8)
+
 # A plausible value of each kind of the scene file's schema (ptz3d.files.scene_file.Field.kind).
 PLAUSIBLE = {
     "str": names,
@@ -148,7 +153,10 @@ def _mutation(draw, doc: dict) -> Callable[[dict], None]:
     """One change a stranger's file may hold, as a function of the document."""
     tables = [(("scene",), doc["scene"])] + [((s, k), row) for s in SECTIONS if s in doc for k, row in enumerate(doc[s])]
     where, table = draw(st.sampled_from(tables))
-    kind = draw(st.sampled_from(["value", "remove", "unknown", "section", "top"]))
+    kind = draw(st.sampled_from(["value", "remove", "unknown", "section", "top", "polygon"]))
+    if kind == "polygon" and where[0] == "requirements":
+        value = draw(polygons)
+        return lambda d: _at(d, where).__setitem__("polygon", value)
     if kind == "value" and table:
         key = draw(st.sampled_from(sorted(table)))
         value = draw(hostile)
