@@ -383,7 +383,8 @@ def check_run(run: Run) -> None:
 
 
 def fuzz_scene(doc: Any, form: str, cut: float | None) -> None:
-    """One scene file through ``scene check``, ``evaluate`` and a short ``solve``."""
+    """One scene file through ``scene check``, ``evaluate`` and a short ``solve``: each as :func:`check_run` says,
+    and the two runs where scene check passed."""
     with tempfile.TemporaryDirectory(prefix="ptz3d-fuzz-") as folder:
         path = Path(folder) / f"scene.{'json' if form == 'json' else 'toml'}"
         path.write_bytes(document_bytes(doc, form, cut))
@@ -392,7 +393,8 @@ def fuzz_scene(doc: Any, form: str, cut: float | None) -> None:
         for argv in (("evaluate", path), ("solve", path, "--iterations", "3", "--json")):
             run = run_cli(*argv)
             check_run(run)
-            assert (run.code == 0) == (first.code == 0), f"{argv}: exit {run.code}, scene check's {first.code}:\n{run.err}"
+            # A scene that checks clean must run; check may refuse more (the mounts, which only plan uses).
+            assert first.code != 0 or run.code == 0, f"{argv}: exit {run.code} where scene check passed:\n{run.err}"
 
 
 def fuzz_result(doc: Any) -> None:
