@@ -92,7 +92,9 @@ def memory_budget() -> int:
 
 
 def human(n: float) -> str:
-    """Bytes as ``12.3 GiB``, ``456 MiB`` or, below one MiB, ``78 KiB``."""
+    """Bytes as ``12.3 GiB``, ``456 MiB`` or, below one MiB, ``78 KiB`` (past 10^15 GiB, as a power of ten)."""
+    if n >= 2**30 * 10**15:
+        return f"10^{len(str(int(n) // 2**30)) - 1} GiB"      # an interval next to 0: past any float
     if n >= 2**30:
         return f"{n / 2**30:.1f} GiB"
     return f"{n / 2**20:.0f} MiB" if n >= 2**20 else f"{max(n, 0) / 2**10:.0f} KiB"
@@ -112,9 +114,10 @@ def _over(need: int, budget: int) -> str:
 
 def grid_cells(size: Sequence[float], interval: float) -> int:
     """Cells of the ground grid of an ROI ``size`` (metres) sampled every ``interval`` metres."""
-    nx = math.floor(size[0] / interval + 1e-9)
-    ny = math.floor(size[1] / interval + 1e-9)
-    return int(nx) * int(ny)
+    nx, ny = size[0] / interval + 1e-9, size[1] / interval + 1e-9
+    if not (math.isfinite(nx) and math.isfinite(ny)):
+        return 10 ** 400                  # an interval next to 0 (1e-320 m): more cells than any budget holds
+    return int(math.floor(nx)) * int(math.floor(ny))
 
 
 def site_bytes(size: Sequence[float], interval: float, faces: int = 0, cameras: int | None = None,
@@ -157,10 +160,15 @@ def check_samples(size: Sequence[float], interval: float, faces: int = 0, source
     spare = budget - fixed
     where = _where(source)
     if spare > 0 and grid > spare:
-        factor = math.sqrt(grid / spare)
+        # From the ROI's area, not the cell count: an interval of 1e-300 m has 10^600 cells, past any float.
+        fits = math.sqrt((size[0] * size[1] * defaults.BYTES_PER_CELL + window * defaults.BYTES_PER_WINDOW_CELL) / spare)
+        factor = fits / interval
+        cells = grid_cells(size, interval)
+        count = f"{cells:,}" if cells < 10 ** 15 else f"about 10^{len(str(cells)) - 1}"
+        shrink = f" or shrink the ROI (size) by {factor:.3g}x per side" if factor < 1e6 else ""
         raise BudgetError(f"{where}{field}: {interval:g} m over {size[0]:g} m x {size[1]:g} m "
-                          f"({grid_cells(size, interval):,} cells) {_over(need, budget)}; raise interval to at least "
-                          f"{interval * factor * 1.001:.3g} m or shrink the ROI (size) by {factor:.3g}x per side, {RAISE}")
+                          f"({count} cells) {_over(need, budget)}; raise interval to at least "
+                          f"{fits * 1.001:.3g} m{shrink}, {RAISE}")
     if mesh > max(grid, cams) and mesh > budget - defaults.BASE_BYTES - defaults.VISIBILITY_CACHE_BYTES:
         raise BudgetError(f"{where}scene.mesh: its {faces:,} triangles {_over(need, budget)}; "
                           f"simplify the mesh or cut it to the ROI, {RAISE}")
