@@ -206,14 +206,15 @@ def footprint_windows(ranges: np.ndarray, interval: float, size: Sequence[float]
         covers nothing farther, so its footprint lies inside).
     """
     r = np.asarray(ranges, dtype=float)
-    sx = np.minimum(2.0 * r / interval + 1.0, size[0] / interval)
-    sy = np.minimum(2.0 * r / interval + 1.0, size[1] / interval)
-    return sx * sy
+    with np.errstate(over="ignore"):          # an interval next to 0: capped below inf, so that int() of it holds
+        sx = np.minimum(2.0 * r / interval + 1.0, size[0] / interval)
+        sy = np.minimum(2.0 * r / interval + 1.0, size[1] / interval)
+        return np.minimum(sx * sy, 1e300)
 
 
 def footprint_rays(ranges: np.ndarray, interval: float, size: Sequence[float]) -> int:
     """Rays one evaluation casts at most: every cell of every camera's footprint window."""
-    return int(footprint_windows(ranges, interval, size).sum())
+    return int(min(footprint_windows(ranges, interval, size).sum(), 1e300))
 
 
 def check_rays(ranges: np.ndarray, interval: float, size: Sequence[float], source=None) -> None:

@@ -116,11 +116,12 @@ def test_an_interval_next_to_zero_is_refused_with_an_interval_that_fits(tmp_path
     # Found by tools/fuzz.py: 30 m at 1e-300 m is 9e602 cells, past any float (an OverflowError, exit 1);
     # at 1e-320 m (a subnormal) 30 / interval is inf itself. The interval that fits comes from the ROI's area.
     path = tmp_path / "tiny.toml"
-    path.write_text(f'version = 1\n[scene]\nsize = [30.0, 30.0]\ninterval = {interval}\n', encoding="utf-8")
-    line = refused(capsys, ["scene", "check", str(path)], cells, "GiB, over the", "raise interval to at least")
-    suggested = float(line.split("at least ")[1].split(" m")[0])
-    assert budget.site_bytes((30.0, 30.0), suggested) <= budget.memory_budget()
-    assert "shrink the ROI" not in line                    # by 1e297 times per side: no use to anyone
+    for camera in ("", '[[cameras]]\nname = "C1"\nposition = [1.0, 1.0, 3.0]\n'):   # and its footprint's window
+        path.write_text(f'version = 1\n[scene]\nsize = [30.0, 30.0]\ninterval = {interval}\n{camera}', encoding="utf-8")
+        line = refused(capsys, ["scene", "check", str(path)], cells, "GiB, over the", "raise interval to at least")
+        suggested = float(line.split("at least ")[1].split(" m")[0])
+        assert budget.site_bytes((30.0, 30.0), suggested) <= budget.memory_budget()
+        assert "shrink the ROI" not in line                # by 1e297 times per side: no use to anyone
 
 
 def test_an_enormous_roi_is_refused_not_a_traceback(tmp_path, capsys):
