@@ -405,7 +405,6 @@ def fuzz_result(doc: Any) -> None:
         check_run(run_cli("export", RESULT_SCENE, "--result", path, "--format", "json", "-o", Path(folder) / "out"))
 
 
-
 def fuzz_poses(doc: Any, panorama: Path) -> None:
     """One poses file through ``pano extract`` of ``panorama``."""
     with tempfile.TemporaryDirectory(prefix="ptz3d-fuzz-") as folder:
